@@ -1,0 +1,224 @@
+"""The one list of functions the C library exports, and their CasADi bodies.
+
+Each :class:`Exported` entry records the public C signature (argument names,
+types, lengths and roles - which drive the input checks in the thin C
+layer) and the CasADi function that computes its outputs.  Every CasADi
+function also returns a ``guard`` vector - the loop-closure margin(s) and the
+singularity measure at the evaluated configuration - so the C layer can
+refuse a configuration before it writes any output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import sympy as sp
+
+from derive.model import DerivedModel
+
+from .sympy_to_casadi import Converter
+
+
+@dataclass(frozen=True)
+class Arg:
+    name: str
+    role: str        # params | mode | state | gain | phi | out
+    length: int      # 0 for scalars
+    doc: str
+
+    @property
+    def ctype(self) -> str:
+        if self.role == "mode":
+            return "int"
+        if self.role == "phi":
+            return "double"
+        return "double *" if self.role == "out" else "const double *"
+
+
+@dataclass(frozen=True)
+class Exported:
+    """One public C function.
+
+    ``casadi_inputs`` names, in order, the C arguments (or ``sigma``, the mode
+    as a double) passed to the CasADi function; its outputs are
+    ``outputs`` followed by the guard (and, for forward dynamics, the
+    inertia guard; for sliding mode, the surface s).
+    """
+
+    name: str
+    doc: str
+    args: tuple
+    casadi: ca.Function | None
+    casadi_inputs: tuple
+    kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters
+    needs_configuration: bool = True
+
+    @property
+    def outputs(self) -> tuple:
+        return tuple(a for a in self.args if a.role == "out")
+
+
+def _declare(model: DerivedModel, name: str):
+    mech = model.mechanism
+    n = len(mech.q_ind)
+    np_ = len(mech.parameters)
+    p = ca.SX.sym("p", np_)
+    sigma = ca.SX.sym("sigma")
+    sx_in = {
+        "p": p, "sigma": sigma,
+        "q": ca.SX.sym("q", n), "dq": ca.SX.sym("dq", n), "ddq": ca.SX.sym("ddq", n),
+        "tau": ca.SX.sym("tau", n), "Kp": ca.SX.sym("Kp", n), "Kv": ca.SX.sym("Kv", n),
+        "P": ca.SX.sym("P", n), "q_des": ca.SX.sym("q_des", n), "dq_des": ca.SX.sym("dq_des", n),
+        "ddq_des": ca.SX.sym("ddq_des", n),
+    }
+    return p, sigma, sx_in
+
+
+def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
+    mech = model.mechanism
+    kin, dyn, base, ctl = model.kinematics, model.dynamics, model.base, model.control
+    n = len(mech.q_ind)
+    nth = len(base.retained)
+    np_ = len(mech.parameters)
+    p, sigma, X = _declare(model, prefix)
+
+    def converter(with_config: bool) -> Converter:
+        cv = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})
+        cv.bind(mech.mode, sigma)
+        for i, s in enumerate(mech.q_ind):
+            cv.bind(s, X["q"][i])
+        for i, s in enumerate(dyn.dq):
+            cv.bind(s, X["dq"][i])
+        for i, s in enumerate(dyn.ddq):
+            cv.bind(s, X["ddq"][i])
+        for std_sym, val in model.standard_values.items():
+            cv.bind(std_sym, cv(val))
+        if with_config:
+            qdep = cv(kin.q_dep_solution)
+            for i, s in enumerate(mech.q_dep):
+                cv.bind(s, qdep[i])
+        groups = ((ctl.q_des, "q_des"), (ctl.dq_des, "dq_des"), (ctl.ddq_des, "ddq_des"),
+                  (ctl.Kp, "Kp"), (ctl.Kv, "Kv"), (ctl.slope, "P"))
+        for syms, key in groups:
+            for i, s in enumerate(syms):
+                cv.bind(s, X[key][i])
+        return cv
+
+    cv = converter(True)
+    guard = ca.vertcat(*[cv(mg) for mg in kin.closure_margins], cv(kin.singularity_measure))
+
+    def fn(name, ins, outs):
+        return ca.Function(f"{prefix}_cg_{name}", [X[k] for k in ins], [*outs, guard],
+                           list(ins), [f"o{i}" for i in range(len(outs))] + ["guard"])
+
+    P_ = Arg("p", "params", np_, "parameters, see FIVEBAR_P_* for the order")
+    PH = Arg("p_hat", "params", np_, "the controller's estimate of the parameters")
+    MODE = Arg("mode", "mode", 0, "assembly mode, +1 or -1")
+    Q = Arg("q", "state", n, "independent joint angles [rad]")
+    DQ = Arg("dq", "state", n, "independent joint velocities [rad/s]")
+    DDQ = Arg("ddq", "state", n, "independent joint accelerations [rad/s^2]")
+
+    def out(name, length, doc):
+        return Arg(name, "out", length, doc)
+
+    D = cv(dyn.mass_matrix)
+    Cm = cv(dyn.coriolis_matrix)
+    G = cv(dyn.gravity_vector)
+    tau_id = cv(dyn.inverse_dynamics)
+    # Forward dynamics: solve D ddq = tau - C dq - G with the adjugate; the
+    # determinant is returned so the C layer can refuse a degenerate D.
+    rhs = X["tau"] - ca.mtimes(Cm, X["dq"]) - G
+    det = D[0, 0] * D[1, 1] - D[0, 1] * D[1, 0]
+    ddq = ca.vertcat(D[1, 1] * rhs[0] - D[0, 1] * rhs[1], D[0, 0] * rhs[1] - D[1, 0] * rhs[0]) / det
+    inertia_guard = ca.vertcat(D[0, 0], D[1, 1], det)
+    theta_p = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})(
+        model.physical(base.theta_std))
+
+    ex = [
+        Exported(f"{prefix}_dependent_angles", "dependent joint angles (q3, q4) [rad], closed form",
+                 (P_, MODE, Q, out("q34", n, "dependent angles q3, q4 [rad]")),
+                 fn("dependent_angles", ("p", "sigma", "q"), [cv(kin.q_dep_solution)]), ("p", "sigma", "q")),
+        Exported(f"{prefix}_mass_matrix", "reduced inertia matrix D(q) [kg m^2], column-major",
+                 (P_, MODE, Q, out("D", n * n, "D, column-major")),
+                 fn("mass_matrix", ("p", "sigma", "q"), [D]), ("p", "sigma", "q")),
+        Exported(f"{prefix}_coriolis_matrix", "Coriolis matrix C(q, dq) in Christoffel form, column-major",
+                 (P_, MODE, Q, DQ, out("C", n * n, "C, column-major")),
+                 fn("coriolis_matrix", ("p", "sigma", "q", "dq"), [Cm]), ("p", "sigma", "q", "dq")),
+        Exported(f"{prefix}_gravity_vector", "gravity torque G(q) [N m]",
+                 (P_, MODE, Q, out("G", n, "G")),
+                 fn("gravity_vector", ("p", "sigma", "q"), [G]), ("p", "sigma", "q")),
+        Exported(f"{prefix}_mass_matrix_dot", "time derivative of D along dq, column-major",
+                 (P_, MODE, Q, DQ, out("Ddot", n * n, "dD/dt, column-major")),
+                 fn("mass_matrix_dot", ("p", "sigma", "q", "dq"), [cv(dyn.mass_matrix_dot)]),
+                 ("p", "sigma", "q", "dq")),
+        Exported(f"{prefix}_inverse_dynamics", "tau = D ddq + C dq + G [N m]",
+                 (P_, MODE, Q, DQ, DDQ, out("tau", n, "joint torques [N m]")),
+                 fn("inverse_dynamics", ("p", "sigma", "q", "dq", "ddq"), [tau_id]),
+                 ("p", "sigma", "q", "dq", "ddq")),
+        Exported(f"{prefix}_forward_dynamics", "ddq = D^-1 (tau - C dq - G) [rad/s^2]",
+                 (P_, MODE, Q, DQ, Arg("tau", "state", n, "joint torques [N m]"),
+                  out("ddq", n, "joint accelerations [rad/s^2]")),
+                 ca.Function(f"{prefix}_cg_forward_dynamics", [p, sigma, X["q"], X["dq"], X["tau"]],
+                             [ddq, guard, inertia_guard], ["p", "sigma", "q", "dq", "tau"],
+                             ["o0", "guard", "inertia_guard"]),
+                 ("p", "sigma", "q", "dq", "tau"), kind="forward_dynamics"),
+        Exported(f"{prefix}_energy", "kinetic and potential energy [J]",
+                 (P_, MODE, Q, DQ, out("kinetic_potential", 2, "[kinetic, potential] [J]")),
+                 fn("energy", ("p", "sigma", "q", "dq"),
+                    [ca.vertcat(cv(dyn.kinetic_energy), cv(dyn.potential_energy))]),
+                 ("p", "sigma", "q", "dq")),
+        Exported(f"{prefix}_base_parameters", "minimal base inertial parameters theta(p)",
+                 (P_, out("theta", nth, "base parameters, see FIVEBAR_THETA_NAMES")),
+                 ca.Function(f"{prefix}_cg_base_parameters", [p], [theta_p], ["p"], ["o0"]),
+                 ("p",), kind="base_parameters", needs_configuration=False),
+        Exported(f"{prefix}_regressor", "regressor Y with tau = Y theta, 2 x NTHETA column-major",
+                 (P_, MODE, Q, DQ, DDQ, out("Y", n * nth, "Y, column-major")),
+                 fn("regressor", ("p", "sigma", "q", "dq", "ddq"), [cv(base.regressor)]),
+                 ("p", "sigma", "q", "dq", "ddq")),
+        Exported(f"{prefix}_computed_torque",
+                 "eq. (28): tau = D (ddq_des - Kv de - Kp e) + C dq + G, e = q - q_des, diagonal gains",
+                 (PH, MODE, Arg("Kp", "gain", n, "diagonal of Kp [1/s^2]"),
+                  Arg("Kv", "gain", n, "diagonal of Kv [1/s]"), Q, DQ,
+                  Arg("q_des", "state", n, "desired angles [rad]"),
+                  Arg("dq_des", "state", n, "desired velocities [rad/s]"),
+                  Arg("ddq_des", "state", n, "desired accelerations [rad/s^2]"),
+                  out("tau", n, "joint torques [N m]")),
+                 fn("computed_torque", ("p", "sigma", "Kp", "Kv", "q", "dq", "q_des", "dq_des", "ddq_des"),
+                    [cv(ctl.computed_torque)]),
+                 ("p", "sigma", "Kp", "Kv", "q", "dq", "q_des", "dq_des", "ddq_des")),
+        Exported(f"{prefix}_sliding_mode",
+                 "eq. (30): tau = D dv + C v + G - Ks sgn(s) (phi = 0) or - Ks sat(s/phi) (phi > 0)",
+                 (PH, MODE, Arg("P", "gain", n, "diagonal of the sliding slope P12 [1/s]"),
+                  Arg("Ks", "gain", n, "diagonal of the switching gain Ks [N m]"),
+                  Arg("phi", "phi", 0, "boundary-layer width (0: sgn)"), Q, DQ,
+                  Arg("q_des", "state", n, "desired angles [rad]"),
+                  Arg("dq_des", "state", n, "desired velocities [rad/s]"),
+                  Arg("ddq_des", "state", n, "desired accelerations [rad/s^2]"),
+                  out("tau", n, "joint torques [N m]")),
+                 ca.Function(f"{prefix}_cg_sliding_mode",
+                             [p, sigma, X["P"], X["q"], X["dq"], X["q_des"], X["dq_des"], X["ddq_des"]],
+                             [cv(ctl.sliding_model_part), guard, cv(ctl.sliding_surface)],
+                             ["p", "sigma", "P", "q", "dq", "q_des", "dq_des", "ddq_des"],
+                             ["o0", "guard", "s"]),
+                 ("p", "sigma", "P", "q", "dq", "q_des", "dq_des", "ddq_des"), kind="sliding_mode"),
+    ]
+    return tuple(ex)
+
+
+def n_guard(model: DerivedModel) -> int:
+    return len(model.kinematics.closure_margins) + 1
+
+
+def operation_counts(exported) -> dict:
+    """Number of elementary operations of each CasADi body (after CasADi's
+    own sharing), for the benchmark report."""
+    return {e.name: int(e.casadi.n_instructions() - e.casadi.nnz_in() - e.casadi.nnz_out())
+            for e in exported}
+
+
+def symbol_names(syms) -> list[str]:
+    return [str(s) for s in syms]
+
+
+__all__ = ["Arg", "Exported", "build", "n_guard", "operation_counts", "symbol_names", "sp"]

@@ -1,0 +1,155 @@
+"""Positions, loop closure and velocity maps of a planar closed chain.
+
+Following the textbook workflow for closed chains: write the open tree in
+*all* coordinates (independent and dependent), add the holonomic loop
+constraints, and obtain the dependent velocities by implicit
+differentiation of the constraints - never by differentiating a closed-form
+solution, which would be much larger and lose accuracy near singularities.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .mechanism import Mechanism, MechanismError, RRRDyad
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Kinematic quantities, all in terms of the full coordinate vector.
+
+    Attributes
+    ----------
+    q_all : tuple of Symbol
+        ``q_ind + q_dep``.
+    points : dict name -> Matrix (2, 1)
+        Position of every named point [m].
+    com : dict link name -> Matrix (2, 1)
+        Mass-centre position of every link [m].
+    holonomic_constraints : Matrix (n_dep, 1)
+        Loop-closure residuals phi(q_all) = 0 [m].
+    phi_ind, phi_dep : Matrix
+        Jacobians of the constraints w.r.t. ``q_ind`` and ``q_dep``.
+    dep_jacobian : Matrix (n_dep, n_ind)
+        d q_dep / d q_ind = -phi_dep^-1 phi_ind.
+    velocity_map : Matrix (n_all, n_ind)
+        d q_all / d q_ind = [I; dep_jacobian].
+    q_dep_solution : Matrix (n_dep, 1)
+        Closed-form dependent coordinates in terms of ``q_ind`` and mode.
+    closure_margins : tuple of Expr
+        One per solver; >= 0 exactly where that loop can close.
+    singularity_measure : Expr
+        det phi_dep divided by the product of its column norms (+-1 for
+        orthogonal columns, 0 at a singular configuration); for the five-bar
+        this is sin(q4 - q3) up to sign.
+    """
+
+    q_all: tuple
+    points: dict
+    com: dict
+    holonomic_constraints: sp.Matrix
+    phi_ind: sp.Matrix
+    phi_dep: sp.Matrix
+    dep_jacobian: sp.Matrix
+    velocity_map: sp.Matrix
+    q_dep_solution: sp.Matrix
+    closure_margins: tuple
+    singularity_measure: sp.Expr
+
+    def total_derivative(self, expr: sp.Expr, k: int) -> sp.Expr:
+        """d expr / d q_ind[k] along the constraint manifold (chain rule
+        through the implicit function q_dep(q_ind))."""
+        n_ind = self.velocity_map.shape[1]
+        out = sp.Integer(0)
+        for j, qj in enumerate(self.q_all):
+            coeff = sp.Integer(1 if j == k else 0) if j < n_ind else self.dep_jacobian[j - n_ind, k]
+            if coeff != 0:
+                out += sp.diff(expr, qj) * coeff
+        return out
+
+
+def _unit(angle: sp.Symbol) -> sp.Matrix:
+    return sp.Matrix([sp.cos(angle), sp.sin(angle)])
+
+
+def point_positions(mech: Mechanism) -> tuple[dict, dict]:
+    """Positions of all named points and of every link's mass centre."""
+    points = {g.name: sp.Matrix([g.x, g.y]) for g in mech.ground}
+    com = {}
+    for ln in mech.links:
+        base = points[ln.proximal]
+        points[ln.distal] = base + ln.length * _unit(ln.angle)
+        com[ln.name] = base + ln.com_offset * _unit(ln.angle)
+    return points, com
+
+
+def _inverse(m: sp.Matrix) -> sp.Matrix:
+    # The adjugate form keeps one shared determinant in every entry, which is
+    # what the singularity check tests and what CSE in the generated C reuses.
+    det = m.det(method="berkowitz")
+    return m.adjugate() / det
+
+
+def _solve_rrr(mech: Mechanism, dyad: RRRDyad, points: dict, solved: dict) -> tuple[dict, sp.Expr]:
+    """Closed form of an RRR dyad, valid for every input angle.
+
+    With d = B - A (proximal points of links a and b, lengths la, lb),
+    r2 = |d|^2, u = (la^2 + r2 - lb^2)/2 and
+    w2 = ((la + lb)^2 - r2)(r2 - (la - lb)^2)/4 = r2 la^2 - u^2, the joint
+    direction of link a satisfies r2 la e_a = u d + sigma sqrt(w2) perp(d),
+    perp(d) = d rotated by +90 deg.  atan2 of that (scale-free) vector gives
+    the angle in the correct quadrant everywhere; the factored w2 keeps
+    precision near the assembly limits.  Returns the angles and w2, the
+    closure margin (the loop closes iff w2 >= 0).
+    """
+    la, lb = mech.link(dyad.link_a), mech.link(dyad.link_b)
+    a = points[la.proximal].subs(solved)
+    b = points[lb.proximal].subs(solved)
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    r2 = dx**2 + dy**2
+    u = (la.length**2 + r2 - lb.length**2) / 2
+    w2 = ((la.length + lb.length) ** 2 - r2) * (r2 - (la.length - lb.length) ** 2) / 4
+    w = sp.sqrt(w2)
+    s = mech.mode
+    qa = sp.atan2(u * dy + s * w * dx, u * dx - s * w * dy)
+    # Link b points from B to the joint: r2 (J - B) = (u - r2) d + sigma w perp(d).
+    qb = sp.atan2((u - r2) * dy + s * w * dx, (u - r2) * dx - s * w * dy)
+    return {la.angle: qa, lb.angle: qb}, w2
+
+
+def derive_kinematics(mech: Mechanism) -> Kinematics:
+    points, com = point_positions(mech)
+    q_all = tuple(mech.q_ind) + tuple(mech.q_dep)
+    phi = sp.Matrix.vstack(*[points[lp.a] - points[lp.b] for lp in mech.loops])
+    phi_ind = phi.jacobian(mech.q_ind)
+    phi_dep = phi.jacobian(mech.q_dep)
+    dep_jac = -_inverse(phi_dep) * phi_ind
+    vel_map = sp.Matrix.vstack(sp.eye(len(mech.q_ind)), dep_jac)
+
+    solved: dict = {}
+    margins = []
+    for solver in mech.solvers:
+        if isinstance(solver, RRRDyad):
+            angles, margin = _solve_rrr(mech, solver, points, solved)
+        else:  # a new joint type needs a new closed-form solver here
+            raise MechanismError(f"{mech.name}: no closed-form solver for {type(solver).__name__}")
+        solved.update(angles)
+        margins.append(margin)
+    missing = [q for q in mech.q_dep if q not in solved]
+    if missing:
+        raise MechanismError(f"{mech.name}: solvers leave {missing} undetermined")
+    q_dep_solution = sp.Matrix([solved[q] for q in mech.q_dep])
+
+    det = phi_dep.det(method="berkowitz")
+    norms = sp.Integer(1)
+    for j in range(phi_dep.shape[1]):
+        col = phi_dep[:, j]
+        norms *= sp.sqrt(sum(c**2 for c in col))
+    # sqrt(cos^2 + sin^2) is exactly 1: let SymPy see it so the measure
+    # stays cheap (for the five-bar: L3 L4 |sin(q4 - q3)| / (L3 L4)).
+    norms = sp.trigsimp(norms)
+    sing = det / norms
+    return Kinematics(q_all, points, com, phi, phi_ind, phi_dep, dep_jac, vel_map, q_dep_solution,
+                      tuple(margins), sing)

@@ -1,0 +1,116 @@
+"""Lagrangian dynamics of the reduced (independent-coordinate) system.
+
+Energies are written in the *standard inertial parameters* of each link -
+mass ``M``, first moment ``MX = m * Lc`` and inertia about the proximal
+joint ``J = I + m * Lc**2`` - because the dynamics are linear in them
+(property (f)); the physical parameters (m, Lc, I) enter only through
+:func:`standard_parameter_values`.
+
+The reduced inertia matrix is D = S^T H S with H the inertia matrix of the
+open tree in all coordinates and S = d q_all / d q_ind the velocity map.
+The Coriolis matrix is built from Christoffel symbols of D, with every
+derivative a *total* derivative along the constraint manifold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .kinematics import Kinematics
+from .mechanism import Link, Mechanism
+
+
+@dataclass(frozen=True)
+class StandardParameter:
+    symbol: sp.Symbol
+    link: str
+    kind: str  # "J", "MX" or "M"
+
+
+def standard_parameters(mech: Mechanism) -> tuple[StandardParameter, ...]:
+    out = []
+    for ln in mech.links:
+        idx = ln.name.removeprefix("link")
+        for kind in ("J", "MX", "M"):
+            out.append(StandardParameter(sp.Symbol(f"{kind}{idx}", real=True), ln.name, kind))
+    return tuple(out)
+
+
+def standard_parameter_values(mech: Mechanism) -> dict:
+    """Map each standard-parameter symbol to its expression in (m, Lc, I)."""
+    vals = {}
+    by_link = {ln.name: ln for ln in mech.links}
+    for sp_ in standard_parameters(mech):
+        ln: Link = by_link[sp_.link]
+        vals[sp_.symbol] = {"J": ln.inertia + ln.mass * ln.com_offset**2,
+                            "MX": ln.mass * ln.com_offset,
+                            "M": ln.mass}[sp_.kind]
+    return vals
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """Reduced dynamics in the standard parameters.
+
+    All matrices are expressions in ``q_all`` (dependent coordinates appear
+    as symbols, to be evaluated at the solved configuration), the
+    independent velocities ``dq`` and the standard parameters.
+    """
+
+    dq: tuple
+    ddq: tuple
+    tree_inertia: sp.Matrix          # H, (n_all, n_all)
+    mass_matrix: sp.Matrix           # D, (n_ind, n_ind)
+    mass_matrix_partials: tuple      # dD/dq_ind[k], each (n_ind, n_ind)
+    christoffel: tuple               # c[i][j][k] = 1/2 (dD_kj/dq_i + dD_ki/dq_j - dD_ij/dq_k)
+    coriolis_matrix: sp.Matrix       # C, (n_ind, n_ind)
+    mass_matrix_dot: sp.Matrix       # Ddot, (n_ind, n_ind)
+    gravity_vector: sp.Matrix        # G, (n_ind, 1)
+    kinetic_energy: sp.Expr
+    potential_energy: sp.Expr
+    inverse_dynamics: sp.Matrix      # D ddq + C dq + G, (n_ind, 1)
+
+
+def derive_dynamics(mech: Mechanism, kin: Kinematics) -> Dynamics:
+    n_ind = len(mech.q_ind)
+    q_all = kin.q_all
+    dq_all = sp.symbols([f"d{q}" for q in q_all], real=True)
+    dq = tuple(dq_all[:n_ind])
+    ddq = tuple(sp.symbols([f"dd{q}" for q in mech.q_ind], real=True))
+    std = {(s.link, s.kind): s.symbol for s in standard_parameters(mech)}
+
+    # Tree kinetic and potential energy in all coordinates.
+    K_tree = sp.Integer(0)
+    P = sp.Integer(0)
+    g = mech.gravity
+    for ln in mech.links:
+        prox = kin.points[ln.proximal]
+        v_prox = prox.jacobian(q_all) * sp.Matrix(dq_all)
+        th = ln.angle
+        dth = dq_all[q_all.index(th)]
+        e_perp = sp.Matrix([-sp.sin(th), sp.cos(th)])
+        M, MX, J = std[(ln.name, "M")], std[(ln.name, "MX")], std[(ln.name, "J")]
+        K_tree += M * (v_prox.T * v_prox)[0] / 2 + MX * dth * (v_prox.T * e_perp)[0] + J * dth**2 / 2
+        P += g * (M * prox[1] + MX * sp.sin(th))
+    H = sp.hessian(K_tree, dq_all)
+    H = H.applyfunc(sp.expand)
+
+    S = kin.velocity_map
+    D = (S.T * H * S)
+    # D must be exactly symmetric so that the generated C is too.
+    D = sp.Matrix(n_ind, n_ind, lambda i, j: D[min(i, j), max(i, j)])
+
+    dD = tuple(sp.Matrix(n_ind, n_ind, lambda i, j, k=k: kin.total_derivative(D[min(i, j), max(i, j)], k))
+               for k in range(n_ind))
+    # Christoffel symbols of the first kind.
+    c = tuple(tuple(tuple((dD[i][k, j] + dD[j][k, i] - dD[k][i, j]) / 2 for k in range(n_ind))
+                    for j in range(n_ind)) for i in range(n_ind))
+    C = sp.Matrix(n_ind, n_ind, lambda k, j: sum(c[i][j][k] * dq[i] for i in range(n_ind)))
+    Ddot = sp.Matrix(n_ind, n_ind, lambda i, j: sum(dD[k][i, j] * dq[k] for k in range(n_ind)))
+    G = sp.Matrix([kin.total_derivative(P, k) for k in range(n_ind)])
+    dqv = sp.Matrix(dq)
+    K = (dqv.T * D * dqv)[0] / 2
+    tau = D * sp.Matrix(ddq) + C * dqv + G
+    return Dynamics(dq, ddq, H, D, dD, c, C, Ddot, G, K, P, tau)

@@ -1,0 +1,113 @@
+"""Assemble the full derived model of a mechanism description.
+
+:func:`derive_model` is the single entry point of ``derive/``: it runs the
+kinematics, the Lagrangian and the base-parameter reduction and returns one
+immutable :class:`DerivedModel` holding SymPy expressions only.  Model
+quantities are expressed in the *standard* inertial parameters (symbols
+``J1, MX1, M1, ...``) - compact, and linear - and
+``standard_values`` maps those to the physical parameters (m, Lc, I).  Use
+:meth:`DerivedModel.physical` to get an expression in the physical
+parameters of the mechanism description.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .base_parameters import BaseParameters, derive_base_parameters
+from .control_laws import ControlLaws, derive_control_laws
+from .kinematics import Kinematics, derive_kinematics
+from .lagrangian import Dynamics, derive_dynamics, standard_parameter_values
+from .mechanism import Mechanism
+
+
+@dataclass(frozen=True)
+class DerivedModel:
+    """Everything derived from one mechanism description.
+
+    Attributes
+    ----------
+    mechanism : Mechanism
+    kinematics : Kinematics
+    dynamics : Dynamics
+    base : BaseParameters
+    control : ControlLaws
+    standard_values : dict
+        Standard parameter symbol -> expression in physical parameters.
+    """
+
+    mechanism: Mechanism
+    kinematics: Kinematics
+    dynamics: Dynamics
+    base: BaseParameters
+    control: ControlLaws
+    standard_values: dict
+
+    # Short names for the quantities the paper and users talk about.
+    @property
+    def params(self):
+        return self.mechanism.parameter_symbols
+
+    @property
+    def q_ind(self):
+        return self.mechanism.q_ind
+
+    @property
+    def q_dep(self):
+        return self.mechanism.q_dep
+
+    @property
+    def q_all(self):
+        return self.kinematics.q_all
+
+    @property
+    def dq(self):
+        return self.dynamics.dq
+
+    @property
+    def ddq(self):
+        return self.dynamics.ddq
+
+    @property
+    def mode(self):
+        return self.mechanism.mode
+
+    def physical(self, expr):
+        """Substitute the standard parameters by their physical expressions."""
+        return expr.xreplace(self.standard_values)
+
+    def at_configuration(self, expr):
+        """Substitute the closed-form dependent coordinates (expressions in
+        q_ind, parameters and mode) for q_dep."""
+        return expr.xreplace(dict(zip(self.q_dep, self.kinematics.q_dep_solution)))
+
+    def lambdify(self, expr, modules="math"):
+        """Numeric function ``f(p, mode, q, dq=(0,0), ddq=(0,0))`` of a model
+        expression, evaluated at the consistent configuration (q_dep solved
+        in closed form).  ``p`` is the flat parameter vector."""
+        full = self.at_configuration(self.physical(sp.sympify(expr)))
+        args = (*self.params, self.mode, *self.q_ind, *self.dq, *self.ddq)
+        f = sp.lambdify(args, full, modules=modules, cse=True)
+
+        def call(p, mode, q, dq=(0.0, 0.0), ddq=(0.0, 0.0)):
+            return f(*p, mode, *q, *dq, *ddq)
+
+        return call
+
+
+@functools.lru_cache(maxsize=None)
+def derive_model(mech: Mechanism) -> DerivedModel:
+    kin = derive_kinematics(mech)
+    dyn = derive_dynamics(mech, kin)
+    base = derive_base_parameters(mech, dyn)
+    ctl = derive_control_laws(dyn)
+    return DerivedModel(mech, kin, dyn, base, ctl, standard_parameter_values(mech))
+
+
+def fivebar_model() -> DerivedModel:
+    from .mechanisms.fivebar import FIVEBAR
+
+    return derive_model(FIVEBAR)

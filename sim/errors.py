@@ -1,0 +1,126 @@
+"""Exception hierarchy shared by the Python side of hmgen.
+
+Every status the C library can return maps to exactly one subclass, so a
+caller can catch the class of fault it knows how to handle (for example a
+controller that backs off on :class:`SingularConfigurationError`) and let the
+rest propagate.
+"""
+
+from __future__ import annotations
+
+
+class HmgenError(Exception):
+    """Base class of every error raised by hmgen's Python layer."""
+
+
+class InvalidParametersError(HmgenError, ValueError):
+    """A parameter set (file or array) breaks a rule: missing, unknown,
+    non-finite, a non-positive length, a negative mass or inertia."""
+
+
+class InvalidScenarioError(HmgenError, ValueError):
+    """A scenario file breaks a rule; the message names the key."""
+
+
+class UnverifiedLibraryError(HmgenError, RuntimeError):
+    """The compiled library has no verification stamp, or the stamp does not
+    match the generated sources it was built from."""
+
+
+class LibraryStatusError(HmgenError, RuntimeError):
+    """The C library returned a non-OK status.
+
+    Attributes
+    ----------
+    status : int
+        The negative status code returned by the C function.
+    function : str
+        Name of the C function that returned it.
+    inputs : dict
+        The offending inputs, by argument name, for the error message.
+    """
+
+    def __init__(self, status: int, function: str, message: str, inputs: dict | None = None):
+        self.status = status
+        self.function = function
+        self.inputs = dict(inputs or {})
+        detail = ", ".join(f"{k}={_fmt(v)}" for k, v in self.inputs.items())
+        super().__init__(f"{function} returned {status} ({message})" + (f" for {detail}" if detail else ""))
+
+
+class NullPointerError(LibraryStatusError):
+    pass
+
+
+class NonFiniteInputError(LibraryStatusError, ValueError):
+    pass
+
+
+class InvalidParametersStatus(LibraryStatusError, InvalidParametersError):
+    pass
+
+
+class InvalidModeError(LibraryStatusError, ValueError):
+    pass
+
+
+class NotAssembledError(LibraryStatusError):
+    """The loop cannot close at this configuration (|P1P2| outside
+    [|L3 - L4|, L3 + L4])."""
+
+
+class SingularConfigurationError(LibraryStatusError):
+    """Links 3 and 4 are (nearly) aligned: the dependent-coordinate Jacobian
+    A34 is singular to within the library's threshold."""
+
+
+class SingularInertiaError(LibraryStatusError):
+    """The mass matrix is not numerically positive definite (degenerate
+    parameters), so forward dynamics has no unique answer."""
+
+
+class NonFiniteOutputError(LibraryStatusError):
+    pass
+
+
+class InvalidGainError(LibraryStatusError, ValueError):
+    pass
+
+
+class SimulationFault(HmgenError, RuntimeError):
+    """A closed-loop simulation stopped early.
+
+    Attributes
+    ----------
+    status : int
+        C status that stopped the run.
+    time : float
+        Simulation time [s] of the failing step.
+    step : int
+        Index of the failing step.
+    state : list of float
+        [q1, q2, dq1, dq2] at the start of the failing step.
+    """
+
+    def __init__(self, status: int, message: str, time: float, step: int, state):
+        self.status = status
+        self.time = time
+        self.step = step
+        self.state = [float(x) for x in state]
+        super().__init__(
+            f"simulation stopped at t={time:.6g} s (step {step}): status {status} ({message}); "
+            f"state q=({self.state[0]:.6g}, {self.state[1]:.6g}) rad, "
+            f"dq=({self.state[2]:.6g}, {self.state[3]:.6g}) rad/s"
+        )
+
+
+def _fmt(v) -> str:
+    try:
+        import numpy as np
+
+        arr = np.asarray(v, dtype=float)
+        if arr.ndim == 0:
+            return f"{float(arr):.6g}"
+        return "[" + ", ".join(f"{x:.6g}" for x in arr.ravel()) + "]"
+    except Exception:  # noqa: BLE001 - formatting must never mask the real error
+        return repr(v)
