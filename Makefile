@@ -43,7 +43,7 @@ lib: $(LIB)
 
 $(LIB): $(GEN_SOURCES)
 	@mkdir -p build
-	$(CC) $(CSTD) -fPIC -shared -o $@ generated/*.c -lm
+	$(CC) $(CSTD) -fPIC -shared -fvisibility=hidden -o $@ generated/*.c -lm
 
 verify: $(LIB) $(VENV_STAMP)
 	$(PY) -m tests.reference.gate --lib $(LIB) --generated generated --stamp $(STAMP)
@@ -62,3 +62,4 @@ clean:
 -include crosscheck/crosscheck.mk
 -include bench/bench.mk
 -include tests/tests.mk
+-include tests/fuzz/fuzz.mk

@@ -101,16 +101,23 @@ def _solve_rrr(mech: Mechanism, dyad: RRRDyad, points: dict, solved: dict) -> tu
     direction of link a satisfies r2 la e_a = u d + sigma sqrt(w2) perp(d),
     perp(d) = d rotated by +90 deg.  atan2 of that (scale-free) vector gives
     the angle in the correct quadrant everywhere; the factored w2 keeps
-    precision near the assembly limits.  Returns the angles and w2, the
-    closure margin (the loop closes iff w2 >= 0).
+    precision near the assembly limits.  Everything is computed in units of
+    la + lb.  Returns the angles and the dimensionless w2, the closure
+    margin (the loop closes iff w2 >= 0).
     """
     la, lb = mech.link(dyad.link_a), mech.link(dyad.link_b)
     a = points[la.proximal].subs(solved)
     b = points[lb.proximal].subs(solved)
-    dx, dy = b[0] - a[0], b[1] - a[1]
+    # Work in units of la + lb: w2 is a length to the fourth power and would
+    # under- or overflow for mechanisms far from metre scale (1e-80 m links
+    # gave wrong angles with an OK status before this).  atan2 is scale-free,
+    # so the angles are unchanged, and the margin becomes dimensionless.
+    unit = la.length + lb.length
+    ka, kb = la.length / unit, lb.length / unit
+    dx, dy = (b[0] - a[0]) / unit, (b[1] - a[1]) / unit
     r2 = dx**2 + dy**2
-    u = (la.length**2 + r2 - lb.length**2) / 2
-    w2 = ((la.length + lb.length) ** 2 - r2) * (r2 - (la.length - lb.length) ** 2) / 4
+    u = (ka**2 + r2 - kb**2) / 2
+    w2 = (1 - r2) * (r2 - (ka - kb) ** 2) / 4
     w = sp.sqrt(w2)
     s = mech.mode
     qa = sp.atan2(u * dy + s * w * dx, u * dx - s * w * dy)

@@ -89,6 +89,8 @@ class DerivedModel:
         expression, evaluated at the consistent configuration (q_dep solved
         in closed form).  ``p`` is the flat parameter vector."""
         full = self.at_configuration(self.physical(sp.sympify(expr)))
+        if isinstance(full, sp.MatrixBase):
+            full = full.tolist()  # the math module has no Matrix; nested lists it has
         args = (*self.params, self.mode, *self.q_ind, *self.dq, *self.ddq)
         f = sp.lambdify(args, full, modules=modules, cse=True)
 

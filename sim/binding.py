@@ -93,84 +93,108 @@ class FiveBar:
     def status_message(self, status: int) -> str:
         return self.lib.fivebar_status_message(int(status)).decode("ascii")
 
-    def raise_for(self, status: int, function: str, inputs: dict) -> None:
+    def raise_for(self, status: int, function: str, inputs: dict, p=None) -> None:
         if status == 0:
             return
         cls = self._status_class.get(status, errors.LibraryStatusError)
-        raise cls(status, function, self.status_message(status), inputs)
+        message = self.status_message(status)
+        if p is not None and status == self.status_codes.get("ERR_INVALID_PARAMETERS"):
+            # The C status cannot say which entry broke which rule; the
+            # metadata knows each parameter's role, so say it here.
+            broken = self.parameter_problems(p)
+            if broken:
+                message += ": " + "; ".join(broken)
+        raise cls(status, function, message, inputs)
 
-    def _call(self, name: str, inputs: dict, out_sizes: tuple[int, ...], *cargs):
+    def parameter_problems(self, p) -> list[str]:
+        """Human-readable list of the rules ``p`` breaks (empty if none)."""
+        out = []
+        for spec, v in zip(self.meta["parameters"], np.asarray(p, dtype=float)):
+            name, role = spec["name"], spec["role"]
+            if not np.isfinite(v):
+                out.append(f"{name} = {v} is not finite")
+            elif role == "length" and not v > 0:
+                out.append(f"{name} = {v:.6g} {spec['unit']}: a length must be > 0")
+            elif role in ("mass", "inertia") and v < 0:
+                out.append(f"{name} = {v:.6g} {spec['unit']}: a {role} must be >= 0")
+        return out
+
+    def _call(self, name: str, inputs: dict, out_sizes: tuple[int, ...], *cargs, p=None):
         outs = [np.zeros(n) for n in out_sizes]
         st = getattr(self.lib, name)(*cargs, *[_ptr(o) for o in outs])
-        self.raise_for(st, name, inputs)
+        self.raise_for(st, name, inputs, p)
         return outs[0] if len(outs) == 1 else outs
 
     # ------------------------------------------------------------------ API
     def dependent_angles(self, p, mode, q):
         p, q = _vec(p, self.np, "p"), _vec(q, 2, "q")
-        return self._call("fivebar_dependent_angles", {"mode": mode, "q": q}, (2,), _ptr(p), int(mode), _ptr(q))
+        return self._call("fivebar_dependent_angles", {"mode": mode, "q": q}, (2,), _ptr(p), int(mode), _ptr(q), p=p)
 
     def mass_matrix(self, p, mode, q):
         p, q = _vec(p, self.np, "p"), _vec(q, 2, "q")
-        D = self._call("fivebar_mass_matrix", {"mode": mode, "q": q}, (4,), _ptr(p), int(mode), _ptr(q))
+        D = self._call("fivebar_mass_matrix", {"mode": mode, "q": q}, (4,), _ptr(p), int(mode), _ptr(q), p=p)
         return D.reshape(2, 2, order="F")
 
     def coriolis_matrix(self, p, mode, q, dq):
         p, q, dq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq")
         C = self._call("fivebar_coriolis_matrix", {"mode": mode, "q": q, "dq": dq}, (4,),
-                       _ptr(p), int(mode), _ptr(q), _ptr(dq))
+                       _ptr(p), int(mode), _ptr(q), _ptr(dq), p=p)
         return C.reshape(2, 2, order="F")
 
     def gravity_vector(self, p, mode, q):
         p, q = _vec(p, self.np, "p"), _vec(q, 2, "q")
-        return self._call("fivebar_gravity_vector", {"mode": mode, "q": q}, (2,), _ptr(p), int(mode), _ptr(q))
+        return self._call("fivebar_gravity_vector", {"mode": mode, "q": q}, (2,), _ptr(p), int(mode), _ptr(q), p=p)
 
     def mass_matrix_dot(self, p, mode, q, dq):
         p, q, dq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq")
         M = self._call("fivebar_mass_matrix_dot", {"mode": mode, "q": q, "dq": dq}, (4,),
-                       _ptr(p), int(mode), _ptr(q), _ptr(dq))
+                       _ptr(p), int(mode), _ptr(q), _ptr(dq), p=p)
         return M.reshape(2, 2, order="F")
 
     def inverse_dynamics(self, p, mode, q, dq, ddq):
         p, q, dq, ddq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq"), _vec(ddq, 2, "ddq")
         return self._call("fivebar_inverse_dynamics", {"mode": mode, "q": q, "dq": dq, "ddq": ddq}, (2,),
-                          _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(ddq))
+                          _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(ddq), p=p)
 
     def forward_dynamics(self, p, mode, q, dq, tau):
         p, q, dq, tau = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq"), _vec(tau, 2, "tau")
         return self._call("fivebar_forward_dynamics", {"mode": mode, "q": q, "dq": dq, "tau": tau}, (2,),
-                          _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(tau))
+                          _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(tau), p=p)
 
     def energy(self, p, mode, q, dq):
         """Return ``[kinetic, potential]`` [J]."""
         p, q, dq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq")
         return self._call("fivebar_energy", {"mode": mode, "q": q, "dq": dq}, (2,),
-                          _ptr(p), int(mode), _ptr(q), _ptr(dq))
+                          _ptr(p), int(mode), _ptr(q), _ptr(dq), p=p)
 
     def base_parameters(self, p):
         p = _vec(p, self.np, "p")
-        return self._call("fivebar_base_parameters", {}, (self.ntheta,), _ptr(p))
+        return self._call("fivebar_base_parameters", {}, (self.ntheta,), _ptr(p), p=p)
 
     def regressor(self, p, mode, q, dq, ddq):
         p, q, dq, ddq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq"), _vec(ddq, 2, "ddq")
         Y = self._call("fivebar_regressor", {"mode": mode, "q": q, "dq": dq, "ddq": ddq}, (2 * self.ntheta,),
-                       _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(ddq))
+                       _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(ddq), p=p)
         return Y.reshape(2, self.ntheta, order="F")
 
     def computed_torque(self, p_hat, mode, Kp, Kv, q, dq, q_des, dq_des, ddq_des):
         a = [_vec(x, n, nm) for x, n, nm in ((p_hat, self.np, "p_hat"), (Kp, 2, "Kp"), (Kv, 2, "Kv"), (q, 2, "q"),
                                              (dq, 2, "dq"), (q_des, 2, "q_des"), (dq_des, 2, "dq_des"),
                                              (ddq_des, 2, "ddq_des"))]
-        return self._call("fivebar_computed_torque", {"mode": mode, "q": a[3], "dq": a[4], "q_des": a[5]}, (2,),
-                          _ptr(a[0]), int(mode), *[_ptr(x) for x in a[1:]])
+        names = ("Kp", "Kv", "q", "dq", "q_des", "dq_des", "ddq_des")
+        inputs = {"mode": mode, **dict(zip(names, a[1:]))}
+        return self._call("fivebar_computed_torque", inputs, (2,),
+                          _ptr(a[0]), int(mode), *[_ptr(x) for x in a[1:]], p=a[0])
 
     def sliding_mode(self, p_hat, mode, P, Ks, phi, q, dq, q_des, dq_des, ddq_des):
         a = [_vec(x, n, nm) for x, n, nm in ((p_hat, self.np, "p_hat"), (P, 2, "P"), (Ks, 2, "Ks"))]
         b = [_vec(x, 2, nm) for x, nm in ((q, "q"), (dq, "dq"), (q_des, "q_des"), (dq_des, "dq_des"),
                                             (ddq_des, "ddq_des"))]
-        return self._call("fivebar_sliding_mode", {"mode": mode, "phi": phi, "q": b[0], "dq": b[1], "q_des": b[2]},
+        inputs = {"mode": mode, "P": a[1], "Ks": a[2], "phi": phi,
+                  **dict(zip(("q", "dq", "q_des", "dq_des", "ddq_des"), b))}
+        return self._call("fivebar_sliding_mode", inputs,
                           (2,), _ptr(a[0]), int(mode), _ptr(a[1]), _ptr(a[2]), ctypes.c_double(phi),
-                          *[_ptr(x) for x in b])
+                          *[_ptr(x) for x in b], p=a[0])
 
 
 def _ctype(name: str):

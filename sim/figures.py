@@ -61,12 +61,14 @@ def tracking_errors(path: Path, runs: list[tuple[str, Run]], title: str, every: 
 def torques(path: Path, runs: list[tuple[str, Run]], every: int, zoom: tuple[float, float]) -> None:
     """Full horizon (decimated) on the left, a short window at every sample on the right."""
     fig, axs = plt.subplots(2, 2, figsize=(11, 6), sharey="row", gridspec_kw={"width_ratios": [2, 1]})
-    for label, r in runs:
+    for n, (label, r) in enumerate(runs):
         s = _dec(r, every)
         z = (r.t >= zoom[0]) & (r.t <= zoom[1])
+        # The first run (the switching law) is drawn faint so the smooth ones stay visible on top.
+        style = {"lw": 0.6, "alpha": 0.45} if n == 0 else {"lw": 1.6 - 0.5 * (n - 1)}
         for j in range(2):
-            axs[j, 0].plot(r.t[s], r.tau[s, j], lw=0.8, label=label)
-            axs[j, 1].step(r.t[z], r.tau[z, j], where="post", lw=0.8, label=label)
+            axs[j, 0].plot(r.t[s], r.tau[s, j], label=label, zorder=n, **style)
+            axs[j, 1].step(r.t[z], r.tau[z, j], where="post", zorder=n, **style)
     for j in range(2):
         axs[j, 0].set_ylabel(f"$\\tau_{j + 1}$ [N m]")
         for ax in axs[j]:
@@ -75,7 +77,9 @@ def torques(path: Path, runs: list[tuple[str, Run]], every: int, zoom: tuple[flo
     axs[1, 1].set_xlabel("time [s] (every sample, ZOH)")
     axs[0, 0].set_title("Joint torques")
     axs[0, 1].set_title(f"zoom {zoom[0]:g}-{zoom[1]:g} s")
-    axs[0, 0].legend(fontsize=8, loc="upper right")
+    leg = axs[0, 0].legend(fontsize=8, loc="upper right", framealpha=0.9)
+    for h in leg.get_lines():
+        h.set_alpha(1.0)
     fig.tight_layout()
     _save(fig, path)
 
@@ -83,7 +87,7 @@ def torques(path: Path, runs: list[tuple[str, Run]], every: int, zoom: tuple[flo
 def mechanism(path: Path, p: np.ndarray, run: Run, instants) -> None:
     """The linkage (plant geometry) drawn at a few instants of ``run``."""
     L1, L2, L3, _L4, L5 = p[:5]
-    fig, ax = plt.subplots(figsize=(6.5, 6))
+    fig, ax = plt.subplots(figsize=(8, 6))
     cmap = plt.get_cmap("viridis")
     for n, ti in enumerate(instants):
         k = int(np.argmin(np.abs(run.t - ti)))
@@ -95,13 +99,14 @@ def mechanism(path: Path, p: np.ndarray, run: Run, instants) -> None:
         pts = np.array([[0.0, 0.0], P1, P3, P2, [L5, 0.0]])
         c = cmap(n / max(1, len(instants) - 1))
         ax.plot(pts[:, 0], pts[:, 1], "-o", color=c, lw=2, ms=4, label=f"t = {run.t[k]:.2f} s")
+        ax.plot(*P3, "s", color=c, ms=6)
     ax.plot([0, L5], [0, 0], "k-", lw=4, alpha=0.5)
     ax.plot([0, L5], [0, 0], "k^", ms=10)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    ax.set_title("Five-bar linkage (O1 at origin, O2 at (L5, 0))")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title("Five-bar linkage at a few instants (squares: P3)")
     fig.tight_layout()
     _save(fig, path)

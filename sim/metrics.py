@@ -22,6 +22,9 @@ def case_metrics(scenario: Scenario, case: Case, run: Run) -> dict:
     e = run.error
     tau = run.tau
     dtau = np.abs(np.diff(tau, axis=0)) if len(tau) > 1 else np.zeros((1, 2))
+    if len(run.t) == 0:  # failed at the first sample: no statistics rather than NaN
+        e = tau = dtau = None
+    stat = lambda f, a: None if a is None else f(a).tolist()  # noqa: E731
     out = {
         "controller": case.controller,
         "model": case.model,
@@ -32,11 +35,11 @@ def case_metrics(scenario: Scenario, case: Case, run: Run) -> dict:
         "dt": scenario.dt,
         "complete": run.complete,
         "samples": int(len(run.t)),
-        "rms_error": np.sqrt(np.mean(e**2, axis=0)).tolist(),
-        "max_error": np.max(np.abs(e), axis=0).tolist(),
-        "rms_torque": np.sqrt(np.mean(tau**2, axis=0)).tolist(),
-        "max_torque": np.max(np.abs(tau), axis=0).tolist(),
-        "chattering": np.mean(dtau, axis=0).tolist(),
+        "rms_error": stat(lambda a: np.sqrt(np.mean(a**2, axis=0)), e),
+        "max_error": stat(lambda a: np.max(np.abs(a), axis=0), e),
+        "rms_torque": stat(lambda a: np.sqrt(np.mean(a**2, axis=0)), tau),
+        "max_torque": stat(lambda a: np.max(np.abs(a), axis=0), tau),
+        "chattering": stat(lambda a: np.mean(a, axis=0), dtau),
     }
     if not run.complete:
         f = run.fault

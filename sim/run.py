@@ -19,6 +19,7 @@ import numpy as np
 from . import figures, report
 from .binding import FiveBar
 from .cloop import REPO, Loop, Run
+from .errors import LibraryStatusError
 from .metrics import case_metrics, rounded
 from .output import atomic_path, write_json, write_text
 from .scenario import Scenario, load_scenario
@@ -102,7 +103,7 @@ def metrics_csv(doc: dict) -> str:
                + [f"{c}_{j}" for c in cols for j in (1, 2)])
     for name, m in doc["cases"].items():
         w.writerow([name, m["controller"], m["model"], m["control"], m["switching"] or "", repr(m["dt"]),
-                    str(m["complete"]).lower()] + [repr(x) for c in cols for x in m[c]])
+                    str(m["complete"]).lower()] + [repr(x) for c in cols for x in (m[c] or ["", ""])])
     return buf.getvalue()
 
 
@@ -122,12 +123,49 @@ def write_npz(path: Path, scenario: Scenario, runs: dict[str, Run], q34_des: np.
             np.savez_compressed(fh, **arrays)
 
 
-def desired_dependent(fb: FiveBar, scenario: Scenario, n: int = 2001):
-    """``t`` and ``(q_d3, q_d4)`` of the plant on the desired trajectory (``n`` points)."""
+def desired_dependent(fb: FiveBar, scenario: Scenario, n: int = 2001, log=print):
+    """``t``, ``q_des`` and ``(q_d3, q_d4)`` of the plant on the desired trajectory (``n`` points).
+
+    If the desired path leaves the plant's workspace the arrays stop at the
+    last point that assembles (and a line is logged), rather than hold NaN.
+    """
     t = np.linspace(0.0, scenario.horizon, n)
     q_des, _, _ = scenario.trajectory.evaluate(t)
-    q34 = np.array([fb.dependent_angles(scenario.p_plant, scenario.mode, q) for q in q_des])
-    return t, q_des, q34
+    q34 = []
+    for k, q in enumerate(q_des):
+        try:
+            q34.append(fb.dependent_angles(scenario.p_plant, scenario.mode, q))
+        except LibraryStatusError as exc:
+            log(f"  desired trajectory does not assemble on the plant from t = {t[k]:.4g} s: {exc}")
+            break
+    k = len(q34)
+    return t[:k], q_des[:k], np.array(q34).reshape(k, 2)
+
+
+def model_error_bound(fb: FiveBar, scenario: Scenario, n: int = 2001) -> dict | None:
+    """Left side of the paper's condition (31) on the desired path.
+
+    On the sliding surface with e = 0 we have v = dq_des and dv = ddq_des, so
+    the torque the estimated model gets wrong is
+    ``inverse_dynamics(p_hat, q_d, dq_d, ddq_d) - inverse_dynamics(p, q_d, dq_d, ddq_d)``.
+    Returns its per-joint maximum over ``n`` points for the first sliding-mode
+    case's model, or None if the scenario has no such case.
+    """
+    smc = next((c for c in scenario.cases if c.controller == "sliding_mode"), None)
+    if smc is None:
+        return None
+    t = np.linspace(0.0, scenario.horizon, n)
+    q, dq, ddq = scenario.trajectory.evaluate(t)
+    worst = np.zeros(2)
+    try:
+        for k in range(n):
+            d = (fb.inverse_dynamics(smc.p_model, scenario.mode, q[k], dq[k], ddq[k])
+                 - fb.inverse_dynamics(scenario.p_plant, scenario.mode, q[k], dq[k], ddq[k]))
+            worst = np.maximum(worst, np.abs(d))
+    except LibraryStatusError:
+        return None
+    return {"model": smc.model, "points": n, "max_model_error_torque": worst.tolist(),
+            "Ks": list(smc.gains["Ks"]), "Ks_minus_max_model_error": (np.array(smc.gains["Ks"]) - worst).tolist()}
 
 
 def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], t_des, q_des, q34_des):
@@ -135,12 +173,12 @@ def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], t_des, q_d
     figures.desired_joints(out / "fig3_desired_joints.png", t_des, q_des, q34_des)
     pick = lambda *names: [(n, runs[n]) for n in names if n in runs]  # noqa: E731
     figures.tracking_errors(out / "fig4_computed_torque.png", pick("ct_estimated", "ct_exact"),
-                            "Computed torque: tracking errors (sampled, ZOH)", every)
+                            "Computed torque: tracking errors (sampled, ZOH)", 1)
     figures.tracking_errors(out / "fig5_sliding_mode.png", pick("smc_estimated", "smc_estimated_boundary_layer"),
-                            "Computed torque + sliding mode, estimated model: tracking errors", every)
+                            "Computed torque + sliding mode, estimated model: tracking errors", 1)
     z0 = min(1.0, scenario.horizon * 0.5)
     figures.torques(out / "fig_torques.png", pick("smc_estimated", "smc_estimated_boundary_layer", "ct_estimated"),
-                    every, (z0, z0 + min(0.02, scenario.horizon * 0.1)))
+                    every, (z0, z0 + min(0.005, scenario.horizon * 0.1)))
     base = next((r for r in runs.values() if r.complete), next(iter(runs.values())))
     period = 2.0 * np.pi / abs(scenario.trajectory.rate[0]) if scenario.trajectory.rate[0] else scenario.horizon
     span = min(base.t[-1], period)
@@ -165,7 +203,10 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths = Paths(), 
     log(f"{scenario.source}: {len(scenario.cases)} cases, {scenario.nsteps} steps of {scenario.dt:g} s")
     runs, sweep, timing = simulate(scenario, loop, log)
     doc = metrics_document(scenario, runs, sweep, generated_hash(paths.generated))
-    t_des, q_des, q34_des = desired_dependent(fb, scenario)
+    bound = model_error_bound(fb, scenario)
+    if bound is not None:
+        doc["condition_31"] = rounded(bound)
+    t_des, q_des, q34_des = desired_dependent(fb, scenario, log=log)
     write_npz(out / "trajectories.npz", scenario, runs, q34_des, t_des)
     write_json(out / "metrics.json", doc)
     write_text(out / "metrics.csv", metrics_csv(doc))

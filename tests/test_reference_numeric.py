@@ -53,11 +53,12 @@ def test_reference_mass_matrix_symmetric_positive_definite(ref_states):
 
 
 def test_reference_complex_step_matches_central_differences(ref_states):
-    # Central difference with h = 1e-5 rad: truncation h^2/6 |D'''| and
-    # round-off ~ 10 eps |D| / h = 2e-10 |D|.  With |sin(q3-q4)| >= 0.1 each
-    # further derivative grows by at most ~1/sin * (L ratios) <~ 30, so
-    # |D'''| <~ 3e4 |D'|-ish and truncation <~ 1e-10 * 3e4 / 6 ~ 5e-7 of |dD|
-    # in the worst case; typical is far smaller.  rtol 1e-6 on max|dD| + |D|.
+    # Central difference with h = 1e-5 rad: round-off ~ 10 eps |D| / h =
+    # 2e-10 |D|; truncation h^2/6 |D'''|.  D varies on the angular scale
+    # sigma^2 (sigma = |sin(q3-q4)| >= 0.1 here, sigma ~ sqrt(distance to the
+    # assembly boundary)), each derivative growing by ~c/sigma^2 <~ 1e3, so
+    # truncation <~ 1e-10 * 1e6 / 6 ~ 2e-5 of |dD| in the very worst case and
+    # ~1e-8 typically; rtol 1e-6 on max|dD| + |D| (measured worst: see -s).
     h = 1e-5
     for s in ref_states[::3]:
         dD = R.mass_matrix_derivatives(s.p, s.mode, s.q)

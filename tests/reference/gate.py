@@ -88,7 +88,8 @@ def compare_functions(fb, samples, tally, rng):
         id_scale = S.D_scale * nddq + cdq_scale + S.G_scale
 
         q34 = fb.dependent_angles(s.p, s.mode, s.q)
-        tally.add("dependent_angles", wrap(q34 - S.q34), np.zeros(2), 1.0, w)
+        # angles are equal modulo 2 pi: compare with the reference moved to C's branch cut
+        tally.add("dependent_angles", q34, q34 - wrap(q34 - S.q34), 1.0, w)
         res = float(np.max(np.abs(R.closure_residual(s.p, s.q[0], s.q[1], q34[0], q34[1]))))
         # Round-off bound of the residual itself: q34 good to ~eps/sin, each
         # of the 8 terms L_i e(q_i) to ~eps L_i; 64 ulp of sum(L) over sin.

@@ -1,0 +1,108 @@
+"""``python -m sim run``: outputs, determinism, refusal of an unverified library, faults."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from sim._testkit import PARAMS, environment, paper_text
+from sim.cloop import REPO
+from sim.errors import UnverifiedLibraryError
+from sim.run import Paths, run
+from sim.stamp import require_verified
+
+
+def _cli(env_paths, scenario, out, *extra, stamp=None):
+    p = env_paths
+    cmd = [sys.executable, "-m", "sim", "run", str(scenario), "--out", str(out), "--lib", str(p.lib),
+           "--hmsim", str(p.hmsim), "--generated", str(p.generated), "--stamp", str(stamp or p.stamp), *extra]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
+
+
+@pytest.fixture(scope="module")
+def env():
+    return environment()
+
+
+@pytest.fixture(scope="module")
+def short_scenario(tmp_path_factory):
+    p = tmp_path_factory.mktemp("scn") / "short.toml"
+    p.write_text(paper_text(horizon=0.5).replace("phi_sweep = [0.0, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0]",
+                                                 "phi_sweep = [0.0, 0.2]"))
+    return p
+
+
+def test_run_writes_every_output_and_is_bit_identical(env, short_scenario, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    ra = _cli(env.paths, short_scenario, a)
+    assert ra.returncode == 0, ra.stdout + ra.stderr
+    rb = _cli(env.paths, short_scenario, b, "--no-figures")
+    assert rb.returncode == 0, rb.stdout + rb.stderr
+    assert (a / "metrics.json").read_bytes() == (b / "metrics.json").read_bytes()
+    assert (a / "metrics.csv").read_bytes() == (b / "metrics.csv").read_bytes()
+    assert (a / "report.md").read_bytes() == (b / "report.md").read_bytes()
+    for f in ("fig3_desired_joints.png", "fig4_computed_torque.png", "fig5_sliding_mode.png", "fig_torques.png",
+              "fig_mechanism.png", "trajectories.npz", "report.md", "metrics.csv"):
+        assert (a / f).stat().st_size > 0, f
+    m = json.loads((a / "metrics.json").read_text())
+    assert m["library_sha256"] and m["discretisation"]["dt"] == 1e-4 and m["complete"]
+    for name in ("ct_exact", "ct_estimated", "smc_estimated", "smc_estimated_boundary_layer"):
+        c = m["cases"][name]
+        for k in ("rms_error", "max_error", "rms_torque", "max_torque", "chattering"):
+            assert len(c[k]) == 2 and all(np.isfinite(c[k]))
+        assert c["dt"] == 1e-4 and c["complete"]
+    with np.load(a / "trajectories.npz") as z:
+        n = z["ct_exact.time"].shape[0]
+        for k in ("time", "q", "dq", "q_des", "tau", "q3", "q4"):
+            assert z[f"smc_estimated.{k}"].shape[0] == n
+        assert bool(z["ct_exact.complete"])
+    assert not list(a.glob(".*.tmp")), "temporary files left behind"
+
+
+def test_unverified_library_is_refused(env, short_scenario, tmp_path):
+    bad = tmp_path / "verified.json"
+    bad.write_text(json.dumps({"generated_sha256": "0" * 64}))
+    r = _cli(env.paths, short_scenario, tmp_path / "out", stamp=bad)
+    assert r.returncode == 2
+    assert "unverified" in r.stdout and "make verify" in r.stdout
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(UnverifiedLibraryError, match="no verification stamp"):
+        require_verified(env.paths.generated, tmp_path / "missing.json")
+    p = env.paths
+    with pytest.raises(UnverifiedLibraryError):
+        run(short_scenario, tmp_path / "out2", Paths(p.lib, p.hmsim, p.generated, bad), figs=False, log=lambda *a: None)
+
+
+def test_invalid_scenario_exits_nonzero_naming_the_key(env, tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text(paper_text().replace('controller = "sliding_mode"', 'controller = "fuzzy"', 1))
+    r = _cli(env.paths, p, tmp_path / "out")
+    assert r.returncode == 2 and "case[2].controller" in r.stdout and "unknown controller" in r.stdout
+
+
+def test_faulting_case_writes_partial_trajectory_marked_incomplete(env, tmp_path):
+    short = (PARAMS / "table1.toml").read_text().replace("L = 0.25      # m\nLc = 0.125", "L = 0.2\nLc = 0.1")
+    pf = tmp_path / "short_couplers.toml"
+    pf.write_text(short)
+    text = paper_text().replace("horizon = 10.0 ", "horizon = 2.0 ").replace("dt = 1.0e-4", "dt = 1.0e-3")
+    text = text.replace(f'plant = "{PARAMS}/table1.toml"', f'plant = "{pf}"')
+    text = text.replace("amplitude = [0.6, 0.3, 0.1]", "amplitude = [0.0, 0.0, 0.0]")
+    text = text[: text.index("\n[study]")]
+    sc = tmp_path / "fault.toml"
+    sc.write_text(text)
+    out = tmp_path / "out"
+    r = _cli(env.paths, sc, out, "--no-figures")
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert "INCOMPLETE" in r.stdout and "simulation stopped at t=" in r.stdout
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["complete"] is False
+    c = m["cases"]["ct_exact"]
+    assert c["complete"] is False and 0.5 < c["fault"]["time"] < 1.3 and c["fault"]["status"] < 0
+    with np.load(out / "trajectories.npz") as z:
+        assert not bool(z["ct_exact.complete"])
+        assert z["ct_exact.time"][-1] < 1.3
+        assert np.all(np.isfinite(z["ct_exact.q"]))
