@@ -59,6 +59,13 @@ class Exported:
         return tuple(a for a in self.args if a.role == "out")
 
 
+def _function(name, inputs, outputs, in_names, out_names) -> ca.Function:
+    # SX graphs built from SymPy trees repeat subexpressions that SymPy did
+    # not share (e.g. the same product formed in two derivatives); CasADi's
+    # common-subexpression elimination removes ~30% of the instructions.
+    return ca.Function(name, inputs, ca.cse(list(outputs)), in_names, out_names)
+
+
 def _declare(model: DerivedModel, name: str):
     mech = model.mechanism
     n = len(mech.q_ind)
@@ -98,6 +105,11 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
             qdep = cv(kin.q_dep_solution)
             for i, s in enumerate(mech.q_dep):
                 cv.bind(s, qdep[i])
+                # cos/sin of a dependent angle come from the closed form's
+                # own components, not from cos(atan2(...)).
+                c, sn = kin.q_dep_trig[s]
+                cv.bind(sp.cos(s), cv(c))
+                cv.bind(sp.sin(s), cv(sn))
         groups = ((ctl.q_des, "q_des"), (ctl.dq_des, "dq_des"), (ctl.ddq_des, "ddq_des"),
                   (ctl.Kp, "Kp"), (ctl.Kv, "Kv"), (ctl.slope, "P"))
         for syms, key in groups:
@@ -109,7 +121,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     guard = ca.vertcat(*[cv(mg) for mg in kin.closure_margins], cv(kin.singularity_measure))
 
     def fn(name, ins, outs):
-        return ca.Function(f"{prefix}_cg_{name}", [X[k] for k in ins], [*outs, guard],
+        return _function(f"{prefix}_cg_{name}", [X[k] for k in ins], [*outs, guard],
                            list(ins), [f"o{i}" for i in range(len(outs))] + ["guard"])
 
     P_ = Arg("p", "params", np_, "parameters, see FIVEBAR_P_* for the order")
@@ -159,7 +171,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
         Exported(f"{prefix}_forward_dynamics", "ddq = D^-1 (tau - C dq - G) [rad/s^2]",
                  (P_, MODE, Q, DQ, Arg("tau", "state", n, "joint torques [N m]"),
                   out("ddq", n, "joint accelerations [rad/s^2]")),
-                 ca.Function(f"{prefix}_cg_forward_dynamics", [p, sigma, X["q"], X["dq"], X["tau"]],
+                 _function(f"{prefix}_cg_forward_dynamics", [p, sigma, X["q"], X["dq"], X["tau"]],
                              [ddq, guard, inertia_guard], ["p", "sigma", "q", "dq", "tau"],
                              ["o0", "guard", "inertia_guard"]),
                  ("p", "sigma", "q", "dq", "tau"), kind="forward_dynamics"),
@@ -170,7 +182,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                  ("p", "sigma", "q", "dq")),
         Exported(f"{prefix}_base_parameters", "minimal base inertial parameters theta(p)",
                  (P_, out("theta", nth, "base parameters, see FIVEBAR_THETA_NAMES")),
-                 ca.Function(f"{prefix}_cg_base_parameters", [p], [theta_p], ["p"], ["o0"]),
+                 _function(f"{prefix}_cg_base_parameters", [p], [theta_p], ["p"], ["o0"]),
                  ("p",), kind="base_parameters", needs_configuration=False),
         Exported(f"{prefix}_regressor", "regressor Y with tau = Y theta, 2 x NTHETA column-major",
                  (P_, MODE, Q, DQ, DDQ, out("Y", n * nth, "Y, column-major")),
@@ -196,7 +208,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                   Arg("dq_des", "state", n, "desired velocities [rad/s]"),
                   Arg("ddq_des", "state", n, "desired accelerations [rad/s^2]"),
                   out("tau", n, "joint torques [N m]")),
-                 ca.Function(f"{prefix}_cg_sliding_mode",
+                 _function(f"{prefix}_cg_sliding_mode",
                              [p, sigma, X["P"], X["q"], X["dq"], X["q_des"], X["dq_des"], X["ddq_des"]],
                              [cv(ctl.sliding_model_part), guard, cv(ctl.sliding_surface)],
                              ["p", "sigma", "P", "q", "dq", "q_des", "dq_des", "ddq_des"],

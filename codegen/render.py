@@ -33,11 +33,13 @@ STATUS = (
 )
 
 # |det A34| / (L3 L4) = |sin(q4 - q3)| below this is refused.  Near a
-# singularity the closed-form angles lose about eps / s^2 relative accuracy
-# (s the measure) and D grows like 1/s^2; at s = 1e-6 the model would still
-# be evaluable but no better than ~1e-4 relative, so 1e-6 is the point past
-# which the library refuses rather than return numbers it cannot vouch for.
-SINGULARITY_TOL = 1e-6
+# singularity the problem itself is ill-conditioned: the closed-form angles
+# and D lose about 6 eps / s^2 relative accuracy (s the measure; measured
+# against 40-digit mpmath by tests/test_roundoff.py).  At s = 1e-4 that is
+# ~1e-7, the worst the library will return; closer than that it refuses
+# rather than return numbers it cannot vouch for.  (s = 1e-4 is a
+# transmission angle of 0.006 deg; no machine should run there.)
+SINGULARITY_TOL = 1e-4
 # D is refused when det(D) <= tol * D11 * D22 (a Hadamard ratio; 1 for a
 # diagonal D): below it the 2x2 solve loses all significant digits.
 INERTIA_TOL = 1e-12

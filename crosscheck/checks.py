@@ -12,12 +12,24 @@ import numpy as np
 import sympy as sp
 
 from . import paper as P
-from .compare import (CHECKS, FD_H, TOL, TOL_FD, Check, Part, State, E, _dep_jac_sym, _dq34_sym, _fmt,
-                      _simplify_zero, ev, fmt_err, model, placeholders, register, solve_loop, state_at,
-                      time_derivative)
+from .compare import (CHECKS, FD_H, TOL_FD, Check, E, Part, State, _dep_jac_sym, _dq34_sym, _fmt, _simplify_zero,
+                      ev, fmt_err, fmt_signed, model, placeholders, register, solve_loop, state_at, time_derivative)
 
 Qd = P.Q12d
 half = sp.Rational(1, 2)
+
+# Sizes of the property grids and of the sliding-mode state sample; the fast path (tests)
+# uses smaller ones - the verdicts do not depend on them.
+SIZES = {"grid": 24, "sm": 400}
+
+
+def configure(fast: bool) -> None:
+    new = {"grid": 10, "sm": 80} if fast else {"grid": 24, "sm": 400}
+    if new != SIZES:
+        SIZES.update(new)
+        _GRID.clear()
+        _SMS.clear()
+        _R31.clear()
 
 
 def _vec(st, key):  # noqa: D103
@@ -730,6 +742,7 @@ class Eq23(Check):
     finding_disagree = ("wrong: a factor 2 too many (the 1/2 of K is lost), no dependence of Qdot34 = "
                         "A34^-1 A12 Qdot12 on q12 (still wrong with the factor fixed), and the 'where' block "
                         "writes L1 A34^-1 Sc2 where (10) gives -L2 A34^-1 Sc2")
+    cex_part = "partials_form"
 
     def parts(self, st):
         want = _dKdq(st)
@@ -871,6 +884,7 @@ class DKdQ(Check):
                  "should read Ddot Qdot12 - dK/dQ12")
     finding_disagree = ("the first form is 1/2 Ddot Qdot, not dK/dQ12 (the second form is right); "
                         "the next line writes dK/dQdot12 (= D Qdot12) where dK/dQ12 is meant")
+    cex_part = "form1"
 
     def parts(self, st):
         want = _dKdq(st)
@@ -879,6 +893,11 @@ class DKdQ(Check):
         return [Part("form1", ev(E(self.id, "form1"), st).ravel(), want, scale=sc),
                 Part("form2", ev(E(self.id, "form2"), st).ravel(), want, scale=sc),
                 Part("line", ev(E(self.id, "line_lhs"), st).ravel(), rhs, scale=max(np.max(np.abs(rhs)), 1e-300))]
+
+
+_r = lambda v: (P.Q12d.T * sp.Matrix(v))[0, 0]  # noqa: E731
+C26_FIXED = half * sp.Matrix([[_r([P.d11_1, P.d11_2]), _r([P.d11_2, 2 * P.d12_2 - P.d22_1])],
+                              [_r([2 * P.d12_1 - P.d11_2, P.d22_1]), _r([P.d22_1, P.d22_2])]])
 
 
 def _skew_defect(Ddot, C, x):
@@ -896,6 +915,7 @@ class Eq26(Check):
     finding_disagree = ("C Qdot12 is right, so (4) holds, but C is not the Christoffel matrix: Ddot - 2C is not "
                         "skew-symmetric (needed for s != Qdot12 in the proof of Theorem 1); '= Ddot - C_K Q' is wrong")
     library = "coriolis_matrix"
+    cex_part = "C"
 
     def parts(self, st):
         C = ev(E(self.id, "C"), st)
@@ -914,7 +934,8 @@ class Eq26(Check):
             dq = np.array(st.dq)
             w = max(w, abs(_skew_defect(st.t["Ddot"], C, dq)) / max(float(np.max(np.abs(st.t["Ddot"]))) *
                                                                      (dq @ dq), 1e-300))
-        return {"along_qdot_Ddot_minus_2C": fmt_err(w),
+        return {"along_qdot_Ddot_minus_2C": fmt_err(w), "corrected_check": _corrected_check(C26_FIXED, states,
+                                                                                             lambda st: st.t["C"]),
                 "C_qdot_only": fmt_err(max(Part("", ev(E(self.id, "C"), st) @ np.array(st.dq),
                                                 st.t["C"] @ np.array(st.dq)).error()[0] for st in states))}
 
@@ -1002,7 +1023,7 @@ def grids():
     if not _GRID:
         from .compare import TABLE1, TABLE2
         for label, p in (("Table 1", TABLE1), ("Table 2", TABLE2)):
-            _GRID[label] = _grid_states(p, label)
+            _GRID[label] = _grid_states(p, label, SIZES["grid"])
     return _GRID
 
 
@@ -1019,8 +1040,8 @@ class _Claim(Check):
 @register
 class PropA(_Claim):
     id = "property-a"
-    compared = ("symmetry and eigenvalues of the model's D at the sampled states and on a 24 x 24 grid of "
-                "(q1, q2), both modes, for Tables 1 and 2; D near the stretched singularity of a parameter set "
+    compared = ("symmetry and eigenvalues of the model's D at the sampled states and on a grid of (q1, q2) "
+                "(24 x 24, both modes) for Tables 1 and 2; D near the stretched singularity of a parameter set "
                 "that reaches it")
     condition = ("bounded only where the workspace avoids the singularities of A34 (true for Tables 1 and 2, see "
                  "singularity-remark); the Appendix's reason is wrong: D contains A34^-1, i.e. 1/sin(q4 - q3), "
@@ -1381,11 +1402,12 @@ def _sm_states(states, n=400):
 
 
 _SMS = {}
+_R31 = {}
 
 
 def sm_states():
     if "s" not in _SMS:
-        _SMS["s"] = _sm_states(None)
+        _SMS["s"] = _sm_states(None, SIZES["sm"])
     return _SMS["s"]
 
 
@@ -1399,14 +1421,16 @@ def _sm_cex(st, c, k, Vd, bound, key):
 class Eq31(Check):
     id = "(31)"
     compared = ("with k_i set to the smallest value (31) allows (true plant Table 1, estimate Table 2, P12 = "
-                "diag(100, 200), eta = 0.4), Vdot from the true forward dynamics vs -sum eta_i |s_i| at 400 states; "
-                "the same with C~ v in place of C~ Qdot12")
+                "diag(100, 200), eta = 0.4), Vdot from the true forward dynamics vs -sum eta_i |s_i|; the same with C~ v "
+                "in place of C~ Qdot12")
     corrected = "k_i >= |Dtilde vdot + Ctilde v + Gtilde|_i + eta_i (Ctilde v, as in the proof's last line)"
     finding_disagree = ("C~ Qdot12 where the proof needs C~ v: gains satisfying (31) as printed do not give "
                         "Vdot <= -sum eta_i |s_i|")
     library = "forward_dynamics"
 
     def run(self, states):
+        if "r" in _R31:
+            return dict(_R31["r"])
         worst, cex, worst_fixed = -math.inf, None, -math.inf
         for st, c, hat in sm_states():
             k = gains_31(st, c, hat, printed=True)
@@ -1419,13 +1443,21 @@ class Eq31(Check):
             worst_fixed = max(worst_fixed, (Vf - bf) / max(abs(bf), 1e-300))
         status = "disagrees" if worst > 1e-9 else "agrees"
         res = {"status": status, "compared": self.compared, "method": "numeric", "states": len(sm_states()),
-               "worst_discrepancy": f"{worst:.3g} (largest (Vdot + sum eta|s|)/sum eta|s|; > 0 violates the claim)",
-               "corrected_check": f"{worst_fixed:.3g} (<= 0 at every state: the corrected condition works)"}
+               "worst_discrepancy": f"{fmt_signed(worst)} (largest (Vdot + sum eta|s|)/sum eta|s|; > 0 violates "
+                                    "the claim)",
+               "corrected_check": f"{fmt_signed(worst_fixed)} (largest (Vdot + sum eta|s|)/sum eta|s| with C~ v: "
+                                  "<= 0, the corrected condition works)"}
         if status == "disagrees":
             cex["printed"] = "Vdot <= -sum eta|s| (what (31) is meant to ensure)"
             cex["correct"] = _fmt(cex["Vdot"])
             res["counterexample"] = cex
-        return res
+        _R31["r"] = res
+        return dict(res)
+
+    def cached_run(self, states):
+        if "r" not in _R31:
+            _R31["r"] = self.run(states)
+        return dict(_R31["r"])
 
     def recheck(self, cex, fb=None):
         st = State.from_json(cex["state"])
@@ -1447,7 +1479,7 @@ class Theorem1(Check):
                         "the hypothesis does not give Vdot <= -sum eta_i |s_i|; corrected, it holds")
 
     def run(self, states):
-        r31 = CHECKS["(31)"].run(states)
+        r31 = CHECKS["(31)"].cached_run(states)
         cited = P.EQUATIONS[self.id].parts["control_law"]
         res = {"status": "disagrees", "compared": self.compared, "method": "numeric",
                "worst_discrepancy": r31["worst_discrepancy"], "cited_control_law": cited,
@@ -1466,7 +1498,7 @@ class Theorem1(Check):
 @register
 class Proof1(Check):
     id = "proof-theorem-1"
-    compared = ("each line of the chain for Vdot at 400 states under law (30) with gains from the corrected (31) "
+    compared = ("each line of the chain for Vdot under law (30) with gains from the corrected (31) "
                 "(Vdot from the true forward dynamics), and the direction of the final inequality")
     corrected = "... - sum K_si |s_i| <= -sum eta_i |s_i| (the inequality runs the other way)"
     finding_disagree = ("the chain of equalities is right (the last step needs the Christoffel C); the final "
@@ -1492,7 +1524,7 @@ class Proof1(Check):
         status = "agrees" if (direction == "<=" and holds_le) else "disagrees"
         res = {"status": status, "compared": self.compared, "method": "numeric", "states": len(sm_states()),
                "worst_discrepancy": fmt_err(worst_chain) + " (last line of the chain vs Vdot)",
-               "printed_direction": direction, "max_Vdot_plus_sum_eta_s": f"{worst_gap:.3g}"}
+               "printed_direction": direction, "max_Vdot_plus_sum_eta_s": fmt_signed(worst_gap)}
         if status == "disagrees" and cex is not None:
             cex["printed"] = "Vdot >= -sum eta|s|"
             cex["correct"] = _fmt(cex["Vdot"])

@@ -247,12 +247,21 @@ def _fmt(x, digits=7):
     return float(f"{x:.{digits}g}") if x != 0 else 0.0
 
 
-def fmt_err(e):
+def fmt_err(e, tol=None):
+    """A discrepancy for the report.  Below ``tol`` only the bound is printed: round-off and
+    finite-difference noise differ between machines, and the report must not."""
     if e is None:
         return None
     if e < 1e-12:
         return "<1e-12"
+    if tol is not None and e <= tol:
+        return f"<{tol:.0e}"
     return f"{e:.3g}"
+
+
+def fmt_signed(x):
+    """A signed margin; round-off-sized values print as 0."""
+    return "0 (round-off)" if abs(x) < 1e-12 else f"{x:.3g}"
 
 
 def _wrap(a):
@@ -296,6 +305,7 @@ class Check:
     finding_agree: str = ""
     finding_disagree: str = ""
     library: str = ""     # C-library function that gives the correct value, if any
+    cex_part: str = ""    # part to show in the counterexample when it is wrong there
 
     def parts(self, st: State) -> list[Part]:
         raise NotImplementedError
@@ -321,9 +331,11 @@ class Check:
             if e_st > worst:
                 worst, worst_state, worst_part = e_st, st, part_st
             if cex_state is None and e_st > self.tol:
-                cex_state = (st, part_st)
+                pref = [(pt, i) for pt in self.parts(st) for (e, i) in [pt.error()]
+                        if pt.name == self.cex_part and e > self.tol]
+                cex_state = (st, pref[0] if pref else part_st)
         status = "disagrees" if worst > self.tol else "agrees"
-        show = lambda v: fmt_err(v) if math.isfinite(v) else "shape mismatch"  # noqa: E731
+        show = lambda v: fmt_err(v, self.tol) if math.isfinite(v) else "shape mismatch"  # noqa: E731
         res = {"status": status, "compared": self.compared, "method": self.method,
                "worst_discrepancy": show(worst),
                "worst_by_set": {k: show(v) for k, v in by_set.items()},
@@ -402,6 +414,7 @@ def run(fast: bool = False, ids=None):
     from . import checks  # noqa: F401  (registers the checks)
 
     states = sample_states(**(FAST if fast else FULL))
+    checks.configure(fast)
     out = []
     for id_ in (ids or P.IDS):
         chk = CHECKS[id_]

@@ -38,6 +38,10 @@ class Kinematics:
         d q_all / d q_ind = [I; dep_jacobian].
     q_dep_solution : Matrix (n_dep, 1)
         Closed-form dependent coordinates in terms of ``q_ind`` and mode.
+    q_dep_trig : dict Symbol -> (Expr, Expr)
+        Closed-form (cos q, sin q) of each dependent angle, algebraic in the
+        inputs: the model uses these instead of cos(atan2(...)), which is
+        both cheaper and no less accurate.
     closure_margins : tuple of Expr
         One per solver; >= 0 exactly where that loop can close.
     singularity_measure : Expr
@@ -55,6 +59,7 @@ class Kinematics:
     dep_jacobian: sp.Matrix
     velocity_map: sp.Matrix
     q_dep_solution: sp.Matrix
+    q_dep_trig: dict
     closure_margins: tuple
     singularity_measure: sp.Expr
 
@@ -120,10 +125,12 @@ def _solve_rrr(mech: Mechanism, dyad: RRRDyad, points: dict, solved: dict) -> tu
     w2 = (1 - r2) * (r2 - (ka - kb) ** 2) / 4
     w = sp.sqrt(w2)
     s = mech.mode
-    qa = sp.atan2(u * dy + s * w * dx, u * dx - s * w * dy)
+    ya, xa = u * dy + s * w * dx, u * dx - s * w * dy
     # Link b points from B to the joint: r2 (J - B) = (u - r2) d + sigma w perp(d).
-    qb = sp.atan2((u - r2) * dy + s * w * dx, (u - r2) * dx - s * w * dy)
-    return {la.angle: qa, lb.angle: qb}, w2
+    yb, xb = (u - r2) * dy + s * w * dx, (u - r2) * dx - s * w * dy
+    # |(xa, ya)| = r2 ka and |(xb, yb)| = r2 kb exactly (u^2 + w2 = r2 ka^2).
+    trig = {la.angle: (xa / (r2 * ka), ya / (r2 * ka)), lb.angle: (xb / (r2 * kb), yb / (r2 * kb))}
+    return {la.angle: sp.atan2(ya, xa), lb.angle: sp.atan2(yb, xb)}, trig, w2
 
 
 def derive_kinematics(mech: Mechanism) -> Kinematics:
@@ -136,13 +143,15 @@ def derive_kinematics(mech: Mechanism) -> Kinematics:
     vel_map = sp.Matrix.vstack(sp.eye(len(mech.q_ind)), dep_jac)
 
     solved: dict = {}
+    trig: dict = {}
     margins = []
     for solver in mech.solvers:
         if isinstance(solver, RRRDyad):
-            angles, margin = _solve_rrr(mech, solver, points, solved)
+            angles, angle_trig, margin = _solve_rrr(mech, solver, points, solved)
         else:  # a new joint type needs a new closed-form solver here
             raise MechanismError(f"{mech.name}: no closed-form solver for {type(solver).__name__}")
         solved.update(angles)
+        trig.update(angle_trig)
         margins.append(margin)
     missing = [q for q in mech.q_dep if q not in solved]
     if missing:
@@ -159,4 +168,4 @@ def derive_kinematics(mech: Mechanism) -> Kinematics:
     norms = sp.trigsimp(norms)
     sing = det / norms
     return Kinematics(q_all, points, com, phi, phi_ind, phi_dep, dep_jac, vel_map, q_dep_solution,
-                      tuple(margins), sing)
+                      {q: trig[q] for q in mech.q_dep}, tuple(margins), sing)

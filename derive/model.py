@@ -86,16 +86,23 @@ class DerivedModel:
 
     def lambdify(self, expr, modules="math"):
         """Numeric function ``f(p, mode, q, dq=(0,0), ddq=(0,0))`` of a model
-        expression, evaluated at the consistent configuration (q_dep solved
-        in closed form).  ``p`` is the flat parameter vector."""
-        full = self.at_configuration(self.physical(sp.sympify(expr)))
+        expression, evaluated at the consistent configuration (q_dep from
+        the closed form).  ``p`` is the flat parameter vector.
+
+        The dependent angles are computed first and passed as arguments:
+        substituting the closed form into a large expression would make
+        SymPy's CSE (and the lambdified code) many times larger."""
+        full = self.physical(sp.sympify(expr))
         if isinstance(full, sp.MatrixBase):
             full = full.tolist()  # the math module has no Matrix; nested lists it has
-        args = (*self.params, self.mode, *self.q_ind, *self.dq, *self.ddq)
+        dep = [self.kinematics.q_dep_solution[i] for i in range(len(self.q_dep))]
+        f_dep = sp.lambdify((*self.params, self.mode, *self.q_ind), dep, modules=modules, cse=True)
+        args = (*self.params, self.mode, *self.q_all, *self.dq, *self.ddq)
         f = sp.lambdify(args, full, modules=modules, cse=True)
 
         def call(p, mode, q, dq=(0.0, 0.0), ddq=(0.0, 0.0)):
-            return f(*p, mode, *q, *dq, *ddq)
+            qd = f_dep(*p, mode, *q)
+            return f(*p, mode, *q, *qd, *dq, *ddq)
 
         return call
 

@@ -9,6 +9,7 @@ real one - so the loop can be tested while the gate is pending.
 
 from __future__ import annotations
 
+import atexit
 import shutil
 import subprocess
 import tempfile
@@ -40,6 +41,7 @@ def environment() -> Env:
     if h in _CACHE:
         return _CACHE[h]
     scratch = Path(tempfile.mkdtemp(prefix="hmsim-test-"))
+    atexit.register(shutil.rmtree, scratch, ignore_errors=True)
     real = Paths()
     try:
         require_verified(real.generated, real.stamp)

@@ -12,7 +12,6 @@ import numpy as np  # noqa: E402
 
 from .cloop import Run  # noqa: E402
 from .output import atomic_path  # noqa: E402
-from .scenario import Scenario  # noqa: E402
 
 DPI = 120
 

@@ -27,10 +27,6 @@ GAIN = np.array([4.0, 2.5])
 PHI = 0.05
 SENTINEL = np.frombuffer(np.uint64(0x7FF4DEAD0000BEEF).tobytes() * 1, dtype=np.float64)[0]
 
-# Binding gaps: arguments the binding does not put into the exception's
-# `inputs`, so a NaN there raises an exception that does not show it.
-BINDING_OMITS = {("fivebar_computed_torque", n) for n in ("Kp", "Kv", "dq_des", "ddq_des")} | \
-                {("fivebar_sliding_mode", n) for n in ("P", "Ks", "dq_des", "ddq_des")}
 
 
 def _meta_functions():
@@ -155,10 +151,7 @@ def test_nonfinite_input_per_argument(fb, name, arg, k, v):
 
 
 def _naming_param(name):
-    omitted = sorted(a for n, a in BINDING_OMITS if n == name)
-    marks = [pytest.mark.xfail(strict=True, reason=f"binding gap: sim/binding.py leaves {', '.join(omitted)} out "
-                               f"of the exception inputs of {name}")] if omitted else []
-    return pytest.param(name, marks=marks, id=name[8:])
+    return pytest.param(name, id=name[8:])
 
 
 @pytest.mark.parametrize("name", [_naming_param(f["name"]) for f in FUNCS
@@ -207,8 +200,6 @@ def test_zero_mass_and_negative_lc_and_g_are_legal(fb):
     assert np.all(np.isfinite(fb.mass_matrix(p, 1, Q)))
 
 
-@pytest.mark.xfail(strict=True, reason="the C status cannot say which parameter broke the rule, and "
-                   "sim/binding.py neither checks p itself nor puts p in the exception inputs")
 def test_parameter_error_names_the_parameter(fb):
     p = P.copy()
     p[2] = -0.25
@@ -253,7 +244,10 @@ def singular_q(fb):
             q = np.array([mid, 0.0])
             r = math.hypot(SHORT[0] * math.cos(mid) - SHORT[4] - SHORT[1], SHORT[0] * math.sin(mid))
             gap = SHORT[2] + SHORT[3] - r
-            assert -1e-15 < gap < 1e-11, gap
+            # Near full extension the angle between links 3 and 4 is
+            # s ~ sqrt(2 gap (L3 + L4) / (L3 L4)); SINGULAR means s < tol.
+            L3, L4, tol = SHORT[2], SHORT[3], fb.meta["singularity_tol"]
+            assert -1e-15 < gap < 1.01 * L3 * L4 * tol**2 / (2 * (L3 + L4)), gap
             return q
         if st == 0:
             lo = mid
@@ -325,11 +319,7 @@ def test_zero_gains_and_minus_zero_phi_are_legal(fb):
     assert np.all(np.isfinite(py_call(fb, "fivebar_sliding_mode", vals)))
 
 
-# ---------------------------------------------------------------- known bug
-@pytest.mark.xfail(strict=True, reason="library bug (reported): the closed form and its guard use "
-                   "((L3+L4)^2 - r^2)(r^2 - (L3-L4)^2), a length^4 in raw units: it overflows for lengths ~1e77 m "
-                   "and up (NOT_ASSEMBLED for a closing loop) and goes denormal for ~1e-78 m and below (wrong q34 "
-                   "with status OK; SINGULAR instead of NOT_ASSEMBLED)")
+# ---------------------------------------------------------------- scale
 @pytest.mark.parametrize("scale", [1e-80, 1e-100, 1e80])
 def test_scaled_mechanism_keeps_its_answer(fb, scale):
     """A linkage scaled uniformly has the same angles and the same verdicts."""

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from tests.reference import gate, numeric as R
 from tests.reference.fake import RefFiveBar
@@ -53,24 +52,26 @@ def test_reference_mass_matrix_symmetric_positive_definite(ref_states):
 
 
 def test_reference_complex_step_matches_central_differences(ref_states):
-    # Central difference with h = 1e-5 rad: round-off ~ 10 eps |D| / h =
-    # 2e-10 |D|; truncation h^2/6 |D'''|.  D varies on the angular scale
-    # sigma^2 (sigma = |sin(q3-q4)| >= 0.1 here, sigma ~ sqrt(distance to the
-    # assembly boundary)), each derivative growing by ~c/sigma^2 <~ 1e3, so
-    # truncation <~ 1e-10 * 1e6 / 6 ~ 2e-5 of |dD| in the very worst case and
-    # ~1e-8 typically; rtol 1e-6 on max|dD| + |D| (measured worst: see -s).
-    h = 1e-5
+    # Richardson-extrapolated central differences, (4 F(h) - F(2h)) / 3.  D
+    # varies on the angular scale sigma^2 (sigma = |sin(q3-q4)| >= 0.1 here,
+    # sigma ~ sqrt(distance to the assembly boundary)), each derivative growing
+    # by ~c/sigma^2 with c = O(1..10), so h = 1e-3 sigma^2 rad: truncation
+    # ~(1e-3 c)^4 <= 1e-8 of |dD|, round-off ~10 eps |D| / h <= 2e-10 |D|.
+    # rtol 1e-8 of max|dD| + |D|.
     for s in ref_states[::3]:
+        h = 1e-3 * s.sin34 ** 2
         dD = R.mass_matrix_derivatives(s.p, s.mode, s.q)
         G = R.gravity_vector(s.p, s.mode, s.q)
         for k in range(2):
             e = np.zeros(2)
-            e[k] = h
-            fd = (R.mass_matrix(s.p, s.mode, s.q + e) - R.mass_matrix(s.p, s.mode, s.q - e)) / (2 * h)
+            e[k] = 1.0
+            F = lambda f, hh: (f(s.p, s.mode, s.q + hh * e) - f(s.p, s.mode, s.q - hh * e)) / (2 * hh)  # noqa: E731
+            fd = (4 * F(R.mass_matrix, h) - F(R.mass_matrix, 2 * h)) / 3
             scale = np.max(np.abs(dD)) + np.max(np.abs(R.mass_matrix(s.p, s.mode, s.q)))
-            assert_approx(fd, dD[k], rtol=1e-6, scale=scale, what=f"dD/dq{k + 1}")
-            fdV = (R.potential(s.p, s.mode, s.q + e) - R.potential(s.p, s.mode, s.q - e)) / (2 * h)
-            assert_approx(fdV, G[k], rtol=1e-6, scale=np.max(np.abs(G)) + 1.0, what=f"dV/dq{k + 1}")
+            assert_approx(fd, dD[k], rtol=1e-8, scale=scale, what=f"dD/dq{k + 1}")
+            fdV = (4 * F(R.potential, h) - F(R.potential, 2 * h)) / 3
+            L, Lc, m, I, g = R.unpack(s.p)
+            assert_approx(fdV, G[k], rtol=1e-8, scale=np.max(np.abs(G)) + g * sum(m) * sum(L), what=f"dV/dq{k + 1}")
 
 
 def test_reference_analytic_route_matches_complex_step(ref_states):
@@ -162,9 +163,9 @@ def test_reference_free_motion_conserves_energy():
 
 
 def test_gate_passes_on_reference_and_fails_on_perturbed_model():
-    ok, report, tally = gate.run(RefFiveBar(), n_per_mode=2, out=lambda *a: None)
+    ok, report, tally = gate.run(RefFiveBar(), n_per_mode=2, out=lambda *a: None, n_random=1, n_boundary=1)
     assert ok, tally.failures[:3]
     assert report["gate"]["worst_rel"] < 1e-12
     bad = RefFiveBar(perturb={"coriolis_matrix": lambda C: C * (1 + 1e-6)})
-    ok, report, tally = gate.run(bad, n_per_mode=2, out=lambda *a: None)
+    ok, report, tally = gate.run(bad, n_per_mode=1, out=lambda *a: None, n_random=0, n_boundary=1)
     assert not ok and any("coriolis_matrix" in f for f in tally.failures)

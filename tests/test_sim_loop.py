@@ -4,7 +4,6 @@ paper's qualitative result, sees the ZOH, and stops on faults."""
 from __future__ import annotations
 
 import ctypes
-import dataclasses
 import shutil
 import subprocess
 

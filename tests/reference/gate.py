@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import numeric as R
-from .sampling import MIN_SIN, TOLERANCE_REL, parameter_sets, sample_states, wrap
+from .sampling import TOLERANCE_REL, parameter_sets, sample_states, wrap
 
 EPS = np.finfo(float).eps
 SEED = 20060601
@@ -295,14 +295,14 @@ def check_status_codes(fb, tally, boundary_p):
 
 
 # ----------------------------------------------------------------------------- driver
-def run(fb, seed=SEED, n_per_mode=50, status=True, out=print):
+def run(fb, seed=SEED, n_per_mode=50, status=True, out=print, n_random=4, n_boundary=2):
     """Run every check on ``fb`` (a :class:`sim.binding.FiveBar`).
 
     Returns (passed, report) where report holds the worst errors.
     """
     rng = np.random.default_rng(seed)
     tally = Tally()
-    sets = parameter_sets(rng)
+    sets = parameter_sets(rng, n_random=n_random, n_boundary=max(1, n_boundary))
     samples = []
     for label, p in sets:
         samples += sample_states(rng, p, n_per_mode, label)

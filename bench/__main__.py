@@ -1,0 +1,213 @@
+"""``python -m bench --out out/bench [--quick]``: the benchmark run.
+
+Writes ``bench.json`` (every number) and ``report.md`` (the readable report,
+copied into BENCHMARKS.md) to the output folder.  ``--quick`` runs every
+section with few repeats, a short closed-loop horizon and the cheap lambdify
+variant only: it proves the benchmark works, its numbers mean little.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import baselines, closedloop, harness, report
+
+FULL = dict(n_states=1024, c_repeats=11, c_calls=200_000, py_repeats=7, py_calls=3000, slow_repeats=5,
+            slow_calls=20, mj_repeats=11, mj_calls=50_000, horizon=None, loop_repeats=5, mj_loop_repeats=3,
+            batch_n=100_000, batch_repeats=11, lambdify=("two-stage", "model.lambdify"))
+QUICK = dict(n_states=128, c_repeats=3, c_calls=5_000, py_repeats=3, py_calls=100, slow_repeats=3,
+             slow_calls=3, mj_repeats=3, mj_calls=5_000, horizon=0.2, loop_repeats=2, mj_loop_repeats=1,
+             batch_n=10_000, batch_repeats=3, lambdify=("two-stage",))
+
+
+def _mujoco_available() -> str | None:
+    try:
+        import mujoco  # noqa: F401
+    except ImportError as e:  # the optional [bench] extra is not installed
+        return f"mujoco is not importable ({e}); install the extra with pip install -e '.[bench]'"
+    return None
+
+
+def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
+    from sim import binding
+    from sim.batch import Batch
+    from tests.reference.numeric import TABLE1
+
+    cfg = QUICK if quick else FULL
+    t_start = time.perf_counter()
+    res: dict = {"quick": quick, "config": {k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
+                 "machine": harness.machine(), "tools": harness.tool_versions()}
+    lib = binding.library()
+    st = harness.make_states(lib, TABLE1, cfg["n_states"])
+    res["states"] = {"n": st.n, "parameters": "params/table1.toml (Table 1)", "mode": 1}
+
+    log("derivation cost ...")
+    res["derivation"] = harness.derivation_cost(quick)
+    res["op_count"] = {f["name"]: f["op_count"] for f in binding.load_meta()["functions"]}
+    res["body_ops"] = {"inverse_dynamics": harness.body_operation_counts("fivebar_cg_inverse_dynamics"),
+                       "forward_dynamics": harness.body_operation_counts("fivebar_cg_forward_dynamics")}
+
+    log("C harness ...")
+    res["c"] = harness.run_c_harness(harness.BUILD / "bench_c", st, cfg["c_repeats"], cfg["c_calls"])
+    res["c_raw"] = harness.run_c_harness(harness.BUILD / "bench_c_raw", st, cfg["c_repeats"], cfg["c_calls"])
+
+    log("baselines ...")
+    from derive.model import fivebar_model
+
+    model = fivebar_model()
+    b: dict = {}
+    b["ctypes per call (sim.binding)"] = baselines.time_binding(lib, st, cfg["py_repeats"], cfg["py_calls"])
+    b["CasADi Function from Python"] = baselines.time_casadi(model, lib, st, cfg["py_repeats"], cfg["py_calls"] // 3)
+    for variant in cfg["lambdify"]:
+        for mod in ("math", "numpy"):
+            log(f"  lambdify {variant} {mod} ...")
+            calls = cfg["slow_calls"] if variant == "model.lambdify" else cfg["py_calls"] // 10
+            b[f"SymPy lambdify ({mod}, {variant})"] = baselines.time_lambdify(model, lib, st, mod, variant,
+                                                                              cfg["slow_repeats"], calls)
+    b["numpy FD Christoffel reference"] = baselines.time_reference(lib, st, cfg["slow_repeats"],
+                                                                   max(cfg["py_calls"] // 30, 3))
+    skip = "skipped by --skip-mujoco" if skip_mujoco else _mujoco_available()
+    res["mujoco_skipped"] = skip
+    if not skip:
+        log("MuJoCo ...")
+        b["MuJoCo mj_inverse / mj_forward (C loop)"] = baselines.time_mujoco_c(st, cfg["mj_repeats"], cfg["mj_calls"])
+        b["MuJoCo mj_inverse / mj_forward (Python loop)"] = baselines.time_mujoco(lib, st, cfg["py_repeats"],
+                                                                                  cfg["py_calls"])
+    res["baselines"] = b
+
+    log("closed loop ...")
+    sc = closedloop.scenario(cfg["horizon"])
+    ours = closedloop.run_ours(sc, cfg["loop_repeats"])
+    cl = {"scenario": f"sim/scenarios/paper.toml, case {closedloop.CASE}", "horizon": sc.horizon, "dt": sc.dt,
+          "steps": sc.nsteps, "ours": {k: v for k, v in ours.items() if k != "run"}}
+    if not skip:
+        cl["mujoco"] = closedloop.run_mujoco(sc, lib, ours["run"], cfg["mj_loop_repeats"])
+    res["closed_loop"] = cl
+
+    log("batch API ...")
+    bt = Batch()
+    idx = np.arange(cfg["batch_n"]) % st.n
+    q, dq, ddq, tau = (np.ascontiguousarray(st.rows[idx, k:k + 2]) for k in (0, 2, 4, 6))
+    ref = np.array([lib.inverse_dynamics(st.p, 1, q[i], dq[i], ddq[i]) for i in range(min(st.n, 64))])
+    if not np.array_equal(bt.inverse_dynamics(st.p, 1, q, dq, ddq)[:len(ref)], ref):
+        raise AssertionError("batch inverse dynamics differs from the per-call library")
+    walls_i, walls_f = [], []
+    for _ in range(cfg["batch_repeats"]):
+        t0 = time.perf_counter_ns()
+        bt.inverse_dynamics(st.p, 1, q, dq, ddq)
+        walls_i.append((time.perf_counter_ns() - t0) / cfg["batch_n"])
+        t0 = time.perf_counter_ns()
+        bt.forward_dynamics(st.p, 1, q, dq, tau)
+        walls_f.append((time.perf_counter_ns() - t0) / cfg["batch_n"])
+    res["batch"] = {"n": cfg["batch_n"], "inverse_dynamics": harness.stats(walls_i),
+                    "forward_dynamics": harness.stats(walls_f)}
+
+    res["floor"] = floor(res)
+    res["ratios"] = ratios(res)
+    res["targets"] = targets(res)
+    res["elapsed_seconds"] = time.perf_counter() - t_start
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench.json").write_text(json.dumps(res, indent=2, sort_keys=True, default=_json) + "\n")
+    (out / "report.md").write_text(report.render(res))
+    log(f"wrote {out / 'bench.json'} and {out / 'report.md'} in {res['elapsed_seconds']:.1f} s")
+    return res
+
+
+def _json(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def floor(res) -> dict:
+    """Lower bound for fivebar_inverse_dynamics from its operation mix.
+
+    Each operation at its measured throughput cost in the C harness, the
+    harness loop overhead (``empty_loop``) subtracted: sin/cos/atan2/sqrt per
+    call on varied arguments; a division and an add/mul from the 8-way
+    independent kernels.  Ignores dependency chains (latency), loads and
+    stores, so real straight-line code cannot beat it by much.
+    """
+    ops = res["body_ops"]["inverse_dynamics"]
+    c = res["c"]
+    base = c["empty_loop"]["median"]
+    unit = {k: max(c[k]["median"] - base, 0.0) for k in ("sin", "cos", "atan2", "sqrt")}
+    unit["div"] = max(c["div_add_x8"]["median"] - base, 0.0) / 8.0          # includes one add each
+    unit["addmul"] = max(c["mul_add_x8"]["median"] - base, 0.0) / 16.0
+    t_tr = sum(ops[k] * unit[k] for k in ("sin", "cos", "atan2", "sqrt"))
+    n_addmul = ops["add_sub"] + ops["mul"] + ops["casadi_sq"]
+    t_arith = ops["div"] * unit["div"] + n_addmul * unit["addmul"]
+    measured = c["fivebar_inverse_dynamics"]["median"]
+    body = res["c_raw"]["fivebar_cg_inverse_dynamics"]["median"]
+    fl = t_tr + t_arith
+    return {"unit_ns": unit, "transcendental_ns": t_tr, "arithmetic_ns": t_arith, "floor_ns": fl,
+            "measured_ns": measured, "measured_over_floor": measured / fl if fl > 0 else float("inf"),
+            "body_ns": body, "body_over_floor": body / fl if fl > 0 else float("inf"),
+            "n_addmul": n_addmul, "n_div": ops["div"]}
+
+
+def _cpu_ghz() -> float:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("cpu MHz"):
+                return float(line.split(":")[1]) / 1000.0
+    except (OSError, ValueError):
+        pass
+    return 2.0
+
+
+def ratios(res) -> dict:
+    """their ns per call / our C ns per call, for each baseline and function."""
+    ours = {"inverse_dynamics": res["c"]["fivebar_inverse_dynamics"]["median"],
+            "forward_dynamics": res["c"]["fivebar_forward_dynamics"]["median"]}
+    out = {}
+    for name, row in res["baselines"].items():
+        out[name] = {fn: row[fn]["median"] / ours[fn] for fn in ours if fn in row}
+    return out
+
+
+def targets(res) -> list[dict]:
+    c, r = res["c"], res["ratios"]
+    cl = res["closed_loop"]
+    loop_10s = cl["ours"]["ns_per_step"] * 1e-9 * (10.0 / cl["dt"])  # scaled to 10 s in quick mode
+    rows = [
+        ("inverse dynamics <= 100 ns/call", c["fivebar_inverse_dynamics"]["median"], 100.0, "ns"),
+        ("forward dynamics <= 150 ns/call", c["fivebar_forward_dynamics"]["median"], 150.0, "ns"),
+        ("10 s closed loop <= 50 ms", loop_10s * 1e3, 50.0, "ms"),
+        ("batch API <= 300 ns/state", res["batch"]["inverse_dynamics"]["median"], 300.0, "ns"),
+        ("make derive <= 10 s", res["derivation"]["total"], 10.0, "s"),
+    ]
+    out = [{"target": t, "value": v, "limit": lim, "unit": u, "met": bool(v <= lim)} for t, v, lim, u in rows]
+    mj = "MuJoCo mj_inverse / mj_forward (C loop)"
+    if mj in r:
+        out.append({"target": ">= 25x faster than mj_inverse", "value": r[mj]["inverse_dynamics"], "limit": 25.0,
+                    "unit": "x", "met": bool(r[mj]["inverse_dynamics"] >= 25.0)})
+        out.append({"target": ">= 30x faster than mj_forward", "value": r[mj]["forward_dynamics"], "limit": 30.0,
+                    "unit": "x", "met": bool(r[mj]["forward_dynamics"] >= 30.0)})
+    for t in out:
+        if not math.isfinite(t["value"]):
+            t["met"] = False
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
+    ap.add_argument("--out", type=Path, default=Path("out/bench"))
+    ap.add_argument("--quick", action="store_true", help="few repeats, short horizon: checks that it runs")
+    ap.add_argument("--skip-mujoco", action="store_true", help="leave out the MuJoCo rows (with a reason)")
+    args = ap.parse_args(argv)
+    run(args.out, args.quick, args.skip_mujoco)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

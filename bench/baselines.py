@@ -1,0 +1,227 @@
+"""The alternatives a user would pick, timed on the same states.
+
+Every ``time_*`` function returns ``{"inverse_dynamics": stats, ...}`` (ns
+per call, see :func:`bench.harness.stats`) and checks first, on a few
+states, that the alternative computes what our library computes, so that a
+fast wrong answer cannot win a row.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .harness import BUILD, CSRC, States, stats, time_python
+
+# Largest relative difference we accept before timing an alternative
+# (relative to max(|ours|, 1)); lambdify and CasADi evaluate the same
+# expressions in another order, the reference is an independent derivation.
+AGREE_TOL = 1e-8
+
+
+def _check(name, ours, theirs, tol=AGREE_TOL):
+    ours, theirs = np.asarray(ours, float).ravel(), np.asarray(theirs, float).ravel()
+    err = float(np.max(np.abs(ours - theirs)) / max(float(np.max(np.abs(ours))), 1.0))
+    if not err <= tol:
+        raise AssertionError(f"{name} disagrees with the C library: rel. error {err:.3g}\n ours  {ours}\n"
+                             f" theirs {theirs}")
+    return err
+
+
+def lib_reference(lib, st: States, i):
+    p = st.p
+    return (lib.inverse_dynamics(p, 1, st.q(i), st.dq(i), st.ddq(i)),
+            lib.forward_dynamics(p, 1, st.q(i), st.dq(i), st.tau(i)))
+
+
+# --------------------------------------------------------------------------- ctypes per call
+def time_binding(lib, st: States, repeats, calls) -> dict:
+    """sim.binding per call: argument checks, numpy allocation, ctypes."""
+    p = st.p
+    return {
+        "inverse_dynamics": time_python(lambda i: lib.inverse_dynamics(p, 1, st.q(i), st.dq(i), st.ddq(i)),
+                                        st, repeats, calls),
+        "forward_dynamics": time_python(lambda i: lib.forward_dynamics(p, 1, st.q(i), st.dq(i), st.tau(i)),
+                                        st, repeats, calls),
+    }
+
+
+# --------------------------------------------------------------------------- SymPy lambdify
+def build_lambdify(model, modules: str, variant: str):
+    """Inverse-dynamics callables f(p, mode, q, dq, ddq) from SymPy.
+
+    variant "model.lambdify": DerivedModel.lambdify, the documented path - the
+      closed-form dependent angles are substituted into the expression before
+      lambdify (with cse=True).
+    variant "two-stage": what a careful user writes instead - one lambdified
+      function for (q3, q4) and one for tau with q3, q4 as arguments.
+    Returns (f_inverse, build seconds).
+    """
+    import sympy as sp
+
+    t0 = time.perf_counter()
+    tau = model.dynamics.inverse_dynamics
+    if variant == "model.lambdify":
+        f = model.lambdify(tau, modules=modules)
+    elif variant == "two-stage":
+        args = (*model.params, *model.q_all, *model.dq, *model.ddq)
+        ft = sp.lambdify(args, model.physical(tau).tolist(), modules=modules, cse=True)
+        fq = sp.lambdify((*model.params, model.mode, *model.q_ind), list(model.kinematics.q_dep_solution),
+                         modules=modules, cse=True)
+
+        def f(p, mode, q, dq=(0.0, 0.0), ddq=(0.0, 0.0)):
+            return ft(*p, *q, *fq(*p, mode, *q), *dq, *ddq)
+    else:
+        raise ValueError(variant)
+    return f, time.perf_counter() - t0
+
+
+def time_lambdify(model, lib, st: States, modules: str, variant: str, repeats, calls) -> dict:
+    f, build = build_lambdify(model, modules, variant)
+    p = list(map(float, st.p))
+    rows = [(tuple(st.q(i)), tuple(st.dq(i)), tuple(st.ddq(i))) for i in range(st.n)]
+    err = max(_check(f"lambdify[{modules}, {variant}]", lib_reference(lib, st, i)[0], f(p, 1, *rows[i]))
+              for i in range(3))
+    return {"inverse_dynamics": time_python(lambda i: f(p, 1, *rows[i]), st, repeats, calls),
+            "build_seconds": build, "max_rel_error": err}
+
+
+# --------------------------------------------------------------------------- CasADi from Python
+def time_casadi(model, lib, st: States, repeats, calls) -> dict:
+    """The CasADi SX Functions the C is generated from, called from Python
+    (positional call, numpy in, DM out)."""
+    from codegen.declarations import build
+
+    ex = {e.name: e.casadi for e in build(model, "fivebar")}
+    fi, ff = ex["fivebar_inverse_dynamics"], ex["fivebar_forward_dynamics"]
+    p = st.p
+    err = 0.0
+    for i in range(3):
+        ti, tf = lib_reference(lib, st, i)
+        err = max(err, _check("casadi inverse", ti, np.asarray(fi(p, 1.0, st.q(i), st.dq(i), st.ddq(i))[0])),
+                  _check("casadi forward", tf, np.asarray(ff(p, 1.0, st.q(i), st.dq(i), st.tau(i))[0])))
+    return {
+        "inverse_dynamics": time_python(lambda i: fi(p, 1.0, st.q(i), st.dq(i), st.ddq(i)), st, repeats, calls),
+        "forward_dynamics": time_python(lambda i: ff(p, 1.0, st.q(i), st.dq(i), st.tau(i)), st, repeats, calls),
+        "max_rel_error": err,
+    }
+
+
+# --------------------------------------------------------------------------- numpy FD reference
+def time_reference(lib, st: States, repeats, calls) -> dict:
+    """tests/reference/numeric.py: Newton loop closure + complex-step
+    Christoffel symbols, pure Python/numpy (the verification reference)."""
+    from tests.reference import numeric
+
+    p = st.p
+    err = 0.0
+    for i in range(3):
+        ti, tf = lib_reference(lib, st, i)
+        err = max(err, _check("reference inverse", ti, numeric.inverse_dynamics(p, 1, st.q(i), st.dq(i), st.ddq(i)),
+                              1e-9),
+                  _check("reference forward", tf, numeric.forward_dynamics(p, 1, st.q(i), st.dq(i), st.tau(i)),
+                         1e-9))
+    return {
+        "inverse_dynamics": time_python(lambda i: numeric.inverse_dynamics(p, 1, st.q(i), st.dq(i), st.ddq(i)),
+                                        st, repeats, calls),
+        "forward_dynamics": time_python(lambda i: numeric.forward_dynamics(p, 1, st.q(i), st.dq(i), st.tau(i)),
+                                        st, repeats, calls),
+        "max_rel_error": err,
+    }
+
+
+# --------------------------------------------------------------------------- MuJoCo
+def time_mujoco(lib, st: States, repeats, calls) -> dict:
+    """mj_inverse and mj_forward on the MJCF five-bar (bench/mujoco_fivebar.py).
+
+    State setting (qpos/qvel/qacc from our coordinates) is done once per
+    state outside the timed loop: the loop copies a precomputed state vector
+    into mjData with numpy and calls the function, so the row measures
+    MuJoCo plus one small numpy copy and the Python call (~1 us; the
+    "mj_* (C loop)" rows below remove the Python part).
+    """
+    import mujoco
+
+    from .mujoco_fivebar import MjFiveBar, agreement
+
+    mj = MjFiveBar(st.p)
+    rows = [(st.q(i), st.q34[i], st.dq(i), st.ddq(i), st.tau(i)) for i in range(st.n)]
+    agree = agreement(mj, lib, st.p, rows[:8])
+    m, d = mj.model, mj.data
+    qpos, qvel, qacc = [], [], []
+    for q, q34, dq, ddq, _ in rows:
+        mj.set_state(q, q34, dq, ddq)
+        qpos.append(d.qpos.copy())
+        qvel.append(d.qvel.copy())
+        qacc.append(d.qacc.copy())
+    qpos, qvel, qacc = np.array(qpos), np.array(qvel), np.array(qacc)
+    ctrl = st.rows[:, 6:8].copy()
+
+    def inv(i):
+        d.qpos[:] = qpos[i]
+        d.qvel[:] = qvel[i]
+        d.qacc[:] = qacc[i]
+        mujoco.mj_inverse(m, d)
+
+    def fwd(i):
+        d.qpos[:] = qpos[i]
+        d.qvel[:] = qvel[i]
+        d.ctrl[:] = ctrl[i]
+        mujoco.mj_forward(m, d)
+
+    def fwd_only(i):  # Python overhead of the loop body without the MuJoCo call
+        d.qpos[:] = qpos[i]
+        d.qvel[:] = qvel[i]
+        d.ctrl[:] = ctrl[i]
+
+    return {"inverse_dynamics": time_python(inv, st, repeats, calls),
+            "forward_dynamics": time_python(fwd, st, repeats, calls),
+            "python_overhead": time_python(fwd_only, st, repeats, calls),
+            "agreement": agree, "nefc": int(d.nefc), "version": mujoco.__version__}
+
+
+def build_mujoco_harness(out=None) -> Path:
+    """Compile bench/csrc/bench_mujoco.c against the wheel's libmujoco.so."""
+    import mujoco
+
+    pkg = Path(mujoco.__file__).resolve().parent
+    so = sorted(pkg.glob("libmujoco.so*"))
+    if not so:
+        raise FileNotFoundError(f"no libmujoco.so in {pkg}")
+    out = Path(out or BUILD / "bench_mujoco")
+    src = CSRC / "bench_mujoco.c"
+    if out.exists() and out.stat().st_mtime > src.stat().st_mtime:
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # MuJoCo's headers are not -pedantic C99 clean; only the strict warnings.
+    cmd = ["cc", "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{pkg / 'include'}", "-o", str(out), str(src),
+           f"-L{pkg}", f"-l:{so[0].name}", f"-Wl,-rpath,{pkg}", "-lm"]
+    subprocess.run(cmd, check=True)
+    return out
+
+
+def time_mujoco_c(st: States, repeats, calls) -> dict:
+    """mj_inverse and mj_forward timed in C (no Python in the loop)."""
+    from .mujoco_fivebar import MjFiveBar, mjcf
+
+    exe = build_mujoco_harness()
+    mj = MjFiveBar(st.p)
+    m, d = mj.model, mj.data
+    rows = []
+    for i in range(st.n):
+        mj.set_state(st.q(i), st.q34[i], st.dq(i), st.ddq(i))
+        rows.append(np.concatenate([d.qpos, d.qvel, d.qacc, st.tau(i)]))
+    with tempfile.TemporaryDirectory() as tmp:
+        xml = Path(tmp) / "fivebar.xml"
+        xml.write_text(mjcf(st.p))
+        sf = Path(tmp) / "states.bin"
+        np.concatenate([[st.n, m.nq, m.nv, m.nu], np.ravel(rows)]).astype("<f8").tofile(sf)
+        out = subprocess.run([str(exe), str(xml), str(sf), str(repeats), str(calls)], check=True,
+                             capture_output=True, text=True).stdout
+    raw = json.loads(out)
+    return {"inverse_dynamics": stats(raw["mj_inverse"]), "forward_dynamics": stats(raw["mj_forward"])}

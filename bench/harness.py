@@ -1,0 +1,241 @@
+"""States, the C timing harness, the machine description and the
+derivation-cost measurement.
+
+Every timing here is wall-clock on a shared machine: each kernel is timed in
+several repeats and reported as median with min/max and the interquartile
+range, so a reader can see how noisy a number is.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import re
+import shlex
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+BUILD = REPO / "build"
+GENERATED = REPO / "generated"
+CSRC = Path(__file__).resolve().parent / "csrc"
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+
+# Columns of one state row (must match BENCH_ROW in bench/csrc/bench_c.c).
+ROW = ("q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2",
+       "qdes1", "qdes2", "dqdes1", "dqdes2", "ddqdes1", "ddqdes2")
+
+
+@dataclass(frozen=True)
+class States:
+    """``n`` consistent, non-singular states of mode +1 for parameters ``p``.
+
+    rows : (n, 14) see ROW; q34 : (n, 2) the dependent angles [rad].
+    """
+
+    p: np.ndarray
+    rows: np.ndarray
+    q34: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.rows)
+
+    def q(self, i):
+        return self.rows[i, 0:2]
+
+    def dq(self, i):
+        return self.rows[i, 2:4]
+
+    def ddq(self, i):
+        return self.rows[i, 4:6]
+
+    def tau(self, i):
+        return self.rows[i, 6:8]
+
+    def des(self, i):
+        return self.rows[i, 8:10], self.rows[i, 10:12], self.rows[i, 12:14]
+
+    def write(self, path: Path) -> Path:
+        """The raw double file bench_c reads: n, p, rows."""
+        np.concatenate([[float(self.n)], self.p, self.rows.ravel()]).astype("<f8").tofile(path)
+        return path
+
+
+def make_states(lib, p, n: int = 1024, seed: int = 20060101, min_sin34: float = 0.2) -> States:
+    """Draw n states: q1 over the full turn, q2 in +-1 rad (the paper's range
+    is +-0.9), velocities ~ N(0, 2) rad/s, accelerations ~ N(0, 10) rad/s^2,
+    torques ~ N(0, 0.5) N m, desired values near the state.  Each state is
+    kept only if the library assembles it with |sin(q4 - q3)| >= min_sin34
+    and forward dynamics succeeds, so no timed call takes an error path."""
+    rng = np.random.default_rng(seed)
+    rows, q34s = [], []
+    while len(rows) < n:
+        q = np.array([rng.uniform(-np.pi, np.pi), rng.uniform(-1.0, 1.0)])
+        try:
+            q34 = lib.dependent_angles(p, 1, q)
+        except Exception:  # not assembled or singular: not a state we time
+            continue
+        if abs(np.sin(q34[1] - q34[0])) < min_sin34:
+            continue
+        dq, ddq, tau = rng.normal(0, 2, 2), rng.normal(0, 10, 2), rng.normal(0, 0.5, 2)
+        lib.forward_dynamics(p, 1, q, dq, tau)
+        qdes, dqdes, ddqdes = q + rng.normal(0, 0.01, 2), dq + rng.normal(0, 0.1, 2), rng.normal(0, 10, 2)
+        rows.append(np.concatenate([q, dq, ddq, tau, qdes, dqdes, ddqdes]))
+        q34s.append(q34)
+    return States(np.asarray(p, float), np.array(rows), np.array(q34s))
+
+
+def stats(samples) -> dict:
+    """median, min, max, q25, q75 of a list of per-call times [ns]."""
+    a = np.asarray(samples, float)
+    return {"median": float(np.median(a)), "min": float(a.min()), "max": float(a.max()),
+            "q25": float(np.percentile(a, 25)), "q75": float(np.percentile(a, 75)), "repeats": int(a.size)}
+
+
+def run_c_harness(exe: Path, states: States, repeats: int, calls: int) -> dict:
+    """Run one bench_c binary; returns {kernel: stats} in ns per call."""
+    with tempfile.TemporaryDirectory() as tmp:
+        f = states.write(Path(tmp) / "states.bin")
+        out = subprocess.run([str(exe), str(f), str(repeats), str(calls)], check=True, capture_output=True,
+                             text=True).stdout
+    raw = json.loads(out)
+    return {k: stats(v) for k, v in raw.items() if isinstance(v, list)}
+
+
+def time_python(fn, states: States, repeats: int, calls: int) -> dict:
+    """ns per call of fn(i) cycling over the states, median of repeats."""
+    fn(0)
+    samples = []
+    n = states.n
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        for c in range(calls):
+            fn(c % n)
+        samples.append((time.perf_counter_ns() - t0) / calls)
+    return stats(samples)
+
+
+# --------------------------------------------------------------------------- machine
+def machine(cc: str = "cc") -> dict:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        ccv = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    except (OSError, IndexError):
+        ccv = "unknown"
+    try:
+        import os
+
+        ncpu, load = os.cpu_count(), os.getloadavg()
+    except OSError:
+        ncpu, load = None, None
+    return {"cpu": cpu, "cores": ncpu, "load_average_at_start": load, "compiler": ccv,
+            "cflags": " ".join(CFLAGS), "python": platform.python_version(), "platform": platform.platform()}
+
+
+def tool_versions() -> dict:
+    from importlib import metadata
+
+    out = {}
+    for t in ("sympy", "casadi", "numpy", "mujoco"):
+        try:
+            out[t] = metadata.version(t)
+        except metadata.PackageNotFoundError:
+            out[t] = None
+    return out
+
+
+# --------------------------------------------------------------------------- derivation
+def derivation_cost(quick: bool, cc: str = "cc") -> dict:
+    """Seconds for `make derive` by stage, and for compiling the library.
+
+    The stages come from codegen.generate (in-process; quick mode) or from
+    ``python -m codegen --timings-json`` in a subprocess, whose wall time
+    also counts interpreter start-up and imports (full mode).  The compile is
+    the $(LIB) rule of the top Makefile on the regenerated sources.
+    """
+    import sys
+
+    res: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = Path(tmp) / "generated"
+        if quick:
+            from codegen.generate import generate
+            from derive.mechanisms.fivebar import FIVEBAR
+
+            t0 = time.perf_counter()
+            info = generate(FIVEBAR, "derive/mechanisms/fivebar.py", gen, quiet=True)
+            res["wall"] = time.perf_counter() - t0
+            res["how"] = "in-process codegen.generate (quick mode)"
+        else:
+            tj = Path(tmp) / "timings.json"
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "codegen", "--out", str(gen), "--timings-json", str(tj),
+                            "--quiet"], check=True, cwd=REPO)
+            res["wall"] = time.perf_counter() - t0
+            info = json.loads(tj.read_text())
+            res["how"] = "python -m codegen --timings-json (subprocess, wall includes start-up)"
+        res["stages"] = info["timings"]
+        res["operations"] = info["operations"]
+        res["identical_to_committed"] = all(
+            (gen / f.name).read_bytes() == f.read_bytes() for f in GENERATED.iterdir() if f.is_file())
+        cmd = [cc, *CFLAGS, "-fPIC", "-shared", "-fvisibility=hidden", "-o", str(Path(tmp) / "lib.so"),
+               *sorted(str(s) for s in gen.glob("*.c")), "-lm"]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True)
+        res["compile"] = time.perf_counter() - t0
+        res["compile_cmd"] = " ".join(shlex.quote(c) for c in cmd).replace(tmp, "$TMP")
+    res["total"] = res["wall"] + res["compile"]
+    return res
+
+
+# --------------------------------------------------------------------------- op counts
+_CALL = re.compile(r"\b(sin|cos|atan2|sqrt|casadi_sq|fabs|exp|log|pow|tan|acos|asin)\(")
+
+
+def body_operation_counts(cg_name: str = "fivebar_cg_inverse_dynamics",
+                          source: Path = GENERATED / "fivebar_model.c") -> dict:
+    """Count the operations of one CasADi body in fivebar_model.c by kind.
+
+    Finds the static casadi_fN the exported wrapper forwards to and counts,
+    over its assignment lines: calls of sin/cos/atan2/sqrt/... (casadi_sq is
+    one multiplication), and the binary + - * / of the remaining
+    expressions.  Loads (``a01=arg[0]? arg[0][13] : 0``) and constants are
+    not counted.
+    """
+    text = source.read_text()
+    m = re.search(r"int %s\(const casadi_real\*\* arg.*?\{\s*return (casadi_f\d+)\(" % re.escape(cg_name), text,
+                  re.S)
+    if not m:
+        raise ValueError(f"{cg_name} not found in {source}")
+    fn = m.group(1)
+    start = text.index(f"static int {fn}(")
+    end = text.index("\n}\n", start)
+    body = text[start:end]
+    counts = {k: 0 for k in ("sin", "cos", "atan2", "sqrt", "casadi_sq", "add_sub", "mul", "div", "other_call")}
+    for line in body.splitlines():
+        line = line.strip()
+        if not re.match(r"a\d+=", line) or "arg[" in line:
+            continue
+        rhs = line.split("=", 1)[1].rstrip(";")
+        for name in _CALL.findall(rhs):
+            counts[name if name in counts else "other_call"] += 1
+        bare = _CALL.sub("(", rhs)
+        bare = re.sub(r"\d\.?\d*e[-+]\d+", "1", bare)  # exponents of constants are not operators
+        counts["add_sub"] += len(re.findall(r"(?<=[\w)])\s*[-+]\s*(?=[\w(])", bare))
+        counts["mul"] += bare.count("*")
+        counts["div"] += bare.count("/")
+    counts["function"] = fn
+    return counts

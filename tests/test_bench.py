@@ -1,0 +1,78 @@
+"""`python -m bench --quick` runs and writes a complete report.
+
+Timings are never asserted: the machine is shared and the quick mode's
+numbers mean little.  The test checks that every section is present, every
+ratio is finite and every alternative agreed with the library (each timing
+function checks that before it times).  MuJoCo rows are skipped, with the
+reason in the report, when mujoco is not importable.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+
+import pytest
+
+from tests.conftest import LIB, REPO
+
+
+def _mujoco_importable() -> bool:
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    if not LIB.exists():
+        pytest.skip(f"{LIB} missing: run `make lib`")
+    if LIB != REPO / "build" / "libfivebar.so":
+        pytest.skip("the benchmark measures build/libfivebar.so only")
+    subprocess.run(["make", "-s", "build/bench_c", "build/bench_c_raw", "build/libhmbatch.so", "build/libhmsim.so"],
+                   cwd=REPO, check=True)
+    from bench.__main__ import run
+
+    out = tmp_path_factory.mktemp("bench")
+    res = run(out, quick=True, skip_mujoco=not _mujoco_importable(), log=lambda *a: None)
+    return out, res
+
+
+def test_quick_benchmark_writes_json_and_report(quick_run):
+    out, res = quick_run
+    assert json.loads((out / "bench.json").read_text())["quick"] is True
+    text = (out / "report.md").read_text()
+    from bench.report import SECTIONS
+
+    for s in SECTIONS:
+        assert f"## {s}" in text, s
+    assert res["machine"]["cpu"] in text and res["machine"]["compiler"] in text
+
+
+def test_every_c_kernel_and_every_ratio_is_finite(quick_run):
+    _, res = quick_run
+    from bench.report import C_FUNCS
+
+    for f in C_FUNCS:
+        assert math.isfinite(res["c"][f]["median"]) and res["c"][f]["median"] > 0, f
+    assert res["ratios"]
+    for name, row in res["ratios"].items():
+        assert row and all(math.isfinite(v) and v > 0 for v in row.values()), name
+    for t in res["targets"]:
+        assert math.isfinite(t["value"]), t
+
+
+def test_mujoco_model_matches_our_dynamics(quick_run):
+    _, res = quick_run
+    if res["mujoco_skipped"]:
+        pytest.skip(res["mujoco_skipped"])
+    a = res["baselines"]["MuJoCo mj_inverse / mj_forward (Python loop)"]["agreement"]
+    # Inverse dynamics: the same quantity (constraint force projected out).
+    assert a["inverse_max_rel"] < 1e-10
+    # Forward dynamics: limited by MuJoCo's soft loop constraint.
+    assert a["forward_max_rel"] < 1e-3
+    cl = res["closed_loop"]["mujoco"]["python_loop"]
+    assert cl["max_abs_diff_vs_ours"] < 1e-4
