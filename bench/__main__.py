@@ -43,7 +43,12 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
     t_start = time.perf_counter()
     res: dict = {"quick": quick, "config": {k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
                  "machine": harness.machine(), "tools": harness.tool_versions()}
+    # Load both libraries first: the batch library resolves libfivebar.so to
+    # the copy already loaded, so both see the same build even if someone
+    # rebuilds build/libfivebar.so during the run (recorded below).
     lib = binding.library()
+    bt = Batch()
+    lib_hash = harness.file_hash(lib.lib_path)
     st = harness.make_states(lib, TABLE1, cfg["n_states"])
     res["states"] = {"n": st.n, "parameters": "params/table1.toml (Table 1)", "mode": 1}
 
@@ -91,7 +96,6 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
     res["closed_loop"] = cl
 
     log("batch API ...")
-    bt = Batch()
     idx = np.arange(cfg["batch_n"]) % st.n
     q, dq, ddq, tau = (np.ascontiguousarray(st.rows[idx, k:k + 2]) for k in (0, 2, 4, 6))
     ref = np.array([lib.inverse_dynamics(st.p, 1, q[i], dq[i], ddq[i]) for i in range(min(st.n, 64))])
@@ -108,6 +112,8 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
     res["batch"] = {"n": cfg["batch_n"], "inverse_dynamics": harness.stats(walls_i),
                     "forward_dynamics": harness.stats(walls_f)}
 
+    res["library"] = {"path": str(lib.lib_path), "sha256_at_start": lib_hash,
+                      "sha256_at_end": harness.file_hash(lib.lib_path)}
     res["floor"] = floor(res)
     res["ratios"] = ratios(res)
     res["targets"] = targets(res)

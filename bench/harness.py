@@ -121,6 +121,12 @@ def time_python(fn, states: States, repeats: int, calls: int) -> dict:
     return stats(samples)
 
 
+def file_hash(path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 # --------------------------------------------------------------------------- machine
 def machine(cc: str = "cc") -> dict:
     cpu = "unknown"

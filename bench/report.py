@@ -42,6 +42,10 @@ def render(res) -> str:
     L.append(f"- Compiler: {m['compiler']}; flags `{m['cflags']}` (the `make lib` flags)")
     L.append(f"- Python {m['python']}; " + ", ".join(f"{k} {v}" for k, v in res["tools"].items()))
     L.append(f"- {m['platform']}")
+    lb = res["library"]
+    same = lb["sha256_at_start"] == lb["sha256_at_end"]
+    L.append(f"- Library: `{lb['path'].split('/work/main/')[-1]}` sha256 {lb['sha256_at_start'][:16]}..."
+             + ("" if same else " - **rebuilt by someone else during the run: the C rows may mix two builds**"))
     L.append(f"- States: {res['states']['n']} consistent states of Table 1, mode +1 (q1 over the full turn, "
              "q2 in +-1 rad, |sin(q4 - q3)| >= 0.2), the same for every row; each timed loop cycles through them.")
     L.append("")

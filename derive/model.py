@@ -85,7 +85,7 @@ class DerivedModel:
         return expr.xreplace(dict(zip(self.q_dep, self.kinematics.q_dep_solution)))
 
     def lambdify(self, expr, modules="math"):
-        """Numeric function ``f(p, mode, q, dq=(0,0), ddq=(0,0))`` of a model
+        """Numeric function ``f(p, mode, q, dq=0, ddq=0)`` of a model
         expression, evaluated at the consistent configuration (q_dep from
         the closed form).  ``p`` is the flat parameter vector.
 
@@ -100,9 +100,11 @@ class DerivedModel:
         args = (*self.params, self.mode, *self.q_all, *self.dq, *self.ddq)
         f = sp.lambdify(args, full, modules=modules, cse=True)
 
-        def call(p, mode, q, dq=(0.0, 0.0), ddq=(0.0, 0.0)):
+        zeros = (0.0,) * len(self.q_ind)
+
+        def call(p, mode, q, dq=None, ddq=None):
             qd = f_dep(*p, mode, *q)
-            return f(*p, mode, *q, *qd, *dq, *ddq)
+            return f(*p, mode, *q, *qd, *(zeros if dq is None else dq), *(zeros if ddq is None else ddq))
 
         return call
 

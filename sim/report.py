@@ -129,9 +129,10 @@ def render(doc: dict) -> str:
         lines += [
             "**Sampling alone.** Computed torque with the exact model is exact only in continuous time: "
             f"with the law re-evaluated at every RK4 stage the rms errors are {ct_xc['rms_error'][0]:.3g} / "
-            f"{ct_xc['rms_error'][1]:.3g} rad (integration round-off), while the {d['dt']:g} s zero-order hold "
-            f"leaves {ct_x['rms_error'][0]:.3g} / {ct_x['rms_error'][1]:.3g} rad - the floor any sampled "
-            "controller here starts from.",
+            f"{ct_xc['rms_error'][1]:.3g} rad (RK4 truncation and round-off), while the {d['dt']:g} s "
+            f"zero-order hold leaves {ct_x['rms_error'][0]:.3g} / {ct_x['rms_error'][1]:.3g} rad: the floor of "
+            "computed torque with these gains at this rate. The boundary-layer sliding-mode loop goes below it "
+            "because inside the layer it adds a much stiffer feedback (Ks/phi on s) on top of the same model.",
             "",
         ]
     return "\n".join(lines)

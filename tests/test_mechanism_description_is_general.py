@@ -1,0 +1,101 @@
+"""derive/ is general code fed a description: a different linkage (a
+four-bar: one actuated crank, rocker and coupler dependent) goes through the
+same derivation untouched, and its model passes checks that know nothing of
+how it was derived - kinetic energy from finite-difference velocities of the
+mass centres, gravity from the potential, a minimal regressor."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import sympy as sp
+
+from derive.mechanism import GroundPoint, Link, LoopJoint, Mechanism, Parameter, RRRDyad
+from derive.model import derive_model
+
+a, b, c, d = sp.symbols("a b c d", positive=True)   # crank, rocker, coupler, ground
+lc1, lc2, lc3 = sp.symbols("lc1:4", real=True)
+n1, n2, n3 = sp.symbols("n1:4", real=True)          # masses
+j1, j2, j3 = sp.symbols("j1:4", real=True)          # inertias about the mass centre
+grav = sp.Symbol("grav", real=True)
+t1, t2, t3 = sp.symbols("t1:4", real=True)
+mode = sp.Symbol("s", real=True)
+
+FOURBAR = Mechanism(
+    name="fourbar",
+    parameters=tuple(Parameter(s, r, u, "") for s, r, u in (
+        (a, "length", "m"), (b, "length", "m"), (c, "length", "m"), (d, "length", "m"),
+        (lc1, "offset", "m"), (lc2, "offset", "m"), (lc3, "offset", "m"),
+        (n1, "mass", "kg"), (n2, "mass", "kg"), (n3, "mass", "kg"),
+        (j1, "inertia", "kg m^2"), (j2, "inertia", "kg m^2"), (j3, "inertia", "kg m^2"),
+        (grav, "gravity", "m/s^2"))),
+    ground=(GroundPoint("A", sp.Integer(0), sp.Integer(0)), GroundPoint("B", d, sp.Integer(0))),
+    links=(
+        Link("link1", t1, "A", "P1", a, lc1, n1, j1),
+        Link("link2", t2, "B", "P2", b, lc2, n2, j2),
+        Link("link3", t3, "P1", "P3", c, lc3, n3, j3),
+    ),
+    loops=(LoopJoint("P3", "P2"),),
+    q_ind=(t1,),
+    q_dep=(t3, t2),
+    solvers=(RRRDyad("link3", "link2"),),
+    gravity=grav,
+    mode=mode,
+)
+
+P = [0.05, 0.12, 0.15, 0.14, 0.02, 0.07, 0.06, 0.4, 0.7, 0.9, 2e-4, 1.5e-3, 2.2e-3, 9.81]
+
+
+def _com_and_angles(model, p, s, q1):
+    f = sp.lambdify((*model.params, model.mode, *model.q_ind), list(model.kinematics.q_dep_solution))
+    qd = f(*p, s, q1)
+    subs = dict(zip(model.params, p)) | {t1: q1, t3: qd[0], t2: qd[1]}
+    coms = [np.array(model.kinematics.com[f"link{i}"].subs(subs), dtype=float).ravel() for i in (1, 2, 3)]
+    return coms, {t1: q1, t3: qd[0], t2: qd[1]}
+
+
+def test_fourbar_kinetic_energy_matches_finite_difference_velocities():
+    model = derive_model(FOURBAR)
+    D = model.lambdify(model.dynamics.mass_matrix)
+    masses, inertias = P[7:10], P[10:13]
+    for s in (1, -1):
+        for q1 in np.linspace(0, 2 * math.pi, 7, endpoint=False):
+            dq1, h = 1.3, 1e-6
+            (cp, ap), (cm, am) = (_com_and_angles(model, P, s, q1 + dq1 * h),
+                                  _com_and_angles(model, P, s, q1 - dq1 * h))
+            K_fd = 0.0
+            for i, sym in enumerate((t1, t2, t3)):
+                v = (cp[i] - cm[i]) / (2 * h)
+                w = (ap[sym] - am[sym]) / (2 * h)
+                K_fd += 0.5 * masses[i] * v @ v + 0.5 * inertias[i] * w * w
+            K = 0.5 * float(np.array(D(P, s, [q1], [dq1]), dtype=float).ravel()[0]) * dq1**2
+            # central differences with h = 1e-6: truncation ~ h^2 * |v'''| and
+            # round-off ~ eps / h, both ~1e-10 relative here.
+            assert abs(K - K_fd) <= 1e-8 * max(K, 1e-12), (s, q1, K, K_fd)
+
+
+def test_fourbar_gravity_is_gradient_of_potential_and_regressor_is_minimal():
+    model = derive_model(FOURBAR)
+    G = model.lambdify(model.dynamics.gravity_vector)
+    Pot = model.lambdify(model.dynamics.potential_energy)
+    h = 1e-6
+    for q1 in np.linspace(0.1, 6.0, 9):
+        g_fd = (Pot(P, 1, [q1 + h]) - Pot(P, 1, [q1 - h])) / (2 * h)
+        g = float(np.array(G(P, 1, [q1]), dtype=float).ravel()[0])
+        assert abs(g - g_fd) <= 1e-7 * max(1.0, abs(g)), (q1, g, g_fd)
+    # Minimality: the stacked base regressor has full column rank, and the
+    # standard regressor (all 9 link parameters) has no larger rank.
+    Y = model.lambdify(model.base.regressor)
+    Ystd = model.lambdify(model.dynamics.inverse_dynamics.jacobian(list(model.standard_values)))
+    rng = np.random.default_rng(0)
+    rows, rows_std = [], []
+    for _ in range(30):
+        args = (P, 1, [rng.uniform(0, 2 * math.pi)], [rng.normal()], [rng.normal()])
+        rows.append(np.array(Y(*args), dtype=float))
+        rows_std.append(np.array(Ystd(*args), dtype=float))
+    sv = np.linalg.svd(np.vstack(rows), compute_uv=False)
+    sv_std = np.linalg.svd(np.vstack(rows_std), compute_uv=False)
+    n = len(model.base.retained)
+    assert int(np.sum(sv > 1e-10 * sv[0])) == n
+    assert int(np.sum(sv_std > 1e-10 * sv_std[0])) == n
