@@ -56,11 +56,13 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
     res["derivation"] = harness.derivation_cost(quick)
     res["op_count"] = {f["name"]: f["op_count"] for f in binding.load_meta()["functions"]}
     res["body_ops"] = {"inverse_dynamics": harness.body_operation_counts("fivebar_cg_inverse_dynamics"),
-                       "forward_dynamics": harness.body_operation_counts("fivebar_cg_forward_dynamics")}
+                       "forward_dynamics": harness.body_operation_counts("fivebar_cg_forward_dynamics"),
+                       "dependent_angles": harness.body_operation_counts("fivebar_cg_dependent_angles")}
 
     log("C harness ...")
     res["c"] = harness.run_c_harness(harness.BUILD / "bench_c", st, cfg["c_repeats"], cfg["c_calls"])
     res["c_raw"] = harness.run_c_harness(harness.BUILD / "bench_c_raw", st, cfg["c_repeats"], cfg["c_calls"])
+    res["profile"] = None if quick else harness.callgrind_profile(st)
 
     log("baselines ...")
     from derive.model import fivebar_model

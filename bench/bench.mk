@@ -27,6 +27,8 @@ $(BENCH_RAW): $(BENCH_SRC) $(GEN_SOURCES)
 	@mkdir -p build
 	$(CC) $(CSTD) -DBENCH_RAW -Igenerated -o $@ $(BENCH_SRC) generated/*.c -lm
 
+# The MuJoCo extra is optional: if it does not install, the benchmark runs
+# without the MuJoCo rows and says why in the report.
 bench: $(VENV_STAMP) $(LIB) $(HMSIM) $(HMBATCH) $(BENCH_C) $(BENCH_RAW)
-	$(PY) -m pip install --quiet -e ".[bench]"
+	$(PY) -m pip install --quiet -e ".[bench]" || echo "bench: installing the [bench] extra failed; MuJoCo rows will be skipped"
 	$(PY) -m bench --out out/bench

@@ -231,11 +231,20 @@ def body_operation_counts(cg_name: str = "fivebar_cg_inverse_dynamics",
     end = text.index("\n}\n", start)
     body = text[start:end]
     counts = {k: 0 for k in ("sin", "cos", "atan2", "sqrt", "casadi_sq", "add_sub", "mul", "div", "other_call")}
+    last: dict = {}       # temporary -> the expression last assigned to it
+    denominators: dict = {}
     for line in body.splitlines():
         line = line.strip()
-        if not re.match(r"a\d+=", line) or "arg[" in line:
+        if not re.match(r"a\d+=", line):
             continue
-        rhs = line.split("=", 1)[1].rstrip(";")
+        lhs, rhs = line.split("=", 1)
+        rhs = rhs.rstrip(";")
+        for d in re.findall(r"/(a\d+|\d[\d.e+-]*)\)", rhs):
+            key = last.get(d, d)
+            denominators[key] = denominators.get(key, 0) + 1
+        last[lhs] = re.sub(r"arg\[0\]\? arg\[0\]\[(\d+)\] : 0", r"p[\1]", rhs)
+        if "arg[" in line:
+            continue
         for name in _CALL.findall(rhs):
             counts[name if name in counts else "other_call"] += 1
         bare = _CALL.sub("(", rhs)
@@ -244,4 +253,30 @@ def body_operation_counts(cg_name: str = "fivebar_cg_inverse_dynamics",
         counts["mul"] += bare.count("*")
         counts["div"] += bare.count("/")
     counts["function"] = fn
+    # Divisions grouped by the expression divided by (constants as written):
+    # many divisions by one value can become one reciprocal and multiplications.
+    counts["div_by"] = sorted(denominators.items(), key=lambda kv: -kv[1])[:6]
     return counts
+
+
+# --------------------------------------------------------------------------- profile
+def callgrind_profile(states: States, kernel: str = "k_inverse_dynamics", calls: int = 2000) -> dict | None:
+    """Instructions per call by function (callgrind, self cost) inside one
+    harness kernel of build/bench_c_raw; None if valgrind is not installed."""
+    import shutil
+
+    if not shutil.which("valgrind") or not shutil.which("callgrind_annotate"):
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        sf = states.write(Path(tmp) / "states.bin")
+        out = Path(tmp) / "cg.out"
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", f"--toggle-collect={kernel}",
+                        str(BUILD / "bench_c_raw"), str(sf), "1", str(calls)], check=True, capture_output=True)
+        text = subprocess.run(["callgrind_annotate", "--inclusive=no", str(out)], check=True, capture_output=True,
+                              text=True).stdout
+    ncalls = 2 * calls  # warm-up round + one timed round
+    rows = []
+    for m in re.finditer(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+(\S+?):(\S+) \[", text, re.M):
+        rows.append((m.group(3), int(m.group(1).replace(",", "")) / ncalls))
+    total = sum(v for _, v in rows)
+    return {"kernel": kernel, "instructions_per_call": total, "by_function": rows}

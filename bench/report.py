@@ -103,8 +103,8 @@ def render(res) -> str:
     L.append("- *CasADi Function*: the SX functions the C is generated from (`codegen.declarations.build`), called "
              "positionally from Python (virtual machine evaluation plus DM conversion).")
     L.append("- *SymPy lambdify*: `two-stage` lambdifies (q3, q4) and tau(q1..q4) separately; `model.lambdify` is "
-             "`DerivedModel.lambdify`, which substitutes the closed-form (q3, q4) into tau first - its build time "
-             "and per-call cost show why nobody should evaluate the substituted expression."
+             "`DerivedModel.lambdify`, which substitutes the closed-form (q3, q4) into tau first - compare the "
+             "build time and the per-call cost of the two."
              + (" Quick mode runs only `two-stage`." if res["quick"] else ""))
     L.append("- *numpy FD Christoffel reference*: `tests/reference/numeric.py`, Newton loop closure and complex-step "
              "derivatives, the verification reference (not meant to be fast).")
@@ -157,7 +157,8 @@ def render(res) -> str:
                  f"{pl['max_abs_error']:.2e} rad; max q difference vs ours {pl['max_abs_diff_vs_ours']:.1e} rad |")
         L.append(f"| MuJoCo `rollout` (C), replaying our loop's torques open loop | {ro['seconds']['median']:.3f} | "
                  f"{ro['seconds']['min']:.3f} - {ro['seconds']['max']:.3f} | {ro['ns_per_step'] / 1e3:.2f} | "
-                 f"{ro['real_time_factor']:,.1f} | final q difference vs ours {ro['final_q_diff_vs_ours']:.1e} rad |")
+                 f"{ro['real_time_factor']:,.1f} | open loop, no feedback: only the time is comparable (final q differs "
+                 f"from ours by {ro['final_q_diff_vs_ours']:.1e} rad) |")
     else:
         L.append(f"| MuJoCo | - | - | - | - | skipped: {res['mujoco_skipped']} |")
     L.append("")
@@ -212,9 +213,23 @@ def render(res) -> str:
     L.append("")
     L.append("The floor is an estimate, not a strict bound: it counts throughput only (the compiler can overlap "
              "independent operations a little better than the unit kernels do, so a ratio slightly below 1 is "
-             "noise), while the body is one long dependency chain through the loop-closure solution (sqrt -> "
-             "atan2 -> sin/cos -> divisions).  A measured/floor near 1 means the code does what its operation mix costs: the way to 100 ns is a different operation "
+             "noise), while the body is one long dependency chain through the loop-closure solution (a sqrt, then "
+             "divisions by expressions of its result).  A measured/floor near 1 means the code does what its operation mix costs: the way to 100 ns is a different operation "
              "mix (see Findings), not tuning of this one.")
+    L.append("")
+
+    prof = res.get("profile")
+    L.append("Profile (`valgrind --tool=callgrind`, self instructions per `fivebar_inverse_dynamics` call, "
+             "`build/bench_c_raw`):")
+    L.append("")
+    if prof:
+        L.append("| function | instructions/call | share |")
+        L.append("|---|---:|---:|")
+        for fn, v in prof["by_function"]:
+            L.append(f"| `{fn}` | {v:,.0f} | {v / prof['instructions_per_call'] * 100:.0f} % |")
+        L.append(f"| total | {prof['instructions_per_call']:,.0f} | |")
+    else:
+        L.append("(not run: quick mode or valgrind missing)")
     L.append("")
 
     L.append("## Derivation cost")
@@ -266,37 +281,64 @@ def render(res) -> str:
 
 
 def findings(res) -> list[str]:
+    """Computed from this run's timings and from the generated body, so they
+    stay true when generated/ changes."""
     c, fl, bo = res["c"], res["floor"], res["body_ops"]["inverse_dynamics"]
+    dep_ops = res["body_ops"].get("dependent_angles", {})
+    u = fl["unit_ns"]
     idyn, fdyn = c["fivebar_inverse_dynamics"]["median"], c["fivebar_forward_dynamics"]["median"]
     dep = c["fivebar_dependent_angles"]["median"]
-    tr = fl["transcendental_ns"]
-    return [
-        f"- Every model function pays for the closed-form loop solution first: `fivebar_dependent_angles` alone "
-        f"(85 ops) takes {dep:.0f} ns, and inverse dynamics (753 ops) only {idyn - dep:.0f} ns more.  The "
-        f"transcendental calls account for {tr:.0f} ns of a {idyn:.0f} ns inverse-dynamics call "
-        f"({tr / idyn * 100:.0f} %): sin/cos of q1, q2; one sqrt; two atan2 giving q3, q4; then sin and cos of "
-        "those two atan2 results (4 more calls) for the terms in q3, q4 and the singularity guard.  callgrind "
-        "(`valgrind --tool=callgrind build/bench_c_raw ...`) puts most of the instructions of each call in libm "
-        "(see BENCHMARKS.md, Profile).",
-        "- The `sin(atan2(y, x))` / `cos(atan2(y, x))` pattern is algebraic: with r = hypot(x, y), "
-        "sin = y / r and cos = x / r.  Emitting q3, q4 as atan2 (for the output of `fivebar_dependent_angles`) but "
-        "their sine and cosine from the already computed (x, y) pairs removes 4 sin/cos (~55 ns) and the two "
-        "atan2 calls (~55 ns) from every function that does not output the angles themselves (all but "
-        "`fivebar_dependent_angles`).  That is a change in derive/ or codegen/ (substitute cos(q3), sin(q3), "
-        "cos(q4), sin(q4) by the closed-form ratios before conversion), not in the generated C.",
-        f"- CasADi's SX does not merge repeated subexpressions across the substituted closed form: the body of "
-        f"`fivebar_cg_inverse_dynamics` has {bo['casadi_sq']} `casadi_sq` calls and {bo['div']} divisions, many "
-        "of them the same `casadi_sq(L3 + L4)` and `x / (L3 + L4)` recomputed (8 times `casadi_sq(a18)` in the "
-        "first 60 lines).  Running CasADi's common-subexpression elimination (`casadi.cse` on the outputs, "
-        "CasADi >= 3.6) before `CodeGenerator`, and multiplying by one reciprocal of (L3 + L4) instead of "
-        "dividing, would cut the division count, the second largest cost (~13 cycles latency each on the chain).",
-        f"- The input checks (parameter validation of all 18 entries, finiteness, guard checks, copy) are a small "
-        f"share; see 'Cost of the input checks'.  Forward dynamics ({fdyn:.0f} ns) costs about the same as inverse "
-        "dynamics because the 2x2 solve is a handful of operations on top of the same D, C, G.",
-        "- The closed loop is 5 model calls per step plus hmsim's bookkeeping, so it scales with the per-call "
-        "cost: meeting 50 ms for 100,000 steps needs <= 500 ns per step, i.e. ~100 ns per call - the same gap as "
-        "the per-call targets.",
-        "- MuJoCo: our inverse dynamics is the same quantity to round-off; MuJoCo's general pipeline (kinematics, "
-        "composite inertia, constraint Jacobian, Newton solver for the loop) costs a few microseconds here, so the "
-        "ratios are ~10-20x rather than 25-30x; the speed-up targets follow once the per-call cost drops.",
+    raw = res["c_raw"]
+    checks = raw["fivebar_inverse_dynamics"]["median"] - raw["fivebar_cg_inverse_dynamics"]["median"]
+    parts = {"the transcendental calls": fl["transcendental_ns"], "the divisions": bo["div"] * u["div"],
+             "the additions/multiplications": fl["n_addmul"] * u["addmul"]}
+    biggest = max(parts, key=parts.get)
+    out = [
+        f"- Inverse dynamics: {idyn:.0f} ns per call against a floor of {fl['floor_ns']:.0f} ns from its "
+        f"operation mix: transcendentals {fl['transcendental_ns']:.0f} ns ({bo['sin']} sin, {bo['cos']} cos, "
+        f"{bo['atan2']} atan2, {bo['sqrt']} sqrt), divisions {bo['div']} x {u['div']:.2f} ns = "
+        f"{bo['div'] * u['div']:.0f} ns, additions/multiplications {fl['n_addmul']} x {u['addmul']:.2f} ns = "
+        f"{fl['n_addmul'] * u['addmul']:.0f} ns.  "
+        + ("The code runs close to what its operations cost, so 100 ns needs fewer operations."
+           if fl["measured_over_floor"] < 1.3 else
+           f"The call takes {fl['measured_over_floor']:.1f}x that throughput floor: the rest is the latency of "
+           "the dependent chain and, on this shared machine, load from other jobs (compare the spread).  Even at "
+           "the floor, 100 ns needs fewer operations.")
+        + f"  The largest component is {biggest}.",
     ]
+    if bo["div_by"]:
+        top = ", ".join(f"{n} by `{d}`" for d, n in bo["div_by"])
+        n_const = sum(n for d, n in bo["div_by"] if d[0].isdigit())
+        out.append(
+            f"- The {bo['div']} divisions in `{bo['function']}` share few denominators ({top}; `aNN` are the "
+            f"body's temporaries, each denominator shown as the expression last assigned to it).  Divisions by "
+            "a power-of-two constant are exact multiplications and GCC already emits them as such"
+            + (f" ({n_const} here)" if n_const else "") + "; every other repeated denominator can be one "
+            "reciprocal and multiplications - in derive/ (write the closed form with the reciprocal as one "
+            "symbol) or in codegen/ (a pass over the SX graph before "
+            "CodeGenerator).  Division latency (~15-20 cycles) sits on the dependency chain, so this is worth more "
+            "than its throughput share.")
+    if bo["atan2"]:
+        out.append(f"- `{bo['function']}` still calls atan2 {bo['atan2']} times and then sin/cos of the results: "
+                   "sin(atan2(y, x)) = y / hypot(x, y) and cos(atan2(y, x)) = x / hypot(x, y) remove both.")
+    elif dep_ops.get("atan2"):
+        out.append(f"- Inverse dynamics no longer calls atan2 (q3, q4 enter through their sine and cosine); only "
+                   f"`fivebar_dependent_angles` ({dep_ops['atan2']} atan2, {dep:.0f} ns) needs the angles.")
+    out += [
+        f"- Input checks (18 parameters, finiteness of the state, guard checks, output copy) cost "
+        f"{checks:.0f} ns per call here (checked {raw['fivebar_inverse_dynamics']['median']:.0f} ns vs body "
+        f"{raw['fivebar_cg_inverse_dynamics']['median']:.0f} ns, same binary, interleaved repeats).  Most of it is "
+        "`check_params`, identical on every call of a simulation: a user who calls many times with one parameter "
+        "vector would gain from an API that validates p once (e.g. a checked parameter struct), not from dropping "
+        "the state checks.",
+        f"- Forward dynamics ({fdyn:.0f} ns) is the same D, C, G plus a 2x2 solve and the inertia guard.",
+        f"- Closed loop: hmsim takes {res['closed_loop']['ours']['ns_per_step']:.0f} ns per step against "
+        f"{c['rk4_step_sliding_mode']['median']:.0f} ns for the bare step (1 controller + 4 forward dynamics) in the "
+        "harness; the rest is hmsim's extra `fivebar_dependent_angles` per sample (for its q34 output), the "
+        "desired trajectory (6 sin/cos per sample) and the stores.  50 ms for 100,000 steps is 500 ns per step "
+        "= ~100 ns per model call: the same gap as the per-call targets.",
+        "- MuJoCo computes the same inverse dynamics (to round-off) through its general pipeline (kinematics, "
+        "composite inertia, constraint Jacobian and solver); the speed-up ratios scale directly with our "
+        "per-call cost.",
+    ]
+    return out

@@ -110,6 +110,8 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                 c, sn = kin.q_dep_trig[s]
                 cv.bind(sp.cos(s), cv(c))
                 cv.bind(sp.sin(s), cv(sn))
+            for sym, val in dyn.intermediates:
+                cv.bind(sym, cv(val))
         groups = ((ctl.q_des, "q_des"), (ctl.dq_des, "dq_des"), (ctl.ddq_des, "ddq_des"),
                   (ctl.Kp, "Kp"), (ctl.Kv, "Kv"), (ctl.slope, "P"))
         for syms, key in groups:
@@ -137,10 +139,13 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     D = cv(dyn.mass_matrix)
     Cm = cv(dyn.coriolis_matrix)
     G = cv(dyn.gravity_vector)
-    tau_id = cv(dyn.inverse_dynamics)
-    # Forward dynamics: solve D ddq = tau - C dq - G with the adjugate; the
+    # Torques from the projected form (cheaper; equal to D ddq + C dq + G,
+    # which the gate checks against the Christoffel C and G exported here).
+    tau_id = cv(dyn.inverse_dynamics_projected)
+    # Forward dynamics: solve D ddq = tau - bias with the adjugate; the
     # determinant is returned so the C layer can refuse a degenerate D.
-    rhs = X["tau"] - ca.mtimes(Cm, X["dq"]) - G
+    bias = ca.substitute(tau_id, X["ddq"], ca.DM.zeros(n))
+    rhs = X["tau"] - bias
     det = D[0, 0] * D[1, 1] - D[0, 1] * D[1, 0]
     ddq = ca.vertcat(D[1, 1] * rhs[0] - D[0, 1] * rhs[1], D[0, 0] * rhs[1] - D[1, 0] * rhs[0]) / det
     inertia_guard = ca.vertcat(D[0, 0], D[1, 1], det)

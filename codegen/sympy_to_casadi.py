@@ -87,24 +87,14 @@ class Converter:
         raise UnsupportedExpression(f"no CasADi conversion for {type(e).__name__}: {e}")
 
     def _mul(self, e):
-        # Split off reciprocal factors so a*b/c becomes one division, not a
-        # multiplication by a separately rounded 1/c.
-        num, den = [], []
-        for a in e.args:
-            if a.is_Pow and a.exp.is_Integer and a.exp < 0:
-                den.append(self._pow(a.base, -a.exp))
-            elif a.is_Rational and not a.is_Integer and a.p == 1:
-                den.append(ca.SX(float(a.q)))
-            else:
-                num.append(self._convert(a))
-        acc = num[0] if num else ca.SX(1.0)
-        for t in num[1:]:
+        # Reciprocals are ordinary memoised factors: a quotient by the same
+        # determinant appears dozens of times in D, C and G, and one division
+        # plus multiplications is several times cheaper than a division each
+        # (at the cost of one extra rounding per use).
+        factors = [self._convert(a) for a in e.args]
+        acc = factors[0]
+        for t in factors[1:]:
             acc = acc * t
-        if den:
-            d = den[0]
-            for t in den[1:]:
-                d = d * t
-            acc = acc / d
         return acc
 
     def _pow(self, base, exp):

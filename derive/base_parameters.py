@@ -39,7 +39,8 @@ class BaseParameters:
     theta_std : Matrix (n_theta, 1)
         Base parameters in terms of the standard parameters.
     regressor : Matrix (n_ind, n_theta)
-        Y with tau = Y theta; expressions in q_all, dq, ddq and lengths.
+        Y with tau = Y theta; expressions in q_all, dq, ddq, lengths and the
+        intermediate dependent velocities (``Dynamics.intermediates``).
     names : tuple of str
         A readable name for each base parameter.
     """
@@ -86,7 +87,8 @@ def derive_base_parameters(mech: Mechanism, dyn: Dynamics) -> BaseParameters:
         if not changed:
             break
     theta = sp.Matrix([sp.expand(sum(s.symbol * column[s.symbol].coeff(r) for s in std)) for r in retained])
-    Y = dyn.inverse_dynamics.jacobian(retained)
+    # The projected form is linear in the same parameters and much smaller.
+    Y = dyn.inverse_dynamics_projected.jacobian(retained)
     names = tuple(_name(r, theta[i]) for i, r in enumerate(retained))
     return BaseParameters(retained, theta, Y, names)
 

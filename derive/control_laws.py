@@ -23,7 +23,8 @@ class ControlLaws:
     q_des, dq_des, ddq_des, Kp, Kv, slope : tuple of Symbol
         Desired trajectory, diagonal CT gains, diagonal sliding slope P12.
     computed_torque : Matrix (n, 1)
-        Eq. (28): D (ddq_des - Kv de - Kp e) + C dq + G, e = q - q_des.
+        Eq. (28): D (ddq_des - Kv de - Kp e) + C dq + G, e = q - q_des
+        (in the intermediate symbols of ``Dynamics.intermediates``).
     sliding_model_part : Matrix (n, 1)
         Model part of eq. (30): D dv + C(q, dq) v + G with
         v = dq_des - P e, dv = ddq_des - P de.
@@ -54,7 +55,9 @@ def derive_control_laws(dyn: Dynamics) -> ControlLaws:
     D, C, G = dyn.mass_matrix, dyn.coriolis_matrix, dyn.gravity_vector
     dq = sp.Matrix(dyn.dq)
     a = sp.Matrix([ddqd[i] - Kv[i] * de[i] - Kp[i] * e[i] for i in range(n)])
-    tau_ct = D * a + C * dq + G
+    # D a + C dq + G is the inverse dynamics at ddq = a: use the cheaper
+    # projected form (equal to the Christoffel form; the gate checks it).
+    tau_ct = dyn.inverse_dynamics_projected.xreplace(dict(zip(dyn.ddq, a)))
     v = sp.Matrix([dqd[i] - lam[i] * e[i] for i in range(n)])
     dv = sp.Matrix([ddqd[i] - lam[i] * de[i] for i in range(n)])
     tau_sm = D * dv + C * v + G

@@ -71,6 +71,16 @@ class Dynamics:
     kinetic_energy: sp.Expr
     potential_energy: sp.Expr
     inverse_dynamics: sp.Matrix      # D ddq + C dq + G, (n_ind, 1)
+    # The projected (tree) form of the same dynamics, used where only the
+    # torque is needed because it is several times cheaper:
+    #   tau = S^T (H ddq_all + c_tree(q_all, dq_all) + g_tree),
+    # S^T annihilating the constraint forces.  It is written in the
+    # intermediate symbols dq_dep, whose values (in q_all and dq) are given
+    # by ``intermediates``.  The Christoffel-form C dq + G must equal its
+    # bias: an independent check of both (tests and the gate check it on
+    # the C).
+    inverse_dynamics_projected: sp.Matrix
+    intermediates: tuple             # ((Symbol, Expr), ...) in dependency order
 
 
 def derive_dynamics(mech: Mechanism, kin: Kinematics) -> Dynamics:
@@ -113,4 +123,24 @@ def derive_dynamics(mech: Mechanism, kin: Kinematics) -> Dynamics:
     dqv = sp.Matrix(dq)
     K = (dqv.T * D * dqv)[0] / 2
     tau = D * sp.Matrix(ddq) + C * dqv + G
-    return Dynamics(dq, ddq, H, D, dD, c, C, Ddot, G, K, P, tau)
+
+    # Projected form.  Dependent velocities and accelerations by implicit
+    # differentiation of the constraints: phi_q dq_all = 0 and
+    # phi_dep ddq_dep = -(phi_ind ddq + gamma), gamma = d(phi_q)/dt dq_all.
+    n_all = len(q_all)
+    dq_dep_syms = dq_all[n_ind:]
+    phi_q = kin.holonomic_constraints.jacobian(q_all)
+    gamma = (phi_q * sp.Matrix(dq_all)).jacobian(q_all) * sp.Matrix(dq_all)
+    phi_dep_inv = kin.phi_dep.adjugate() / kin.phi_dep.det(method="berkowitz")
+    dq_dep_val = kin.dep_jacobian * dqv
+    ddq_dep_val = -phi_dep_inv * (kin.phi_ind * sp.Matrix(ddq) + gamma)
+    # ddq_dep is substituted, not an intermediate symbol: control laws
+    # replace ddq by a reference acceleration and ddq_dep must follow.
+    ddq_all = sp.Matrix(list(ddq) + list(ddq_dep_val))
+    dH = [H.diff(qk) for qk in q_all]
+    c_tree = sp.Matrix([sum((dH[kk][i, j] - dH[i][j, kk] / 2) * dq_all[j] * dq_all[kk]
+                            for j in range(n_all) for kk in range(n_all)) for i in range(n_all)])
+    g_tree = sp.Matrix([sp.diff(P, qi) for qi in q_all])
+    tau_proj = S.T * (H * ddq_all + c_tree + g_tree)
+    intermediates = tuple(zip(dq_dep_syms, dq_dep_val))
+    return Dynamics(dq, ddq, H, D, dD, c, C, Ddot, G, K, P, tau, tau_proj, intermediates)

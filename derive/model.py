@@ -79,6 +79,13 @@ class DerivedModel:
         """Substitute the standard parameters by their physical expressions."""
         return expr.xreplace(self.standard_values)
 
+    def expand_intermediates(self, expr):
+        """Substitute the intermediate symbols (dependent velocities) by
+        their expressions in q_all and dq."""
+        for sym, val in reversed(self.dynamics.intermediates):
+            expr = expr.xreplace({sym: val})
+        return expr
+
     def at_configuration(self, expr):
         """Substitute the closed-form dependent coordinates (expressions in
         q_ind, parameters and mode) for q_dep."""
@@ -92,7 +99,7 @@ class DerivedModel:
         The dependent angles are computed first and passed as arguments:
         substituting the closed form into a large expression would make
         SymPy's CSE (and the lambdified code) many times larger."""
-        full = self.physical(sp.sympify(expr))
+        full = self.physical(self.expand_intermediates(sp.sympify(expr)))
         if isinstance(full, sp.MatrixBase):
             full = full.tolist()  # the math module has no Matrix; nested lists it has
         dep = [self.kinematics.q_dep_solution[i] for i in range(len(self.q_dep))]

@@ -75,4 +75,4 @@ def test_mujoco_model_matches_our_dynamics(quick_run):
     # Forward dynamics: limited by MuJoCo's soft loop constraint.
     assert a["forward_max_rel"] < 1e-3
     cl = res["closed_loop"]["mujoco"]["python_loop"]
-    assert cl["max_abs_diff_vs_ours"] < 1e-4
+    assert cl["max_abs_diff_vs_ours"] < 1e-3

@@ -6,7 +6,7 @@
  *     n, p[FIVEBAR_NP], then n rows of BENCH_ROW doubles
  *     (q1 q2 dq1 dq2 ddq1 ddq2 tau1 tau2 qdes1 qdes2 dqdes1 dqdes2 ddqdes1 ddqdes2),
  *     every row a consistent, non-singular state of mode +1.
- *   REPEATS: timed repetitions of each kernel; CALLS: calls per repetition.
+ *   REPEATS: timed rounds (at most BENCH_MAX_REPEATS); CALLS: calls per kernel per round.
  * Prints one JSON object: {"name": [ns per call of each repeat], ...}.
  *
  * Each timed loop cycles through the n states so that no call can be hoisted
@@ -34,6 +34,7 @@
 
 #define BENCH_ROW 14
 #define BENCH_MAX_STATES 65536
+#define BENCH_MAX_REPEATS 101
 
 static double g_p[FIVEBAR_NP];
 static double g_rows[BENCH_MAX_STATES][BENCH_ROW];
@@ -260,28 +261,40 @@ int main(int argc, char **argv) {
         fprintf(stderr, "REPEATS and CALLS must be >= 1\n");
         return 2;
     }
-    printf("{\"n_states\": %ld, \"calls\": %ld, \"repeats\": %ld", g_n, calls, repeats);
-    for (k = 0; k < sizeof KERNELS / sizeof KERNELS[0]; ++k) {
-        const struct kernel *kn = &KERNELS[k];
-        long ncalls = calls / kn->calls_divisor, r, c, i;
-        printf(", \"%s\": [", kn->name);
+    {
+        /* Repeats are interleaved (every kernel once per round) so that a
+         * burst of load from other jobs hits all kernels alike. */
+        const size_t nk = sizeof KERNELS / sizeof KERNELS[0];
+        static double ns[sizeof KERNELS / sizeof KERNELS[0]][BENCH_MAX_REPEATS];
+        long r;
+        if (repeats > BENCH_MAX_REPEATS) repeats = BENCH_MAX_REPEATS;
         for (r = -1; r < repeats; ++r) { /* r = -1: warm-up, not reported */
-            double acc = 0.0, t0, t1;
-            int bad = 0;
-            t0 = now_ns();
-            for (c = 0, i = 0; c < ncalls; ++c) {
-                bad |= kn->fn(i, &acc);
-                if (++i == g_n) i = 0;
+            for (k = 0; k < nk; ++k) {
+                const struct kernel *kn = &KERNELS[k];
+                long ncalls = calls / kn->calls_divisor, c, i;
+                double acc = 0.0, t0, t1;
+                int bad = 0;
+                if (ncalls < 1) ncalls = 1;
+                t0 = now_ns();
+                for (c = 0, i = 0; c < ncalls; ++c) {
+                    bad |= kn->fn(i, &acc);
+                    if (++i == g_n) i = 0;
+                }
+                t1 = now_ns();
+                g_sink = acc;
+                if (bad) {
+                    fprintf(stderr, "%s: a call returned a non-OK status\n", kn->name);
+                    return 1;
+                }
+                if (r >= 0) ns[k][r] = (t1 - t0) / (double)ncalls;
             }
-            t1 = now_ns();
-            g_sink = acc;
-            if (bad) {
-                fprintf(stderr, "%s: a call returned a non-OK status\n", kn->name);
-                return 1;
-            }
-            if (r >= 0) printf("%s%.4f", r ? ", " : "", (t1 - t0) / (double)ncalls);
         }
-        printf("]");
+        printf("{\"n_states\": %ld, \"calls\": %ld, \"repeats\": %ld", g_n, calls, repeats);
+        for (k = 0; k < nk; ++k) {
+            printf(", \"%s\": [", KERNELS[k].name);
+            for (r = 0; r < repeats; ++r) printf("%s%.4f", r ? ", " : "", ns[k][r]);
+            printf("]");
+        }
     }
     printf("}\n");
     return 0;
