@@ -22,11 +22,18 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InvalidParametersError
+from .workspace import workspace_warnings
+
+
+class GeometryWarning(UserWarning):
+    """The linkage does not assemble everywhere, or comes near a singular
+    configuration, somewhere on the (q1, q2) torus."""
 
 #: Order of ``p[18]`` as declared in ``generated/fivebar.h``.
 PARAM_NAMES = (
@@ -93,7 +100,13 @@ def parse_params(doc: dict, path: str | Path = "<params>") -> np.ndarray:
                 _fail(path, field, f"negative inertia {x!r} kg m^2 (must be >= 0)")
             values[f"{f}{i}"] = x
     values["g"] = _number(path, "g", doc["g"], UNITS["g"])
-    return np.array([values[n] for n in PARAM_NAMES], dtype=np.float64)
+    p = np.array([values[n] for n in PARAM_NAMES], dtype=np.float64)
+    # A valid parameter set may still describe a linkage that cannot
+    # assemble, or passes near a singularity, somewhere on the (q1, q2)
+    # torus: legal, but the user should hear where before a run stops there.
+    for w in workspace_warnings(p):
+        warnings.warn(f"{path}: {w}", GeometryWarning, stacklevel=2)
+    return p
 
 
 def load_params(path: str | Path) -> np.ndarray:

@@ -9,9 +9,13 @@ import re
 import numpy as np
 import pytest
 
+from pathlib import Path
+
 from sim import errors
 from sim.workspace import analyse, assembles_everywhere, crank_distance_range, singularity_tol, workspace_warnings
 from tests.reference import numeric as R
+
+REPO = Path(__file__).resolve().parent.parent
 
 SHORT = R.TABLE1.copy()
 SHORT[2] = SHORT[3] = 0.2            # L3 + L4 = 0.4 < max|P1P2| = 0.43: outer boundary
@@ -101,3 +105,25 @@ def test_invalid_lengths_raise_naming_the_length(i, bad):
         workspace_warnings(p)
     with pytest.raises(errors.InvalidParametersError, match=f"L{i + 1}"):
         assembles_everywhere(p)
+
+
+def test_parameter_file_with_partial_workspace_warns_where(tmp_path):
+    """Loading a legal geometry that cannot assemble everywhere warns, naming
+    the file and the region; Table 1 (assembles everywhere) stays silent."""
+    import warnings as _w
+
+    from sim.params import GeometryWarning, load_params
+
+    src = (REPO / "params" / "table1.toml").read_text(encoding="utf-8")
+    with _w.catch_warnings():
+        _w.simplefilter("error", GeometryWarning)
+        load_params(REPO / "params" / "table1.toml")
+    short = tmp_path / "short.toml"
+    # Couplers of 0.2 m cannot reach when |P1P2| > 0.4 m (q1 near pi).
+    short.write_text(src.replace("L = 0.25", "L = 0.20", 2), encoding="utf-8")  # links 3 and 4
+    lines = short.read_text(encoding="utf-8")
+    with pytest.warns(GeometryWarning) as rec:
+        load_params(short)
+    msg = " ".join(str(r.message) for r in rec)
+    assert "short.toml" in msg and "q1" in msg, msg
+    assert "L = 0.20" in lines
