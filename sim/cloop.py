@@ -110,7 +110,8 @@ class Loop:
                                     "sim.cloop.build_library)")
         gen = Path(generated_dir)
         newest = max((f.stat().st_mtime for f in gen.iterdir() if f.suffix in (".c", ".h")), default=0.0)
-        newest = max([newest] + [f.stat().st_mtime for f in CSRC.iterdir()])
+        # Only the loop's own sources go into libhmsim.so (batch.c does not).
+        newest = max([newest] + [f.stat().st_mtime for f in CSRC.glob("hmsim.*")])
         if self.path.stat().st_mtime < newest:
             raise FileNotFoundError(f"{self.path} is older than the sources it is built from "
                                     f"({gen}, {CSRC}); rebuild it with `make sim`")

@@ -62,3 +62,43 @@ def test_sanitized_driver_runs_clean(tmp_path):
              timeout=120)
     assert "calls OK" in r.stdout, r.stdout + r.stderr
     assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr, r.stderr
+
+
+FAST_MATH_DRIVER = r"""
+#include "fivebar.h"
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+int main(int argc, char **argv) {
+    double p[FIVEBAR_NP] = {0.08, 0.1, 0.25, 0.25, 0.25, 0.006, 0.028, 0.125, 0.125,
+                            0.91, 0.28, 0.38, 0.38, 0.000847, 0.00063, 0.004002, 0.004002, 9.81};
+    double q[2] = {0.4, 0.0}, dq[2] = {1.0, 0.0}, ddq[2] = {0.0, 0.0}, tau[2] = {7.0, 7.0};
+    double bad;
+    /* The bad value comes from the command line so the compiler cannot
+     * see it; strtod of "nan"/"inf" gives the real thing. */
+    (void)argc;
+    bad = strtod(argv[1], NULL);
+    q[1] = bad;
+    printf("%d %d %.1f\n", fivebar_inverse_dynamics(p, 1, q, dq, ddq, tau), FIVEBAR_ERR_NONFINITE_INPUT, tau[0]);
+    q[1] = 0.0;
+    p[11] = bad;
+    printf("%d %d %.1f\n", fivebar_inverse_dynamics(p, 1, q, dq, ddq, tau), FIVEBAR_ERR_INVALID_PARAMETERS, tau[0]);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "-inf"])
+def test_nonfinite_inputs_are_refused_even_under_fast_math(tmp_path, bad):
+    """Embedders build with their own flags; -ffast-math lets a compiler
+    assume isfinite() is true.  The checks test exponent bits, so a NaN or
+    Inf is still refused and the output left untouched."""
+    src = tmp_path / "fm.c"
+    src.write_text(FAST_MATH_DRIVER.replace("#include <string.h>", "#include <string.h>\n#include <stdlib.h>"),
+                   encoding="utf-8")
+    exe = tmp_path / "fm"
+    _run([CC, "-std=c99", "-O2", "-ffast-math", f"-I{GENERATED}", "-o", str(exe), str(src), *_sources(), "-lm"])
+    out = _run([str(exe), bad]).stdout.split("\n")
+    for line in out[:2]:
+        got, want, tau0 = line.split()
+        assert got == want and tau0 == "7.0", out
