@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .lagrangian import Dynamics, standard_parameters
-from .mechanism import Mechanism
+from .mechanism import Mechanism, Slider
 
 
 @dataclass(frozen=True)
@@ -62,19 +62,30 @@ def derive_base_parameters(mech: Mechanism, dyn: Dynamics) -> BaseParameters:
         parent = mech.link_ending_at(ln.proximal)
         parent_of[ln.name] = parent
 
-    def point_mass(link, distance):
+    def point_mass(link, distance=None):
+        # A slider's pin moves with the block: a point mass there is the
+        # block's own mass.
+        if isinstance(link, Slider):
+            return column[sym[(link.name, "M")]]
         return (column[sym[(link.name, "M")]] + distance * column[sym[(link.name, "MX")]]
                 + distance**2 * column[sym[(link.name, "J")]])
 
     for ln in mech.links:  # tree order: parents first
+        if isinstance(ln, Slider):  # its mass moves with it: nothing to transfer
+            continue
         parent = parent_of[ln.name]
         column[sym[(ln.name, "M")]] = sp.Integer(0) if parent is None else point_mass(parent, parent.length)
 
     for lp in mech.loops:
         la, lb = mech.link_ending_at(lp.a), mech.link_ending_at(lp.b)
-        pm_a = point_mass(la, la.length)
-        column[sym[(lb.name, "MX")]] = sp.expand(
-            (pm_a - column[sym[(lb.name, "M")]] - lb.length**2 * column[sym[(lb.name, "J")]]) / lb.length)
+        if isinstance(la, Slider):
+            la, lb = lb, la
+        pm_a = point_mass(la, getattr(la, "length", None))
+        if isinstance(lb, Slider):
+            column[sym[(lb.name, "M")]] = sp.expand(pm_a)
+        else:
+            column[sym[(lb.name, "MX")]] = sp.expand(
+                (pm_a - column[sym[(lb.name, "M")]] - lb.length**2 * column[sym[(lb.name, "J")]]) / lb.length)
 
     retained = tuple(s.symbol for s in std if column[s.symbol] == s.symbol)
     # Resolve chains until only retained placeholders remain.

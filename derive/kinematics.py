@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .mechanism import Mechanism, MechanismError, RRRDyad
+from .mechanism import Mechanism, MechanismError, RRPDyad, RRRDyad, Slider
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,8 @@ class Kinematics:
     q_dep_solution : Matrix (n_dep, 1)
         Closed-form dependent coordinates in terms of ``q_ind`` and mode.
     q_dep_trig : dict Symbol -> (Expr, Expr)
-        Closed-form (cos q, sin q) of each dependent angle, algebraic in the
+        Closed-form (cos q, sin q) of each dependent angle (not of slider
+        displacements), algebraic in the
         inputs: the model uses these instead of cos(atan2(...)), which is
         both cheaper and no less accurate.
     closure_margins : tuple of Expr
@@ -85,6 +86,10 @@ def point_positions(mech: Mechanism) -> tuple[dict, dict]:
     com = {}
     for ln in mech.links:
         base = points[ln.proximal]
+        if isinstance(ln, Slider):
+            points[ln.pin] = base + ln.displacement * _unit(ln.direction)
+            com[ln.name] = points[ln.pin]
+            continue
         points[ln.distal] = base + ln.length * _unit(ln.angle)
         com[ln.name] = base + ln.com_offset * _unit(ln.angle)
     return points, com
@@ -133,6 +138,31 @@ def _solve_rrr(mech: Mechanism, dyad: RRRDyad, points: dict, solved: dict) -> tu
     return {la.angle: sp.atan2(ya, xa), lb.angle: sp.atan2(yb, xb)}, trig, w2
 
 
+def _solve_rrp(mech: Mechanism, dyad: RRPDyad, points: dict, solved: dict) -> tuple[dict, dict, sp.Expr]:
+    """Closed form of a link (length l, from known point A) whose distal
+    point slides on the line O + s u(alpha).
+
+    With d = A - O and n = u rotated by +90 deg, the perpendicular balance
+    l sin(theta - alpha) = -d.n gives h = sin(theta - alpha) = -d.n / l and
+    cos(theta - alpha) = sigma sqrt(1 - h^2); then s = d.u + l cos(theta - alpha).
+    The loop closes iff 1 - h^2 >= 0 (the margin returned).
+    """
+    ln, sl = mech.link(dyad.link), mech.link(dyad.slider)
+    if not isinstance(sl, Slider):
+        raise MechanismError(f"{mech.name}: RRPDyad slider {dyad.slider!r} is not a Slider")
+    a = points[ln.proximal].subs(solved)
+    o = points[sl.origin]
+    ca_, sa_ = sp.cos(sl.direction), sp.sin(sl.direction)
+    dx, dy = a[0] - o[0], a[1] - o[1]
+    h = -(-sa_ * dx + ca_ * dy) / ln.length
+    margin = 1 - h**2
+    c = mech.mode * sp.sqrt(margin)
+    cos_t, sin_t = ca_ * c - sa_ * h, sa_ * c + ca_ * h
+    s_val = ca_ * dx + sa_ * dy + ln.length * c
+    return ({ln.angle: sp.atan2(sin_t, cos_t), sl.displacement: s_val},
+            {ln.angle: (cos_t, sin_t)}, margin)
+
+
 def derive_kinematics(mech: Mechanism) -> Kinematics:
     points, com = point_positions(mech)
     q_all = tuple(mech.q_ind) + tuple(mech.q_dep)
@@ -148,6 +178,8 @@ def derive_kinematics(mech: Mechanism) -> Kinematics:
     for solver in mech.solvers:
         if isinstance(solver, RRRDyad):
             angles, angle_trig, margin = _solve_rrr(mech, solver, points, solved)
+        elif isinstance(solver, RRPDyad):
+            angles, angle_trig, margin = _solve_rrp(mech, solver, points, solved)
         else:  # a new joint type needs a new closed-form solver here
             raise MechanismError(f"{mech.name}: no closed-form solver for {type(solver).__name__}")
         solved.update(angles)
@@ -168,4 +200,4 @@ def derive_kinematics(mech: Mechanism) -> Kinematics:
     norms = sp.trigsimp(norms)
     sing = det / norms
     return Kinematics(q_all, points, com, phi, phi_ind, phi_dep, dep_jac, vel_map, q_dep_solution,
-                      {q: trig[q] for q in mech.q_dep}, tuple(margins), sing)
+                      {q: trig[q] for q in mech.q_dep if q in trig}, tuple(margins), sing)

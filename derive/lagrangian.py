@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .kinematics import Kinematics
-from .mechanism import Link, Mechanism
+from .mechanism import Link, Mechanism, Slider
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,8 @@ def standard_parameters(mech: Mechanism) -> tuple[StandardParameter, ...]:
     out = []
     for ln in mech.links:
         idx = ln.name.removeprefix("link")
-        for kind in ("J", "MX", "M"):
+        # A slider translates without rotating: only its mass enters.
+        for kind in ("M",) if isinstance(ln, Slider) else ("J", "MX", "M"):
             out.append(StandardParameter(sp.Symbol(f"{kind}{idx}", real=True), ln.name, kind))
     return tuple(out)
 
@@ -43,10 +44,13 @@ def standard_parameter_values(mech: Mechanism) -> dict:
     vals = {}
     by_link = {ln.name: ln for ln in mech.links}
     for sp_ in standard_parameters(mech):
-        ln: Link = by_link[sp_.link]
-        vals[sp_.symbol] = {"J": ln.inertia + ln.mass * ln.com_offset**2,
-                            "MX": ln.mass * ln.com_offset,
-                            "M": ln.mass}[sp_.kind]
+        ln: Link | Slider = by_link[sp_.link]
+        if sp_.kind == "M":
+            vals[sp_.symbol] = ln.mass
+        elif sp_.kind == "MX":
+            vals[sp_.symbol] = ln.mass * ln.com_offset
+        else:
+            vals[sp_.symbol] = ln.inertia + ln.mass * ln.com_offset**2
     return vals
 
 
@@ -96,6 +100,13 @@ def derive_dynamics(mech: Mechanism, kin: Kinematics) -> Dynamics:
     P = sp.Integer(0)
     g = mech.gravity
     for ln in mech.links:
+        if isinstance(ln, Slider):
+            pin = kin.points[ln.pin]
+            v = pin.jacobian(q_all) * sp.Matrix(dq_all)
+            M = std[(ln.name, "M")]
+            K_tree += M * (v.T * v)[0] / 2
+            P += g * M * pin[1]
+            continue
         prox = kin.points[ln.proximal]
         v_prox = prox.jacobian(q_all) * sp.Matrix(dq_all)
         th = ln.angle

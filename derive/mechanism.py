@@ -70,6 +70,41 @@ class Link:
     mass: sp.Expr
     inertia: sp.Expr
 
+    @property
+    def coordinate(self) -> sp.Symbol:
+        return self.angle
+
+
+@dataclass(frozen=True)
+class Slider:
+    """A block sliding along a fixed line (a prismatic joint to the frame).
+
+    The line passes through ground point ``origin`` at the constant angle
+    ``direction``; the coordinate ``displacement`` [m] is the block's
+    position along it.  The block carries the point ``pin`` (where a link
+    is hinged to it), and its mass centre is at the pin; it does not
+    rotate, so it has a mass and no inertia parameter.
+    """
+
+    name: str
+    displacement: sp.Symbol
+    origin: str
+    direction: sp.Expr
+    pin: str
+    mass: sp.Expr
+
+    @property
+    def coordinate(self) -> sp.Symbol:
+        return self.displacement
+
+    @property
+    def proximal(self) -> str:
+        return self.origin
+
+    @property
+    def distal(self) -> str:
+        return self.pin
+
 
 @dataclass(frozen=True)
 class LoopJoint:
@@ -96,6 +131,20 @@ class RRRDyad:
 
 
 @dataclass(frozen=True)
+class RRPDyad:
+    """Closed-form solver for a link whose distal point slides on a line.
+
+    ``link`` starts at a point whose position is already known; its distal
+    point is pinned to ``slider``.  Solves the link angle and the slider
+    displacement.  ``mode`` +1 is the branch where the link points along
+    the slider's direction (cos(angle - direction) > 0).
+    """
+
+    link: str
+    slider: str
+
+
+@dataclass(frozen=True)
 class Mechanism:
     """A complete planar mechanism description.
 
@@ -106,9 +155,10 @@ class Mechanism:
     parameters : tuple of Parameter
         Every constant, in the order of the generated flat parameter array.
     ground : tuple of GroundPoint
-    links : tuple of Link
+    links : tuple of Link or Slider
         Listed so that each link's proximal point is a ground point or the
-        distal point of an earlier link (tree order once loops are cut).
+        distal point of an earlier link (tree order once loops are cut); a
+        slider's origin is a ground point.
     loops : tuple of LoopJoint
     q_ind, q_dep : tuple of Symbol
         Independent (actuated) and dependent coordinates.
@@ -123,11 +173,11 @@ class Mechanism:
     name: str
     parameters: tuple[Parameter, ...]
     ground: tuple[GroundPoint, ...]
-    links: tuple[Link, ...]
+    links: tuple[Link | Slider, ...]
     loops: tuple[LoopJoint, ...]
     q_ind: tuple[sp.Symbol, ...]
     q_dep: tuple[sp.Symbol, ...]
-    solvers: tuple[RRRDyad, ...]
+    solvers: tuple[RRRDyad | RRPDyad, ...]
     gravity: sp.Symbol
     mode: sp.Symbol
     notes: tuple[str, ...] = field(default=())
@@ -136,16 +186,20 @@ class Mechanism:
         names = [g.name for g in self.ground] + [ln.distal for ln in self.links]
         if len(set(names)) != len(names):
             raise MechanismError(f"{self.name}: point names are not unique: {names}")
-        known = {g.name for g in self.ground}
+        ground = {g.name for g in self.ground}
+        known = set(ground)
         for ln in self.links:
+            if isinstance(ln, Slider) and ln.origin not in ground:
+                raise MechanismError(f"{self.name}: slider {ln.name} must slide on a line through a ground point, "
+                                     f"not {ln.origin!r}")
             if ln.proximal not in known:
                 raise MechanismError(
                     f"{self.name}: link {ln.name} starts at {ln.proximal!r}, which is neither a ground point "
                     "nor the distal point of an earlier link")
             known.add(ln.distal)
-        angles = [ln.angle for ln in self.links]
-        if set(angles) != set(self.q_ind) | set(self.q_dep) or len(angles) != len(set(angles)):
-            raise MechanismError(f"{self.name}: link angles {angles} must be exactly q_ind + q_dep")
+        coords = [ln.coordinate for ln in self.links]
+        if set(coords) != set(self.q_ind) | set(self.q_dep) or len(coords) != len(set(coords)):
+            raise MechanismError(f"{self.name}: body coordinates {coords} must be exactly q_ind + q_dep")
         if 2 * len(self.loops) != len(self.q_dep):
             raise MechanismError(f"{self.name}: {len(self.loops)} loop joints give {2 * len(self.loops)} "
                                  f"constraints for {len(self.q_dep)} dependent coordinates")
@@ -155,13 +209,13 @@ class Mechanism:
                     raise MechanismError(f"{self.name}: loop joint names unknown point {pt!r}")
 
     # Convenience look-ups -------------------------------------------------
-    def link(self, name: str) -> Link:
+    def link(self, name: str) -> Link | Slider:
         for ln in self.links:
             if ln.name == name:
                 return ln
         raise MechanismError(f"{self.name}: no link named {name!r}")
 
-    def link_ending_at(self, point: str) -> Link | None:
+    def link_ending_at(self, point: str) -> Link | Slider | None:
         for ln in self.links:
             if ln.distal == point:
                 return ln

@@ -67,7 +67,7 @@ def test_fourbar_kinetic_energy_matches_finite_difference_velocities():
             K_fd = 0.0
             for i, sym in enumerate((t1, t2, t3)):
                 v = (cp[i] - cm[i]) / (2 * h)
-                w = (ap[sym] - am[sym]) / (2 * h)
+                w = math.remainder(ap[sym] - am[sym], 2 * math.pi) / (2 * h)  # atan2 wraps at +-pi
                 K_fd += 0.5 * masses[i] * v @ v + 0.5 * inertias[i] * w * w
             K = 0.5 * float(np.array(D(P, s, [q1], [dq1]), dtype=float).ravel()[0]) * dq1**2
             # central differences with h = 1e-6: truncation ~ h^2 * |v'''| and
@@ -99,3 +99,91 @@ def test_fourbar_gravity_is_gradient_of_potential_and_regressor_is_minimal():
     n = len(model.base.retained)
     assert int(np.sum(sv > 1e-10 * sv[0])) == n
     assert int(np.sum(sv_std > 1e-10 * sv_std[0])) == n
+
+
+# A slider-crank: crank (link1) and connecting rod (link2) hinged in series,
+# the rod's tip pinned to a block sliding on the x axis - the prismatic joint
+# the seven-bar hybrid machines of the paper's references add to a linkage.
+from derive.mechanism import RRPDyad, Slider  # noqa: E402
+
+r, ell, lr1, lr2, mr1, mr2, ms, ir1, ir2 = sp.symbols("r ell lr1 lr2 mr1 mr2 ms ir1 ir2", real=True)
+u1, u2, xs = sp.symbols("u1 u2 xs", real=True)
+
+SLIDER_CRANK = Mechanism(
+    name="slidercrank",
+    parameters=tuple(Parameter(s, role, "", "") for s, role in (
+        (r, "length"), (ell, "length"), (lr1, "offset"), (lr2, "offset"), (mr1, "mass"), (mr2, "mass"),
+        (ms, "mass"), (ir1, "inertia"), (ir2, "inertia"), (grav, "gravity"))),
+    ground=(GroundPoint("O", sp.Integer(0), sp.Integer(0)),),
+    links=(
+        Link("link1", u1, "O", "P1", r, lr1, mr1, ir1),
+        Link("link2", u2, "P1", "P2", ell, lr2, mr2, ir2),
+        Slider("slider", xs, origin="O", direction=sp.Integer(0), pin="S", mass=ms),
+    ),
+    loops=(LoopJoint("P2", "S"),),
+    q_ind=(u1,),
+    q_dep=(u2, xs),
+    solvers=(RRPDyad("link2", "slider"),),
+    gravity=grav,
+    mode=mode,
+)
+PS = [0.04, 0.15, 0.015, 0.05, 0.3, 0.2, 0.5, 1e-4, 6e-4, 9.81]
+
+
+def test_slider_crank_follows_from_its_description():
+    """Closed form closes the loop in both modes; K matches finite-difference
+    velocities (including the block's translation); G = dP/dq1; the base
+    regressor is full rank and no smaller than the standard one."""
+    model = derive_model(SLIDER_CRANK)
+    dep = sp.lambdify((*model.params, model.mode, u1), list(model.kinematics.q_dep_solution))
+    D = model.lambdify(model.dynamics.mass_matrix)
+    Pot = model.lambdify(model.dynamics.potential_energy)
+    G = model.lambdify(model.dynamics.gravity_vector)
+    a_, b_, c1, c2, m1_, m2_, m3_, j1_, j2_ = PS[:9]
+
+    def coms(s, q1):
+        q2, x = dep(*PS, s, q1)
+        p1 = np.array([a_ * math.cos(q1), a_ * math.sin(q1)])
+        tip = p1 + b_ * np.array([math.cos(q2), math.sin(q2)])
+        assert np.max(np.abs(tip - [x, 0.0])) < 1e-15, (s, q1, tip, x)   # loop closes
+        assert np.sign(math.cos(q2)) == s                                # the branch asked for
+        return [c1 / a_ * p1, p1 + c2 * np.array([math.cos(q2), math.sin(q2)]), np.array([x, 0.0])], (q1, q2)
+
+    h, dq1 = 1e-6, 0.9
+    for s in (1, -1):
+        for q1 in np.linspace(0, 2 * math.pi, 9, endpoint=False):
+            (cp, ap), (cm, am) = coms(s, q1 + dq1 * h), coms(s, q1 - dq1 * h)
+            K_fd = 0.0
+            for i, mass in enumerate((m1_, m2_, m3_)):
+                v = (cp[i] - cm[i]) / (2 * h)
+                K_fd += 0.5 * mass * v @ v
+            for i, inertia in enumerate((j1_, j2_)):
+                w = math.remainder(ap[i] - am[i], 2 * math.pi) / (2 * h)  # atan2 wraps at +-pi
+                K_fd += 0.5 * inertia * w * w
+            K = 0.5 * float(np.array(D(PS, s, [q1]), dtype=float).ravel()[0]) * dq1**2
+            assert abs(K - K_fd) <= 1e-8 * K, (s, q1, K, K_fd)
+            g_fd = (Pot(PS, s, [q1 + h]) - Pot(PS, s, [q1 - h])) / (2 * h)
+            g = float(np.array(G(PS, s, [q1]), dtype=float).ravel()[0])
+            assert abs(g - g_fd) <= 1e-7 * max(1.0, abs(g)), (s, q1, g, g_fd)
+
+    Y = model.lambdify(model.base.regressor)
+    Ystd = model.lambdify(model.dynamics.inverse_dynamics.jacobian(list(model.standard_values)))
+    rng = np.random.default_rng(1)
+    rows, rows_std = [], []
+    for _ in range(30):
+        args = (PS, 1, [rng.uniform(0, 2 * math.pi)], [rng.normal()], [rng.normal()])
+        rows.append(np.array(Y(*args), dtype=float))
+        rows_std.append(np.array(Ystd(*args), dtype=float))
+    sv = np.linalg.svd(np.vstack(rows), compute_uv=False)
+    sv_std = np.linalg.svd(np.vstack(rows_std), compute_uv=False)
+    n = len(model.base.retained)
+    assert int(np.sum(sv > 1e-10 * sv[0])) == n
+    assert int(np.sum(sv_std > 1e-10 * sv_std[0])) == n
+    # tau = Y theta with theta from the physical parameters
+    theta = [float(model.physical(t).subs(dict(zip(model.params, PS)))) for t in model.base.theta_std]
+    tau = model.lambdify(model.dynamics.inverse_dynamics)
+    for _ in range(5):
+        args = (PS, -1, [rng.uniform(0, 2 * math.pi)], [rng.normal()], [rng.normal()])
+        lhs = np.array(Y(*args), dtype=float) @ theta
+        rhs = np.array(tau(*args), dtype=float).ravel()
+        assert np.allclose(lhs, rhs, rtol=1e-10, atol=1e-14), (lhs, rhs)
