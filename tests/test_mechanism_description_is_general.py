@@ -84,21 +84,26 @@ def test_fourbar_gravity_is_gradient_of_potential_and_regressor_is_minimal():
         g_fd = (Pot(P, 1, [q1 + h]) - Pot(P, 1, [q1 - h])) / (2 * h)
         g = float(np.array(G(P, 1, [q1]), dtype=float).ravel()[0])
         assert abs(g - g_fd) <= 1e-7 * max(1.0, abs(g)), (q1, g, g_fd)
-    # Minimality: the stacked base regressor has full column rank, and the
-    # standard regressor (all 9 link parameters) has no larger rank.
+    assert_base_regressor_is_minimal(model, P, np.random.default_rng(0))
+
+
+def assert_base_regressor_is_minimal(model, p, rng, n_states=30):
+    """The stacked base regressor has full column rank (no base parameter is
+    invisible) and the standard regressor (every link parameter) has no
+    larger rank (the grouping lost nothing identifiable)."""
     Y = model.lambdify(model.base.regressor)
     Ystd = model.lambdify(model.dynamics.inverse_dynamics.jacobian(list(model.standard_values)))
-    rng = np.random.default_rng(0)
     rows, rows_std = [], []
-    for _ in range(30):
-        args = (P, 1, [rng.uniform(0, 2 * math.pi)], [rng.normal()], [rng.normal()])
+    for _ in range(n_states):
+        args = (p, 1, [rng.uniform(0, 2 * math.pi)], [rng.normal()], [rng.normal()])
         rows.append(np.array(Y(*args), dtype=float))
         rows_std.append(np.array(Ystd(*args), dtype=float))
     sv = np.linalg.svd(np.vstack(rows), compute_uv=False)
     sv_std = np.linalg.svd(np.vstack(rows_std), compute_uv=False)
     n = len(model.base.retained)
-    assert int(np.sum(sv > 1e-10 * sv[0])) == n
-    assert int(np.sum(sv_std > 1e-10 * sv_std[0])) == n
+    assert int(np.sum(sv > 1e-10 * sv[0])) == n, sv
+    assert int(np.sum(sv_std > 1e-10 * sv_std[0])) == n, sv_std
+    return Y
 
 
 # A slider-crank: crank (link1) and connecting rod (link2) hinged in series,
@@ -166,19 +171,8 @@ def test_slider_crank_follows_from_its_description():
             g = float(np.array(G(PS, s, [q1]), dtype=float).ravel()[0])
             assert abs(g - g_fd) <= 1e-7 * max(1.0, abs(g)), (s, q1, g, g_fd)
 
-    Y = model.lambdify(model.base.regressor)
-    Ystd = model.lambdify(model.dynamics.inverse_dynamics.jacobian(list(model.standard_values)))
     rng = np.random.default_rng(1)
-    rows, rows_std = [], []
-    for _ in range(30):
-        args = (PS, 1, [rng.uniform(0, 2 * math.pi)], [rng.normal()], [rng.normal()])
-        rows.append(np.array(Y(*args), dtype=float))
-        rows_std.append(np.array(Ystd(*args), dtype=float))
-    sv = np.linalg.svd(np.vstack(rows), compute_uv=False)
-    sv_std = np.linalg.svd(np.vstack(rows_std), compute_uv=False)
-    n = len(model.base.retained)
-    assert int(np.sum(sv > 1e-10 * sv[0])) == n
-    assert int(np.sum(sv_std > 1e-10 * sv_std[0])) == n
+    Y = assert_base_regressor_is_minimal(model, PS, rng)
     # tau = Y theta with theta from the physical parameters
     theta = [float(model.physical(t).subs(dict(zip(model.params, PS)))) for t in model.base.theta_std]
     tau = model.lambdify(model.dynamics.inverse_dynamics)
