@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 from pathlib import Path
 
-from derive.mechanisms.fivebar import FIVEBAR
-
 from .generate import generate
+
+
+def _mechanism(spec: str):
+    """``package.module:NAME`` -> (the Mechanism, the module's file path)."""
+    mod_name, _, attr = spec.partition(":")
+    mod = importlib.import_module(mod_name)
+    return getattr(mod, attr), mod_name.replace(".", "/") + ".py"
 
 
 def main(argv=None) -> int:
@@ -16,8 +22,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("generated"), help="output folder")
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--timings-json", type=Path, help="also write the stage timings and op counts here")
+    ap.add_argument("--mechanism", default="derive.mechanisms.fivebar:FIVEBAR",
+                    help="mechanism description as module:NAME (default: the paper's five-bar)")
     args = ap.parse_args(argv)
-    info = generate(FIVEBAR, "derive/mechanisms/fivebar.py", args.out, quiet=args.quiet)
+    mech, source = _mechanism(args.mechanism)
+    info = generate(mech, source, args.out, quiet=args.quiet)
     if args.timings_json:
         args.timings_json.write_text(json.dumps(info, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     return 0

@@ -66,6 +66,30 @@ def _function(name, inputs, outputs, in_names, out_names) -> ca.Function:
     return ca.Function(name, inputs, ca.cse(list(outputs)), in_names, out_names)
 
 
+def _solve_spd(D, rhs):
+    """ddq = D^-1 rhs and the inertia guard [diag(D)..., det(D) / prod(diag(D))].
+
+    The guard's last entry is a Hadamard ratio (1 for a diagonal D, -> 0 as D
+    loses rank); the C layer refuses D unless every diagonal entry is > 0
+    and the ratio exceeds INERTIA_TOL.  Explicit adjugates for n <= 2 keep the
+    generated code short; larger systems use CasADi's symbolic solve."""
+    n = D.shape[0]
+    diag = [D[i, i] for i in range(n)]
+    if n == 1:
+        det = D[0, 0]
+        ddq = rhs / D[0, 0]
+    elif n == 2:
+        det = D[0, 0] * D[1, 1] - D[0, 1] * D[1, 0]
+        ddq = ca.vertcat(D[1, 1] * rhs[0] - D[0, 1] * rhs[1], D[0, 0] * rhs[1] - D[1, 0] * rhs[0]) / det
+    else:
+        det = ca.det(D)
+        ddq = ca.solve(D, rhs)
+    prod = diag[0]
+    for d in diag[1:]:
+        prod = prod * d
+    return ddq, ca.vertcat(*diag, det / prod)
+
+
 def _declare(model: DerivedModel, name: str):
     mech = model.mechanism
     n = len(mech.q_ind)
@@ -107,9 +131,10 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                 cv.bind(s, qdep[i])
                 # cos/sin of a dependent angle come from the closed form's
                 # own components, not from cos(atan2(...)).
-                c, sn = kin.q_dep_trig[s]
-                cv.bind(sp.cos(s), cv(c))
-                cv.bind(sp.sin(s), cv(sn))
+                if s in kin.q_dep_trig:  # angles only, not slider displacements
+                    c, sn = kin.q_dep_trig[s]
+                    cv.bind(sp.cos(s), cv(c))
+                    cv.bind(sp.sin(s), cv(sn))
             for sym, val in dyn.intermediates:
                 cv.bind(sym, cv(val))
         groups = ((ctl.q_des, "q_des"), (ctl.dq_des, "dq_des"), (ctl.ddq_des, "ddq_des"),
@@ -146,9 +171,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     # determinant is returned so the C layer can refuse a degenerate D.
     bias = ca.substitute(tau_id, X["ddq"], ca.DM.zeros(n))
     rhs = X["tau"] - bias
-    det = D[0, 0] * D[1, 1] - D[0, 1] * D[1, 0]
-    ddq = ca.vertcat(D[1, 1] * rhs[0] - D[0, 1] * rhs[1], D[0, 0] * rhs[1] - D[1, 0] * rhs[0]) / det
-    inertia_guard = ca.vertcat(D[0, 0], D[1, 1], det)
+    ddq, inertia_guard = _solve_spd(D, rhs)
     theta_p = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})(
         model.physical(base.theta_std))
 

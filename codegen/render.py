@@ -26,13 +26,14 @@ STATUS = (
      "invalid parameters: a value is not finite, a length is not positive, or a mass or inertia is negative"),
     ("ERR_INVALID_MODE", -4, "assembly mode must be +1 or -1"),
     ("ERR_NOT_ASSEMBLED", -5, "the loop cannot close at this configuration"),
-    ("ERR_SINGULAR", -6, "singular configuration: links 3 and 4 are (nearly) aligned"),
+    ("ERR_SINGULAR", -6, "singular configuration: {singularity}"),
     ("ERR_SINGULAR_INERTIA", -7, "the mass matrix is not numerically positive definite"),
     ("ERR_NONFINITE_OUTPUT", -8, "the evaluation produced a non-finite value"),
     ("ERR_INVALID_GAIN", -9, "a gain is negative or phi is negative"),
 )
 
-# |det A34| / (L3 L4) = |sin(q4 - q3)| below this is refused.  Near a
+# The singularity measure (|det A34| / (L3 L4) = |sin(q4 - q3)| for the
+# five-bar) below this is refused.  Near a
 # singularity the problem itself is ill-conditioned: the closed-form angles
 # and D lose about 6 eps / s^2 relative accuracy (s the measure; measured
 # against 40-digit mpmath by tests/test_roundoff.py).  At s = 1e-4 that is
@@ -40,8 +41,8 @@ STATUS = (
 # rather than return numbers it cannot vouch for.  (s = 1e-4 is a
 # transmission angle of 0.006 deg; no machine should run there.)
 SINGULARITY_TOL = 1e-4
-# D is refused when det(D) <= tol * D11 * D22 (a Hadamard ratio; 1 for a
-# diagonal D): below it the 2x2 solve loses all significant digits.
+# D is refused when det(D) <= tol * prod(diag(D)) (a Hadamard ratio; 1 for
+# a diagonal D): below it the solve loses all significant digits.
 INERTIA_TOL = 1e-12
 
 
@@ -104,13 +105,15 @@ def context(model: DerivedModel, exported, prefix: str, sizes: dict, banner_line
         "ntheta": len(model.base.retained),
         "n_guard": n_guard,
         "n_margins": n_guard - 1,
+        "n_inertia_guard": len(mech.q_ind) + 1,
         "params": params,
         "roles": {r: [p_["index"] for p_ in params if p_["role"] == r]
                   for r in ("length", "offset", "mass", "inertia", "gravity")},
         "theta": [{"name": nm, "expr": str(model.physical(expr))}
                   for nm, expr in zip(model.base.names, model.base.theta_std)],
         "theta_std": [str(expr) for expr in model.base.theta_std],
-        "status": [{"name": n, "macro": f"{P}_{n}", "code": c, "message": m} for n, c, m in STATUS],
+        "status": [{"name": n, "macro": f"{P}_{n}", "code": c, "message": m.format(singularity=mech.singularity)}
+                   for n, c, m in STATUS],
         "functions": functions,
         "sizes": dict(sizes),
         "singularity_tol": repr(SINGULARITY_TOL),
@@ -133,7 +136,9 @@ def _decl(a, P, nq, ntheta) -> str:
         return f"{const}double {a.name}[]"
     # Print sizes that depend on the derivation through the macro, as the
     # API contract spells them.
-    size = {ntheta: f"{P}_NTHETA", nq * ntheta: f"{nq} * {P}_NTHETA"}.get(a.length, str(a.length))
+    size = str(a.length)
+    if a.role == "out" and a.name in ("theta", "Y"):
+        size = f"{P}_NTHETA" if a.name == "theta" else f"{nq} * {P}_NTHETA"
     return f"{const}double {a.name}[{size}]"
 
 

@@ -168,6 +168,10 @@ class Mechanism:
         Gravitational acceleration; gravity acts along -y.
     mode : Symbol
         Assembly-mode sign (+1/-1) shared by the solvers.
+    notes : tuple of str
+        Conventions a user of the generated library must know (frame, mode).
+    singularity : str
+        What a singular configuration means physically, for messages.
     """
 
     name: str
@@ -181,6 +185,7 @@ class Mechanism:
     gravity: sp.Symbol
     mode: sp.Symbol
     notes: tuple[str, ...] = field(default=())
+    singularity: str = "the dependent-coordinate Jacobian is (nearly) singular"
 
     def __post_init__(self):
         names = [g.name for g in self.ground] + [ln.distal for ln in self.links]

@@ -11,38 +11,9 @@ import math
 import numpy as np
 import sympy as sp
 
-from derive.mechanism import GroundPoint, Link, LoopJoint, Mechanism, Parameter, RRRDyad
+from derive.mechanisms.fourbar import FOURBAR, t1, t2, t3
+from derive.mechanisms.slidercrank import SLIDER_CRANK, u1
 from derive.model import derive_model
-
-a, b, c, d = sp.symbols("a b c d", positive=True)   # crank, rocker, coupler, ground
-lc1, lc2, lc3 = sp.symbols("lc1:4", real=True)
-n1, n2, n3 = sp.symbols("n1:4", real=True)          # masses
-j1, j2, j3 = sp.symbols("j1:4", real=True)          # inertias about the mass centre
-grav = sp.Symbol("grav", real=True)
-t1, t2, t3 = sp.symbols("t1:4", real=True)
-mode = sp.Symbol("s", real=True)
-
-FOURBAR = Mechanism(
-    name="fourbar",
-    parameters=tuple(Parameter(s, r, u, "") for s, r, u in (
-        (a, "length", "m"), (b, "length", "m"), (c, "length", "m"), (d, "length", "m"),
-        (lc1, "offset", "m"), (lc2, "offset", "m"), (lc3, "offset", "m"),
-        (n1, "mass", "kg"), (n2, "mass", "kg"), (n3, "mass", "kg"),
-        (j1, "inertia", "kg m^2"), (j2, "inertia", "kg m^2"), (j3, "inertia", "kg m^2"),
-        (grav, "gravity", "m/s^2"))),
-    ground=(GroundPoint("A", sp.Integer(0), sp.Integer(0)), GroundPoint("B", d, sp.Integer(0))),
-    links=(
-        Link("link1", t1, "A", "P1", a, lc1, n1, j1),
-        Link("link2", t2, "B", "P2", b, lc2, n2, j2),
-        Link("link3", t3, "P1", "P3", c, lc3, n3, j3),
-    ),
-    loops=(LoopJoint("P3", "P2"),),
-    q_ind=(t1,),
-    q_dep=(t3, t2),
-    solvers=(RRRDyad("link3", "link2"),),
-    gravity=grav,
-    mode=mode,
-)
 
 P = [0.05, 0.12, 0.15, 0.14, 0.02, 0.07, 0.06, 0.4, 0.7, 0.9, 2e-4, 1.5e-3, 2.2e-3, 9.81]
 
@@ -106,32 +77,6 @@ def assert_base_regressor_is_minimal(model, p, rng, n_states=30):
     return Y
 
 
-# A slider-crank: crank (link1) and connecting rod (link2) hinged in series,
-# the rod's tip pinned to a block sliding on the x axis - the prismatic joint
-# the seven-bar hybrid machines of the paper's references add to a linkage.
-from derive.mechanism import RRPDyad, Slider  # noqa: E402
-
-r, ell, lr1, lr2, mr1, mr2, ms, ir1, ir2 = sp.symbols("r ell lr1 lr2 mr1 mr2 ms ir1 ir2", real=True)
-u1, u2, xs = sp.symbols("u1 u2 xs", real=True)
-
-SLIDER_CRANK = Mechanism(
-    name="slidercrank",
-    parameters=tuple(Parameter(s, role, "", "") for s, role in (
-        (r, "length"), (ell, "length"), (lr1, "offset"), (lr2, "offset"), (mr1, "mass"), (mr2, "mass"),
-        (ms, "mass"), (ir1, "inertia"), (ir2, "inertia"), (grav, "gravity"))),
-    ground=(GroundPoint("O", sp.Integer(0), sp.Integer(0)),),
-    links=(
-        Link("link1", u1, "O", "P1", r, lr1, mr1, ir1),
-        Link("link2", u2, "P1", "P2", ell, lr2, mr2, ir2),
-        Slider("slider", xs, origin="O", direction=sp.Integer(0), pin="S", mass=ms),
-    ),
-    loops=(LoopJoint("P2", "S"),),
-    q_ind=(u1,),
-    q_dep=(u2, xs),
-    solvers=(RRPDyad("link2", "slider"),),
-    gravity=grav,
-    mode=mode,
-)
 PS = [0.04, 0.15, 0.015, 0.05, 0.3, 0.2, 0.5, 1e-4, 6e-4, 9.81]
 
 

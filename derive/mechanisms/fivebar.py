@@ -55,7 +55,10 @@ FIVEBAR = Mechanism(
     gravity=g,
     mode=sigma,
     notes=(
+        "Joint 1 is at the origin, joint 2 at (L5, 0); link i has absolute angle qi.",
         "mode +1: joint P3 lies to the left of the directed line P1 -> P2 "
         "(for Table 1 at q1 = pi/8, q2 = 0 it is above the x axis: the paper's branch)",
+        "The singularity measure is |det A34| / (L3 L4) = |sin(q4 - q3)|.",
     ),
+    singularity="links 3 and 4 are (nearly) aligned",
 )
