@@ -25,6 +25,8 @@ def main(argv=None) -> int:
     r.add_argument("--generated", default=str(d.generated), help="generated sources (default: %(default)s)")
     r.add_argument("--stamp", default=str(d.stamp), help="verification stamp (default: %(default)s)")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--params", action="append", metavar="KEY=FILE",
+                   help="replace the parameter file of [models] KEY (plant, true, estimated, ...); repeatable")
     args = ap.parse_args(argv)
     return main_run(args)
 

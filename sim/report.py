@@ -99,8 +99,8 @@ def render(doc: dict) -> str:
             f"(e = 0) the {c31['model']} model's torque error peaks at {mx[0]:.3g} / {mx[1]:.3g} N m "
             f"({c31['points']} points), against Ks = {ks[0]:g} / {ks[1]:g} N m: a margin of "
             f"{c31['Ks_minus_max_model_error'][0]:.3g} / {c31['Ks_minus_max_model_error'][1]:.3g} N m, so "
-            "the paper's gains cover the Table 2 error "
-            + (f"with room for its eta = 0.4: Ks is {ks[0] / mx[0]:.3g} / {ks[1] / mx[1]:.3g} times the "
+            f"the gains cover the {c31['model']} model's error "
+            + (f"with room for its eta = 0.4: Ks is {_times(ks[0], mx[0])} / {_times(ks[1], mx[1])} times the "
                "uncertainty it has to dominate, and with sgn(s) every N m of that excess is switched at the "
                "sample rate." if min(c31["Ks_minus_max_model_error"]) >= 0.4 else
                "only partly (the sampled loop still tracks, but the theorem's guarantee does not apply)."),
@@ -136,3 +136,8 @@ def render(doc: dict) -> str:
             "",
         ]
     return "\n".join(lines)
+
+
+def _times(a: float, b: float) -> str:
+    # An exact model (b = 0) leaves nothing for Ks to dominate.
+    return f"{a / b:.3g}" if b > 0 else "infinitely many"

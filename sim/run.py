@@ -186,7 +186,7 @@ def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], t_des, q_d
 
 
 def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths = Paths(), figs: bool = True,
-        log=print) -> Result:
+        log=print, model_overrides: dict | None = None) -> Result:
     """Verify, simulate every case, write every output; return the :class:`Result`.
 
     Raises UnverifiedLibraryError before loading anything if the stamp does
@@ -195,7 +195,7 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths = Paths(), 
     marked incomplete (see ``Result.complete``).
     """
     require_verified(paths.generated, paths.stamp)
-    scenario = load_scenario(scenario_path)
+    scenario = load_scenario(scenario_path, model_overrides)
     fb = FiveBar(paths.lib, paths.generated / "fivebar_meta.json")
     loop = Loop(paths.hmsim, paths.generated)
     out = Path(out_dir)
@@ -222,8 +222,15 @@ def main_run(args) -> int:
 
     paths = Paths(Path(args.lib), Path(args.hmsim), Path(args.generated), Path(args.stamp))
     t0 = time.perf_counter()
+    overrides = {}
+    for spec in args.params or []:
+        key, sep, file = spec.partition("=")
+        if not sep or not key or not file:
+            print(f"error: --params expects KEY=FILE (a key of the scenario's [models]), got {spec!r}")
+            return 2
+        overrides[key] = file
     try:
-        res = run(args.scenario, args.out, paths, figs=not args.no_figures)
+        res = run(args.scenario, args.out, paths, figs=not args.no_figures, model_overrides=overrides)
     except UnverifiedLibraryError as exc:
         print(f"error: refusing to simulate on an unverified library: {exc}")
         return 2

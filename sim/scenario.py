@@ -335,8 +335,13 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
                     model_p["plant"], traj, q_off, dq_off, tuple(cases), sweep)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file (see the module docstring)."""
+def load_scenario(path: str | Path, model_overrides: dict[str, str | Path] | None = None) -> Scenario:
+    """Read and validate a scenario TOML file (see the module docstring).
+
+    ``model_overrides`` maps keys of ``[models]`` (e.g. ``plant``,
+    ``estimated``) to parameter files that replace the scenario's own: the
+    same experiment on another machine or with another estimate.
+    """
     path = Path(path)
     try:
         with open(path, "rb") as fh:
@@ -345,6 +350,12 @@ def load_scenario(path: str | Path) -> Scenario:
         raise InvalidScenarioError(f"{path}: cannot read scenario: {exc.strerror}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise InvalidScenarioError(f"{path}: not valid TOML: {exc}") from exc
+    for key, file in (model_overrides or {}).items():
+        models = doc.get("models")
+        if not isinstance(models, dict) or key not in models:
+            known = ", ".join(models) if isinstance(models, dict) else "none"
+            raise InvalidScenarioError(f"{path}: override models.{key}: not a key of [models] (known: {known})")
+        models[key] = str(Path(file).resolve())
     try:
         return parse_scenario(doc, path.parent, str(path))
     except InvalidScenarioError as exc:

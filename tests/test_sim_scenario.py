@@ -144,3 +144,25 @@ def test_parse_does_not_mutate_input():
     before = copy.deepcopy(doc)
     parse_scenario(doc, SCENARIO.parent)
     assert doc == before
+
+
+def test_parameter_files_can_be_overridden_per_model_key():
+    """The same experiment with another parameter file: the override replaces
+    exactly the named [models] entry; a key the scenario lacks is refused
+    by name."""
+    from pathlib import Path
+
+    from sim.scenario import load_scenario
+
+    repo = Path(__file__).resolve().parent.parent
+    paper = repo / "sim" / "scenarios" / "paper.toml"
+    base = load_scenario(paper)
+    swapped = load_scenario(paper, {"estimated": repo / "params" / "table1.toml"})
+    est = [c for c in base.cases if c.model == "estimated"]
+    assert est and all(not np.array_equal(c.p_model, base.p_plant) for c in est)
+    for c in swapped.cases:
+        if c.model == "estimated":
+            assert np.array_equal(c.p_model, base.p_plant), c.name
+    assert np.array_equal(swapped.p_plant, base.p_plant)
+    with pytest.raises(InvalidScenarioError, match="models.estimatd"):
+        load_scenario(paper, {"estimatd": repo / "params" / "table1.toml"})
