@@ -90,7 +90,7 @@ def _solve_spd(D, rhs):
     return ddq, ca.vertcat(*diag, det / prod)
 
 
-def _declare(model: DerivedModel, name: str):
+def _declare(model: DerivedModel):
     mech = model.mechanism
     n = len(mech.q_ind)
     np_ = len(mech.parameters)
@@ -112,7 +112,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     n = len(mech.q_ind)
     nth = len(base.retained)
     np_ = len(mech.parameters)
-    p, sigma, X = _declare(model, prefix)
+    p, sigma, X = _declare(model)
 
     def converter(with_config: bool) -> Converter:
         cv = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})
@@ -246,19 +246,8 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     return tuple(ex)
 
 
-def n_guard(model: DerivedModel) -> int:
-    return len(model.kinematics.closure_margins) + 1
-
-
 def operation_counts(exported) -> dict:
     """Number of elementary operations of each CasADi body (after CasADi's
     own sharing), for the benchmark report."""
     return {e.name: int(e.casadi.n_instructions() - e.casadi.nnz_in() - e.casadi.nnz_out())
             for e in exported}
-
-
-def symbol_names(syms) -> list[str]:
-    return [str(s) for s in syms]
-
-
-__all__ = ["Arg", "Exported", "build", "n_guard", "operation_counts", "symbol_names", "sp"]

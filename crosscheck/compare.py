@@ -317,7 +317,7 @@ class Check:
         return {}
 
     def run(self, states):
-        worst, worst_state, worst_part = 0.0, None, None
+        worst = 0.0
         by_set, by_part = {}, {}
         cex_state = None
         for st in states:
@@ -329,7 +329,7 @@ class Check:
                     e_st, part_st = e, (pt, i)
             by_set[st.set] = max(by_set.get(st.set, 0.0), e_st)
             if e_st > worst:
-                worst, worst_state, worst_part = e_st, st, part_st
+                worst = e_st
             if cex_state is None and e_st > self.tol:
                 pref = [(pt, i) for pt in self.parts(st) for (e, i) in [pt.error()]
                         if pt.name == self.cex_part and e > self.tol]

@@ -53,7 +53,6 @@ def derive_control_laws(dyn: Dynamics) -> ControlLaws:
     e = sp.Matrix([q[i] - qd[i] for i in range(n)])
     de = sp.Matrix([dyn.dq[i] - dqd[i] for i in range(n)])
     D, C, G = dyn.mass_matrix, dyn.coriolis_matrix, dyn.gravity_vector
-    dq = sp.Matrix(dyn.dq)
     a = sp.Matrix([ddqd[i] - Kv[i] * de[i] - Kp[i] * e[i] for i in range(n)])
     # D a + C dq + G is the inverse dynamics at ddq = a: use the cheaper
     # projected form (equal to the Christoffel form; the gate checks it).
