@@ -114,7 +114,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     np_ = len(mech.parameters)
     p, sigma, X = _declare(model)
 
-    def converter(with_config: bool) -> Converter:
+    def converter() -> Converter:
         cv = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})
         cv.bind(mech.mode, sigma)
         for i, s in enumerate(mech.q_ind):
@@ -125,18 +125,17 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
             cv.bind(s, X["ddq"][i])
         for std_sym, val in model.standard_values.items():
             cv.bind(std_sym, cv(val))
-        if with_config:
-            qdep = cv(kin.q_dep_solution)
-            for i, s in enumerate(mech.q_dep):
-                cv.bind(s, qdep[i])
-                # cos/sin of a dependent angle come from the closed form's
-                # own components, not from cos(atan2(...)).
-                if s in kin.q_dep_trig:  # angles only, not slider displacements
-                    c, sn = kin.q_dep_trig[s]
-                    cv.bind(sp.cos(s), cv(c))
-                    cv.bind(sp.sin(s), cv(sn))
-            for sym, val in dyn.intermediates:
-                cv.bind(sym, cv(val))
+        qdep = cv(kin.q_dep_solution)
+        for i, s in enumerate(mech.q_dep):
+            cv.bind(s, qdep[i])
+            # cos/sin of a dependent angle come from the closed form's
+            # own components, not from cos(atan2(...)).
+            if s in kin.q_dep_trig:  # angles only, not slider displacements
+                c, sn = kin.q_dep_trig[s]
+                cv.bind(sp.cos(s), cv(c))
+                cv.bind(sp.sin(s), cv(sn))
+        for sym, val in dyn.intermediates:
+            cv.bind(sym, cv(val))
         groups = ((ctl.q_des, "q_des"), (ctl.dq_des, "dq_des"), (ctl.ddq_des, "ddq_des"),
                   (ctl.Kp, "Kp"), (ctl.Kv, "Kv"), (ctl.slope, "P"))
         for syms, key in groups:
@@ -144,7 +143,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                 cv.bind(s, X[key][i])
         return cv
 
-    cv = converter(True)
+    cv = converter()
     guard = ca.vertcat(*[cv(mg) for mg in kin.closure_margins], cv(kin.singularity_measure))
 
     def fn(name, ins, outs):

@@ -29,16 +29,21 @@ HMBATCH_API int hmbatch_inverse_dynamics(const double p[FIVEBAR_NP], int mode, l
 HMBATCH_API int hmbatch_forward_dynamics(const double p[FIVEBAR_NP], int mode, long n, const double *q,
                                          const double *dq, const double *tau, double *ddq, long *failed_row);
 
-int hmbatch_inverse_dynamics(const double p[FIVEBAR_NP], int mode, long n, const double *q, const double *dq,
-                             const double *ddq, double *tau, long *failed_row) {
+/* Both public functions take (p, mode, q, dq, x, out) with x and out one
+ * row each, so one row loop serves both. */
+typedef int (*row_fn)(const double p[], int mode, const double q[2], const double dq[2], const double x[2],
+                      double out[2]);
+
+static int rows(row_fn fn, const double *p, int mode, long n, const double *q, const double *dq, const double *x,
+                double *out, long *failed_row) {
     long k;
     if (!failed_row) return FIVEBAR_ERR_NULL_POINTER;
     *failed_row = -1;
     if (n <= 0) return FIVEBAR_OK;
-    if (!p || !q || !dq || !ddq || !tau) return FIVEBAR_ERR_NULL_POINTER;
+    if (!p || !q || !dq || !x || !out) return FIVEBAR_ERR_NULL_POINTER;
     for (k = 0; k < n; ++k) {
         const long o = k * FIVEBAR_NQ;
-        int st = fivebar_inverse_dynamics(p, mode, q + o, dq + o, ddq + o, tau + o);
+        int st = fn(p, mode, q + o, dq + o, x + o, out + o);
         if (st != FIVEBAR_OK) {
             *failed_row = k;
             return st;
@@ -47,20 +52,12 @@ int hmbatch_inverse_dynamics(const double p[FIVEBAR_NP], int mode, long n, const
     return FIVEBAR_OK;
 }
 
+int hmbatch_inverse_dynamics(const double p[FIVEBAR_NP], int mode, long n, const double *q, const double *dq,
+                             const double *ddq, double *tau, long *failed_row) {
+    return rows(fivebar_inverse_dynamics, p, mode, n, q, dq, ddq, tau, failed_row);
+}
+
 int hmbatch_forward_dynamics(const double p[FIVEBAR_NP], int mode, long n, const double *q, const double *dq,
                              const double *tau, double *ddq, long *failed_row) {
-    long k;
-    if (!failed_row) return FIVEBAR_ERR_NULL_POINTER;
-    *failed_row = -1;
-    if (n <= 0) return FIVEBAR_OK;
-    if (!p || !q || !dq || !tau || !ddq) return FIVEBAR_ERR_NULL_POINTER;
-    for (k = 0; k < n; ++k) {
-        const long o = k * FIVEBAR_NQ;
-        int st = fivebar_forward_dynamics(p, mode, q + o, dq + o, tau + o, ddq + o);
-        if (st != FIVEBAR_OK) {
-            *failed_row = k;
-            return st;
-        }
-    }
-    return FIVEBAR_OK;
+    return rows(fivebar_forward_dynamics, p, mode, n, q, dq, tau, ddq, failed_row);
 }
