@@ -9,10 +9,17 @@ PY          := $(VENV)/bin/python
 VENV_STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 
 CC          ?= cc
-CSTD        := -std=c99 -O2 -Wall -Wextra -Werror -pedantic
+# Flags and names come from codegen/cbuild.py, the one place that owns them.
+CBUILD      := $(PYTHON_BOOT) -m codegen.cbuild
+CSTD        := $(shell $(CBUILD) flags strict)
+CSHARED     := $(shell $(CBUILD) flags shared)
+MECHANISMS  := $(shell $(CBUILD) mechanisms)
 LIB         := build/libfivebar.so
 GEN_SOURCES := $(wildcard generated/*.c) $(wildcard generated/*.h)
-STAMP       := build/verified.json
+STAMP       := build/fivebar.verified.json
+# generated/ for the default mechanism, generated/<name>/ for the others.
+gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
+LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
 .PHONY: all derive check-generated lib verify test test-slow sim crosscheck bench fuzz clean venv
 
@@ -27,23 +34,33 @@ $(VENV_STAMP): pyproject.toml
 	@rm -f $(VENV)/.installed-*
 	@touch $@
 
-# Regenerate generated/ from the mechanism description (deterministic).
+# Regenerate generated/ from every registered description (deterministic;
+# files whose bytes do not change are not touched).
 derive: $(VENV_STAMP)
-	$(PY) -m codegen --out generated
+	@set -e; for m in $(MECHANISMS); do \
+	  $(PY) -m codegen --mechanism $$m --out $$($(CBUILD) path generated --mechanism $$m); done
 
 # Regenerate into a temporary folder and fail on any byte of difference.
 check-generated: $(VENV_STAMP)
-	@tmp=$$(mktemp -d); \
-	$(PY) -m codegen --out $$tmp --quiet && \
-	if diff -r generated $$tmp; then echo "generated/ is current"; rm -rf $$tmp; \
-	else echo "generated/ differs from a fresh derivation (see diff above)"; rm -rf $$tmp; exit 1; fi
+	@set -e; tmp=$$(mktemp -d); status=0; \
+	for m in $(MECHANISMS); do \
+	  g=$$($(CBUILD) path generated --mechanism $$m); \
+	  $(PY) -m codegen --mechanism $$m --out $$tmp/$$m --quiet; \
+	  for f in $$tmp/$$m/*; do cmp -s $$f $$g/$$(basename $$f) || { diff -u $$g/$$(basename $$f) $$f | head -40; status=1; }; done; \
+	  for f in $$g/*.c $$g/*.h $$g/*.json; do [ -e $$tmp/$$m/$$(basename $$f) ] || { echo "stale: $$f"; status=1; }; done; \
+	done; rm -rf $$tmp; \
+	if [ $$status = 0 ]; then echo "generated/ is current for: $(MECHANISMS)"; \
+	else echo "generated/ differs from a fresh derivation (see above)"; exit 1; fi
 
-# The library needs only generated/, a C compiler and libm.
-lib: $(LIB)
+# Each library needs only its generated folder, a C compiler and libm.
+lib: $(LIBS)
 
-$(LIB): $(GEN_SOURCES)
+define LIB_RULE
+build/lib$(1).so: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h)
 	@mkdir -p build
-	$(CC) $(CSTD) -fPIC -shared -fvisibility=hidden -o $@ generated/*.c -lm
+	$$(CC) $$(CSTD) $$(CSHARED) -o $$@ $(call gendir,$(1))/*.c -lm
+endef
+$(foreach m,$(MECHANISMS),$(eval $(call LIB_RULE,$(m))))
 
 verify: $(LIB) $(VENV_STAMP)
 	$(PY) -m tests.reference.gate --lib $(LIB) --generated generated --stamp $(STAMP)

@@ -7,6 +7,7 @@ import importlib
 import json
 from pathlib import Path
 
+from . import cbuild
 from .generate import generate
 
 
@@ -22,10 +23,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("generated"), help="output folder")
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--timings-json", type=Path, help="also write the stage timings and op counts here")
-    ap.add_argument("--mechanism", default="derive.mechanisms.fivebar:FIVEBAR",
-                    help="mechanism description as module:NAME (default: the paper's five-bar)")
+    ap.add_argument("--mechanism", default=None,
+                    help="mechanism description as module:NAME, or a registered name "
+                         f"({', '.join(cbuild.mechanisms())}); default: {cbuild.default_mechanism()}")
     args = ap.parse_args(argv)
-    mech, source = _mechanism(args.mechanism)
+    spec = args.mechanism or cbuild.default_mechanism()
+    mech, source = _mechanism(cbuild.mechanisms().get(spec, spec))
     info = generate(mech, source, args.out, quiet=args.quiet)
     if args.timings_json:
         args.timings_json.write_text(json.dumps(info, indent=2, sort_keys=True) + "\n", encoding="utf-8")

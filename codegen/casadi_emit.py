@@ -12,6 +12,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from .files import write_if_changed
+
 CASADI_OPTIONS = {
     "with_header": True,
     "casadi_int": "int",
@@ -47,5 +49,5 @@ def emit(exported, prefix: str, banner: str, out_dir: Path) -> dict:
         for suffix in (".c", ".h"):
             body = (Path(tmp) / f"{name}{suffix}").read_text(encoding="utf-8")
             pre = _UNUSED_PARAMETER_PRAGMA if suffix == ".c" else ""
-            (out_dir / f"{name}{suffix}").write_text(banner + pre + body, encoding="utf-8")
+            write_if_changed(out_dir / f"{name}{suffix}", banner + pre + body)
     return sizes

@@ -26,6 +26,7 @@ class Arg:
     role: str        # params | mode | state | gain | phi | out
     length: int      # 0 for scalars
     doc: str
+    size: str = ""   # the length as the header spells it, in dimension macros
 
     @property
     def ctype(self) -> str:
@@ -150,15 +151,32 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
         return _function(f"{prefix}_cg_{name}", [X[k] for k in ins], [*outs, guard],
                            list(ins), [f"o{i}" for i in range(len(outs))] + ["guard"])
 
-    P_ = Arg("p", "params", np_, "parameters, see FIVEBAR_P_* for the order")
-    PH = Arg("p_hat", "params", np_, "the controller's estimate of the parameters")
-    MODE = Arg("mode", "mode", 0, "assembly mode, +1 or -1")
-    Q = Arg("q", "state", n, "independent joint angles [rad]")
-    DQ = Arg("dq", "state", n, "independent joint velocities [rad/s]")
-    DDQ = Arg("ddq", "state", n, "independent joint accelerations [rad/s^2]")
+    P = prefix.upper()
+    ndep = len(mech.q_dep)
+    dep_names = ", ".join(str(q) for q in mech.q_dep)
+    dims = {"NQ": n, "NDEP": ndep, "NP": np_, "NTHETA": nth}
 
-    def out(name, length, doc):
-        return Arg(name, "out", length, doc)
+    def sized(*names):
+        """(length, C size expression) of a product of dimensions; a number
+        stands for itself."""
+        length = 1
+        for d in names:
+            length *= dims[d] if isinstance(d, str) else d
+        return length, " * ".join(f"{P}_{d}" if isinstance(d, str) else str(d) for d in names)
+
+    def arg(name, role, dim_names, doc):
+        length, size = sized(*dim_names)
+        return Arg(name, role, length, doc, size)
+
+    def out(name, dim_names, doc):
+        return arg(name, "out", dim_names, doc)
+
+    P_ = arg("p", "params", ("NP",), f"parameters, see {P}_P_* for the order")
+    PH = arg("p_hat", "params", ("NP",), "the controller's estimate of the parameters")
+    MODE = Arg("mode", "mode", 0, "assembly mode, +1 or -1")
+    Q = arg("q", "state", ("NQ",), "independent coordinates [rad]")
+    DQ = arg("dq", "state", ("NQ",), "independent velocities [rad/s]")
+    DDQ = arg("ddq", "state", ("NQ",), "independent accelerations [rad/s^2]")
 
     D = cv(dyn.mass_matrix)
     Cm = cv(dyn.coriolis_matrix)
@@ -175,66 +193,66 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
         model.physical(base.theta_std))
 
     ex = [
-        Exported(f"{prefix}_dependent_angles", "dependent joint angles (q3, q4) [rad], closed form",
-                 (P_, MODE, Q, out("q34", n, "dependent angles q3, q4 [rad]")),
+        Exported(f"{prefix}_dependent_angles", f"dependent coordinates ({dep_names}), closed form",
+                 (P_, MODE, Q, out("q_dep", ("NDEP",), f"dependent coordinates {dep_names} [rad; m for a slider]")),
                  fn("dependent_angles", ("p", "sigma", "q"), [cv(kin.q_dep_solution)]), ("p", "sigma", "q")),
         Exported(f"{prefix}_mass_matrix", "reduced inertia matrix D(q) [kg m^2], column-major",
-                 (P_, MODE, Q, out("D", n * n, "D, column-major")),
+                 (P_, MODE, Q, out("D", ("NQ", "NQ"), "D, column-major")),
                  fn("mass_matrix", ("p", "sigma", "q"), [D]), ("p", "sigma", "q")),
         Exported(f"{prefix}_coriolis_matrix", "Coriolis matrix C(q, dq) in Christoffel form, column-major",
-                 (P_, MODE, Q, DQ, out("C", n * n, "C, column-major")),
+                 (P_, MODE, Q, DQ, out("C", ("NQ", "NQ"), "C, column-major")),
                  fn("coriolis_matrix", ("p", "sigma", "q", "dq"), [Cm]), ("p", "sigma", "q", "dq")),
         Exported(f"{prefix}_gravity_vector", "gravity torque G(q) [N m]",
-                 (P_, MODE, Q, out("G", n, "G")),
+                 (P_, MODE, Q, out("G", ("NQ",), "G")),
                  fn("gravity_vector", ("p", "sigma", "q"), [G]), ("p", "sigma", "q")),
         Exported(f"{prefix}_mass_matrix_dot", "time derivative of D along dq, column-major",
-                 (P_, MODE, Q, DQ, out("Ddot", n * n, "dD/dt, column-major")),
+                 (P_, MODE, Q, DQ, out("Ddot", ("NQ", "NQ"), "dD/dt, column-major")),
                  fn("mass_matrix_dot", ("p", "sigma", "q", "dq"), [cv(dyn.mass_matrix_dot)]),
                  ("p", "sigma", "q", "dq")),
         Exported(f"{prefix}_inverse_dynamics", "tau = D ddq + C dq + G [N m]",
-                 (P_, MODE, Q, DQ, DDQ, out("tau", n, "joint torques [N m]")),
+                 (P_, MODE, Q, DQ, DDQ, out("tau", ("NQ",), "joint torques [N m]")),
                  fn("inverse_dynamics", ("p", "sigma", "q", "dq", "ddq"), [tau_id]),
                  ("p", "sigma", "q", "dq", "ddq")),
         Exported(f"{prefix}_forward_dynamics", "ddq = D^-1 (tau - C dq - G) [rad/s^2]",
-                 (P_, MODE, Q, DQ, Arg("tau", "state", n, "joint torques [N m]"),
-                  out("ddq", n, "joint accelerations [rad/s^2]")),
+                 (P_, MODE, Q, DQ, arg("tau", "state", ("NQ",), "joint torques [N m]"),
+                  out("ddq", ("NQ",), "joint accelerations [rad/s^2]")),
                  _function(f"{prefix}_cg_forward_dynamics", [p, sigma, X["q"], X["dq"], X["tau"]],
                              [ddq, guard, inertia_guard], ["p", "sigma", "q", "dq", "tau"],
                              ["o0", "guard", "inertia_guard"]),
                  ("p", "sigma", "q", "dq", "tau"), kind="forward_dynamics"),
         Exported(f"{prefix}_energy", "kinetic and potential energy [J]",
-                 (P_, MODE, Q, DQ, out("kinetic_potential", 2, "[kinetic, potential] [J]")),
+                 (P_, MODE, Q, DQ, out("kinetic_potential", (2,), "[kinetic, potential] [J]")),
                  fn("energy", ("p", "sigma", "q", "dq"),
                     [ca.vertcat(cv(dyn.kinetic_energy), cv(dyn.potential_energy))]),
                  ("p", "sigma", "q", "dq")),
         Exported(f"{prefix}_base_parameters", "minimal base inertial parameters theta(p)",
-                 (P_, out("theta", nth, "base parameters, see FIVEBAR_THETA_NAMES")),
+                 (P_, out("theta", ("NTHETA",), f"base parameters, see {P}_THETA_NAMES")),
                  _function(f"{prefix}_cg_base_parameters", [p], [theta_p], ["p"], ["o0"]),
                  ("p",), kind="base_parameters", needs_configuration=False),
-        Exported(f"{prefix}_regressor", "regressor Y with tau = Y theta, 2 x NTHETA column-major",
-                 (P_, MODE, Q, DQ, DDQ, out("Y", n * nth, "Y, column-major")),
+        Exported(f"{prefix}_regressor", f"regressor Y with tau = Y theta, {P}_NQ x {P}_NTHETA column-major",
+                 (P_, MODE, Q, DQ, DDQ, out("Y", ("NQ", "NTHETA"), "Y, column-major")),
                  fn("regressor", ("p", "sigma", "q", "dq", "ddq"), [cv(base.regressor)]),
                  ("p", "sigma", "q", "dq", "ddq")),
         Exported(f"{prefix}_computed_torque",
                  "eq. (28): tau = D (ddq_des - Kv de - Kp e) + C dq + G, e = q - q_des, diagonal gains",
-                 (PH, MODE, Arg("Kp", "gain", n, "diagonal of Kp [1/s^2]"),
-                  Arg("Kv", "gain", n, "diagonal of Kv [1/s]"), Q, DQ,
-                  Arg("q_des", "state", n, "desired angles [rad]"),
-                  Arg("dq_des", "state", n, "desired velocities [rad/s]"),
-                  Arg("ddq_des", "state", n, "desired accelerations [rad/s^2]"),
-                  out("tau", n, "joint torques [N m]")),
+                 (PH, MODE, arg("Kp", "gain", ("NQ",), "diagonal of Kp [1/s^2]"),
+                  arg("Kv", "gain", ("NQ",), "diagonal of Kv [1/s]"), Q, DQ,
+                  arg("q_des", "state", ("NQ",), "desired angles [rad]"),
+                  arg("dq_des", "state", ("NQ",), "desired velocities [rad/s]"),
+                  arg("ddq_des", "state", ("NQ",), "desired accelerations [rad/s^2]"),
+                  out("tau", ("NQ",), "joint torques [N m]")),
                  fn("computed_torque", ("p", "sigma", "Kp", "Kv", "q", "dq", "q_des", "dq_des", "ddq_des"),
                     [cv(ctl.computed_torque)]),
                  ("p", "sigma", "Kp", "Kv", "q", "dq", "q_des", "dq_des", "ddq_des")),
         Exported(f"{prefix}_sliding_mode",
                  "eq. (30): tau = D dv + C v + G - Ks sgn(s) (phi = 0) or - Ks sat(s/phi) (phi > 0)",
-                 (PH, MODE, Arg("P", "gain", n, "diagonal of the sliding slope P12 [1/s]"),
-                  Arg("Ks", "gain", n, "diagonal of the switching gain Ks [N m]"),
+                 (PH, MODE, arg("P", "gain", ("NQ",), "diagonal of the sliding slope P12 [1/s]"),
+                  arg("Ks", "gain", ("NQ",), "diagonal of the switching gain Ks [N m]"),
                   Arg("phi", "phi", 0, "boundary-layer width (0: sgn)"), Q, DQ,
-                  Arg("q_des", "state", n, "desired angles [rad]"),
-                  Arg("dq_des", "state", n, "desired velocities [rad/s]"),
-                  Arg("ddq_des", "state", n, "desired accelerations [rad/s^2]"),
-                  out("tau", n, "joint torques [N m]")),
+                  arg("q_des", "state", ("NQ",), "desired angles [rad]"),
+                  arg("dq_des", "state", ("NQ",), "desired velocities [rad/s]"),
+                  arg("ddq_des", "state", ("NQ",), "desired accelerations [rad/s^2]"),
+                  out("tau", ("NQ",), "joint torques [N m]")),
                  _function(f"{prefix}_cg_sliding_mode",
                              [p, sigma, X["P"], X["q"], X["dq"], X["q_des"], X["dq_des"], X["ddq_des"]],
                              [cv(ctl.sliding_model_part), guard, cv(ctl.sliding_surface)],

@@ -12,6 +12,7 @@ import casadi as ca
 from derive.model import derive_model
 
 from . import casadi_emit, declarations, render
+from .files import write_if_changed
 
 REPO = Path(__file__).resolve().parent.parent
 GENERATOR = "hmgen codegen (python -m codegen)"
@@ -57,10 +58,10 @@ def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = Fals
     ops = declarations.operation_counts(exported)
     ctx = render.context(model, exported, mechanism.name, sizes, lines, ops)
     for rf in render.render_all(ctx):
-        (out_dir / rf.name).write_text(rf.text, encoding="utf-8")
+        write_if_changed(out_dir / rf.name, rf.text)
     timings["generate"] = time.perf_counter() - t0
     if not quiet:
-        print(f"casadi {ca.__version__}: wrote {sorted(p.name for p in out_dir.iterdir())} to {out_dir}")
+        print(f"casadi {ca.__version__}: {out_dir}: {sorted(p.name for p in out_dir.iterdir() if p.is_file())}")
         print("timings [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
         print("operations: " + ", ".join(f"{k} {v}" for k, v in ops.items()))
     return {"timings": timings, "operations": ops}

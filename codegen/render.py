@@ -15,6 +15,9 @@ import jinja2
 
 from derive.model import DerivedModel
 
+from .dimensions import dimensions
+from .geometry import geometry
+
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 
 # Status codes of the public API.  The order is part of the ABI: append only.
@@ -65,6 +68,7 @@ def _env() -> jinja2.Environment:
 
 def context(model: DerivedModel, exported, prefix: str, sizes: dict, banner_lines, op_counts) -> MappingProxyType:
     mech = model.mechanism
+    dims = dimensions(model)
     P = prefix.upper()
     params = [
         {"index": i, "name": str(par.symbol), "macro": f"{P}_P_{str(par.symbol).upper()}",
@@ -84,7 +88,7 @@ def context(model: DerivedModel, exported, prefix: str, sizes: dict, banner_line
             "kind": e.kind,
             "needs_configuration": e.needs_configuration,
             "args": [{"name": a.name, "role": a.role, "length": a.length, "ctype": a.ctype, "doc": a.doc,
-                      "decl": _decl(a, P, len(mech.q_ind), len(model.base.retained))} for a in e.args],
+                      "decl": _decl(a)} for a in e.args],
             "params_arg": params_arg,
             "mode_arg": "mode" if any(a.role == "mode" for a in e.args) else None,
             "state_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "state"],
@@ -94,15 +98,26 @@ def context(model: DerivedModel, exported, prefix: str, sizes: dict, banner_line
             "cg_args": cg_args,
             "n_cg_res": e.casadi.n_out(),
             "op_count": op_counts[e.name],
+            "plant_macro": f"HMPLANT_{e.name[len(prefix) + 1:].upper()}",
         })
     n_guard = len(model.kinematics.closure_margins) + 1
     ctx = {
         "prefix": prefix,
         "P": P,
         "banner_lines": list(banner_lines),
-        "nq": len(mech.q_ind),
-        "np": len(mech.parameters),
-        "ntheta": len(model.base.retained),
+        "dims": dims.sizes,
+        "nq": dims.nq,
+        "np": dims.np,
+        "ntheta": dims.ntheta,
+        "name_macros": [
+            {"macro": f"{P}_PARAM_NAMES", "size": f"{P}_NP", "names": _c_strings(dims.param_names)},
+            {"macro": f"{P}_THETA_NAMES", "size": f"{P}_NTHETA", "names": _c_strings(dims.theta_names)},
+            {"macro": f"{P}_Q_NAMES", "size": f"{P}_NQ", "names": _c_strings(dims.q_names)},
+            {"macro": f"{P}_QDEP_NAMES", "size": f"{P}_NDEP", "names": _c_strings(dims.qdep_names)},
+        ],
+        "coordinates": [{"name": c.name, "kind": c.kind, "unit": c.unit, "independent": c.independent}
+                        for c in dims.coordinates],
+        "geometry": geometry(mech),
         "n_guard": n_guard,
         "n_margins": n_guard - 1,
         "n_inertia_guard": len(mech.q_ind) + 1,
@@ -126,28 +141,26 @@ def context(model: DerivedModel, exported, prefix: str, sizes: dict, banner_line
     return MappingProxyType(ctx)
 
 
-def _decl(a, P, nq, ntheta) -> str:
+def _decl(a) -> str:
     if a.role == "mode":
         return "int mode"
     if a.role == "phi":
         return f"double {a.name}"
     const = "" if a.role == "out" else "const "
-    if a.role == "params":
-        return f"{const}double {a.name}[]"
-    # Print sizes that depend on the derivation through the macro, as the
-    # API contract spells them.
-    size = str(a.length)
-    if a.role == "out" and a.name in ("theta", "Y"):
-        size = f"{P}_NTHETA" if a.name == "theta" else f"{nq} * {P}_NTHETA"
-    return f"{const}double {a.name}[{size}]"
+    return f"{const}double {a.name}[{a.size}]"
+
+
+def _c_strings(names) -> str:
+    return "{" + ", ".join(json.dumps(n) for n in names) + "}"
 
 
 def _meta(ctx) -> dict:
     return {
+        "prefix": ctx["prefix"],
         "generator": ctx["banner_lines"],
-        "nq": ctx["nq"],
-        "np": ctx["np"],
-        "ntheta": ctx["ntheta"],
+        "dimensions": ctx["dims"],
+        # Transitional copies of dimensions[...] for consumers not yet moved.
+        "nq": ctx["nq"], "np": ctx["np"], "ntheta": ctx["ntheta"],
         "parameters": [{k: p[k] for k in ("index", "name", "role", "unit", "description")} for p in ctx["params"]],
         "theta": ctx["theta"],
         "status": {s["name"]: s["code"] for s in ctx["status"]},
@@ -159,8 +172,10 @@ def _meta(ctx) -> dict:
                                 for a in f["args"]]} for f in ctx["functions"]],
         "q_ind": ctx["q_ind"],
         "q_dep": ctx["q_dep"],
+        "coordinates": ctx["coordinates"],
         "storage": "column-major, M[i + nrows*j]",
         "notes": ctx["notes"],
+        "mechanism": ctx["geometry"],
     }
 
 
@@ -168,7 +183,7 @@ def render_all(ctx) -> list[RenderedFile]:
     env = _env()
     prefix = ctx["prefix"]
     out = []
-    for tmpl, fname in (("fivebar.h.jinja", f"{prefix}.h"), ("fivebar.c.jinja", f"{prefix}.c"),
-                        ("fivebar_meta.json.jinja", f"{prefix}_meta.json")):
+    for tmpl, fname in (("library.h.jinja", f"{prefix}.h"), ("library.c.jinja", f"{prefix}.c"),
+                        ("plant.h.jinja", f"{prefix}_plant.h"), ("meta.json.jinja", f"{prefix}_meta.json")):
         out.append(RenderedFile(fname, env.get_template(tmpl).render(**ctx)))
     return out

@@ -1,0 +1,15 @@
+"""The mechanism descriptions the toolchain knows, by C prefix.
+
+Each entry is ``module:ATTRIBUTE`` of a :class:`derive.mechanism.Mechanism`.
+The first is the default (the paper's machine); its library lives in
+``generated/``, every other one in ``generated/<name>/``.  Adding a machine
+is a description module plus one line here.
+"""
+
+REGISTRY = {
+    "fivebar": "derive.mechanisms.fivebar:FIVEBAR",
+    "fourbar": "derive.mechanisms.fourbar:FOURBAR",
+    "slidercrank": "derive.mechanisms.slidercrank:SLIDER_CRANK",
+}
+
+DEFAULT = next(iter(REGISTRY))

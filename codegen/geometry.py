@@ -1,0 +1,60 @@
+"""The mechanism's geometry for meta.json, in the schema of docs/contract.md.
+
+An outside engine (MuJoCo, a CAD tool, the numeric reference in verify/)
+rebuilds the machine from this plus a parameter file.  Every quantity is an
+expression string over parameter names, printed by SymPy's C printer;
+anything beyond numbers, names, + - * / and parentheses is refused here
+rather than emitted in a form an outside tool could not read.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from derive.mechanism import Mechanism, RRPDyad, RRRDyad, Slider
+
+
+def _expr(e) -> str:
+    e = sp.sympify(e)
+    if e.atoms(sp.Function) or e.atoms(sp.Pow):
+        raise ValueError(f"geometry expression {e} is outside the meta.json schema (+ - * / only)")
+    return sp.ccode(e)
+
+
+def _link(ln) -> dict:
+    return {
+        "type": "link", "name": ln.name, "coordinate": str(ln.angle), "proximal": ln.proximal,
+        "points": [{"name": ln.distal, "along": _expr(ln.length), "across": "0"}],
+        "com": {"along": _expr(ln.com_offset), "across": "0"},
+        "mass": _expr(ln.mass), "inertia": _expr(ln.inertia),
+    }
+
+
+def _slider(sl: Slider) -> dict:
+    return {
+        "type": "slider", "name": sl.name, "coordinate": str(sl.displacement), "origin": sl.origin,
+        "direction": _expr(sl.direction),
+        "points": [{"name": sl.pin, "along": "0", "across": "0"}],
+        "com": {"along": "0", "across": "0"},
+        "mass": _expr(sl.mass), "inertia": "0",
+    }
+
+
+def _solver(s) -> dict:
+    if isinstance(s, RRRDyad):
+        return {"type": "RRR", "links": [s.link_a, s.link_b]}
+    if isinstance(s, RRPDyad):
+        return {"type": "RRP", "link": s.link, "slider": s.slider}
+    raise TypeError(f"no meta.json schema for solver {type(s).__name__}")
+
+
+def geometry(mech: Mechanism) -> dict:
+    return {
+        "name": mech.name,
+        "gravity": {"parameter": str(mech.gravity), "direction": [0, -1]},
+        "mode": {"symbol": str(mech.mode), "values": [1, -1]},
+        "ground": [{"name": g.name, "x": _expr(g.x), "y": _expr(g.y)} for g in mech.ground],
+        "bodies": [_slider(ln) if isinstance(ln, Slider) else _link(ln) for ln in mech.links],
+        "loops": [{"a": lp.a, "b": lp.b} for lp in mech.loops],
+        "solvers": [_solver(s) for s in mech.solvers],
+    }
