@@ -15,7 +15,7 @@ CSTD        := $(shell $(CBUILD) flags strict)
 CSHARED     := $(shell $(CBUILD) flags shared)
 MECHANISMS  := $(shell $(CBUILD) mechanisms)
 LIB         := build/libfivebar.so
-GEN_SOURCES := $(wildcard generated/*.c) $(wildcard generated/*.h)
+GEN_SOURCES := $(wildcard generated/*.c generated/*.h generated/*.inc)
 STAMP       := build/fivebar.verified.json
 # generated/ for the default mechanism, generated/<name>/ for the others.
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
@@ -56,7 +56,7 @@ check-generated: $(VENV_STAMP)
 lib: $(LIBS)
 
 define LIB_RULE
-build/lib$(1).so: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h)
+build/lib$(1).so: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
 	@mkdir -p build
 	$$(CC) $$(CSTD) $$(CSHARED) -o $$@ $(call gendir,$(1))/*.c -lm
 endef

@@ -1,12 +1,16 @@
 """Run CasADi's code generator - the only place that does.
 
-All CasADi bodies go into one translation unit, ``<prefix>_model.c``, with
-dense outputs and ``int`` indices.  CasADi writes its own version into the
-file; we prepend our banner so the file says what generated it.
+All CasADi bodies of one precision go into ``<prefix><suffix>_bodies.inc``,
+which the checking layer ``<prefix><suffix>.c`` includes, so the whole
+library is one translation unit and every CasADi symbol is ``static``: a
+static link exports only the documented API.  Dense outputs, ``int``
+indices.  CasADi writes its own version into the file; we prepend our
+banner so the file says what generated it.
 """
 
 from __future__ import annotations
 
+import re
 import tempfile
 from pathlib import Path
 
@@ -15,39 +19,49 @@ import casadi as ca
 from .files import write_if_changed
 
 CASADI_OPTIONS = {
-    "with_header": True,
+    "with_header": False,
     "casadi_int": "int",
-    "casadi_real": "double",
     "verbose": False,
 }
 
+# CasADi defines its small helpers (casadi_sq, ...) without a storage class.
+_HELPER = re.compile(r"^(casadi_real|casadi_int|void|int) (casadi_\w+)\(", re.MULTILINE)
+# A top-level definition that is neither static nor CasADi's export macro.
+_GLOBAL_DEF = re.compile(r"^(?!static |CASADI_SYMBOL_EXPORT |#)[A-Za-z_][\w \*]*\b\w+\([^;{]*\)\s*\{", re.MULTILINE)
+# Single precision: CasADi prints every constant as a double literal
+# (5.0000000000000000e-01, 1.) and calls the double libm functions; both would
+# put double arithmetic into a library meant for a single-precision FPU.
+_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:e[+-]?\d+)?)(?![\w.])")
+_MATH = re.compile(r"\b(sin|cos|tan|sqrt|atan2|fabs|fmax|fmin|exp|log|floor|ceil|pow)\(")
 
-# CasADi's calling convention hands every body its work arrays and memory
-# index (iw, w, mem) whether it uses them or not; -Wextra would reject the
-# unused ones.  The pragma is scoped to this translation unit, which holds
-# CasADi's output only, so our own layer stays under the full warning set.
-_UNUSED_PARAMETER_PRAGMA = """#if defined(__GNUC__)
-#pragma GCC diagnostic ignored "-Wunused-parameter"
-#endif
-"""
+
+def _single_precision(body: str) -> str:
+    body = _LITERAL.sub(r"\1f", body)
+    return _MATH.sub(r"\1f(", body)
 
 
-def emit(exported, prefix: str, banner: str, out_dir: Path) -> dict:
-    """Generate ``<prefix>_model.c/.h`` into ``out_dir``; return work sizes."""
-    name = f"{prefix}_model"
-    cg = ca.CodeGenerator(f"{name}.c", CASADI_OPTIONS)
-    sizes = {"arg": 1, "res": 1, "iw": 1, "w": 1}
+def _all_static(body: str) -> str:
+    body = _HELPER.sub(r"static \1 \2(", body)
+    stray = _GLOBAL_DEF.findall(body)
+    if stray:
+        raise RuntimeError(f"CasADi emitted a definition with external linkage: {stray[:3]}")
+    return body
+
+
+def work_sizes(f: ca.Function) -> dict:
+    return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": int(f.sz_w())}
+
+
+def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double") -> str:
+    """Generate ``<stem>_bodies.inc`` into ``out_dir``; return its name."""
+    name = f"{stem}_bodies"
+    cg = ca.CodeGenerator(f"{name}.c", {**CASADI_OPTIONS, "casadi_real": real})
     for e in exported:
-        f = e.casadi
-        cg.add(f)
-        sizes["arg"] = max(sizes["arg"], f.sz_arg())
-        sizes["res"] = max(sizes["res"], f.sz_res())
-        sizes["iw"] = max(sizes["iw"], f.sz_iw())
-        sizes["w"] = max(sizes["w"], f.sz_w())
+        cg.add(e.casadi)
     with tempfile.TemporaryDirectory() as tmp:
         cg.generate(tmp + "/")
-        for suffix in (".c", ".h"):
-            body = (Path(tmp) / f"{name}{suffix}").read_text(encoding="utf-8")
-            pre = _UNUSED_PARAMETER_PRAGMA if suffix == ".c" else ""
-            write_if_changed(out_dir / f"{name}{suffix}", banner + pre + body)
-    return sizes
+        body = _all_static((Path(tmp) / f"{name}.c").read_text(encoding="utf-8"))
+    if real == "float":
+        body = _single_precision(body)
+    write_if_changed(out_dir / f"{name}.inc", banner + body)
+    return f"{name}.inc"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import time
+import tomllib
 from importlib import metadata
 from pathlib import Path
 
@@ -32,6 +33,14 @@ def input_hash() -> str:
     return h.hexdigest()
 
 
+def library_version() -> tuple[int, int, int]:
+    """The package version from pyproject.toml, the one place it is set."""
+    with open(REPO / "pyproject.toml", "rb") as fh:
+        text = tomllib.load(fh)["project"]["version"]
+    major, minor, patch = (int(x) for x in text.split(".")[:3])
+    return major, minor, patch
+
+
 def banner_lines(mechanism_module: str) -> list[str]:
     versions = ", ".join(f"{t} {metadata.version(t)}" for t in TOOLS)
     return [
@@ -54,9 +63,12 @@ def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = Fals
     out_dir.mkdir(parents=True, exist_ok=True)
     lines = banner_lines(mechanism_module)
     c_banner = "".join(f"/* {ln} */\n" for ln in lines)
-    sizes = casadi_emit.emit(exported, mechanism.name, c_banner, out_dir)
+    bodies = {pr.suffix: casadi_emit.emit(exported, mechanism.name + pr.suffix, c_banner, out_dir, pr.real)
+              for pr in render.PRECISIONS}
+    work = {e.name: casadi_emit.work_sizes(e.casadi) for e in exported}
     ops = declarations.operation_counts(exported)
-    ctx = render.context(model, exported, mechanism.name, sizes, lines, ops)
+    ctx = render.context(model, exported, mechanism.name, bodies, lines, ops, work,
+                         library_version(), input_hash())
     for rf in render.render_all(ctx):
         write_if_changed(out_dir / rf.name, rf.text)
     timings["generate"] = time.perf_counter() - t0

@@ -50,6 +50,34 @@ INERTIA_TOL = 1e-12
 
 
 @dataclass(frozen=True)
+class Precision:
+    """What changes between the double and the single-precision library."""
+
+    real: str
+    suffix: str          # appended to every public function and type name
+    macro_suffix: str    # appended to the precision's tolerance macros
+    literal: str         # suffix of a floating literal of this type
+    fabs: str
+    uint: str            # unsigned integer of the same width
+    mantissa_bits: int
+    exponent_mask: str
+    exponent_bits: int
+    singularity_tol: float
+    inertia_tol: float
+
+
+DOUBLE = Precision("double", "", "", "", "fabs", "uint64_t", 52, "0x7FF", 11, SINGULARITY_TOL, INERTIA_TOL)
+# Single precision: eps_f = 1.2e-7, so the closed form's near-singular
+# error 6 eps / s^2 reaches 1e-3 relative at s = 0.03 and 7e-3 at s = 1e-2,
+# where the float library refuses; 1e-4 (the double threshold) would allow
+# results with no correct digit.  A Hadamard ratio of 1e-6 bounds the
+# condition of the 2x2 solve near 1e6, i.e. ~10 % error in float: below it
+# the solve is refused.
+SINGLE = Precision("float", "_f32", "_F32", "f", "fabsf", "uint32_t", 23, "0xFF", 8, 1e-2, 1e-6)
+PRECISIONS = (DOUBLE, SINGLE)
+
+
+@dataclass(frozen=True)
 class RenderedFile:
     name: str
     text: str
@@ -66,7 +94,90 @@ def _env() -> jinja2.Environment:
     )
 
 
-def context(model: DerivedModel, exported, prefix: str, sizes: dict, banner_lines, op_counts) -> MappingProxyType:
+def _statuses(e, model_form: bool) -> list[str]:
+    """The statuses a function can return, in the order it checks them."""
+    roles = {a.role for a in e.args}
+    out = ["OK", "ERR_NULL_POINTER"]
+    if not model_form:
+        if "mode" in roles:
+            out.append("ERR_INVALID_MODE")
+        out.append("ERR_INVALID_PARAMETERS")
+    if roles & {"state", "gain", "phi"}:
+        out.append("ERR_NONFINITE_INPUT")
+    if roles & {"gain", "phi"}:
+        out.append("ERR_INVALID_GAIN")
+    if e.needs_configuration:
+        out += ["ERR_NOT_ASSEMBLED", "ERR_SINGULAR"]
+    if e.kind == "forward_dynamics":
+        out.append("ERR_SINGULAR_INERTIA")
+    out.append("ERR_NONFINITE_OUTPUT")
+    return out
+
+
+def _decl(a, real: str) -> str:
+    if a.role == "mode":
+        return "int mode"
+    if a.role == "phi":
+        return f"{real} {a.name}"
+    const = "" if a.role == "out" else "const "
+    return f"{const}{real} {a.name}[{a.size}]"
+
+
+def _c_strings(names) -> str:
+    return "{" + ", ".join(json.dumps(n) for n in names) + "}"
+
+
+def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict) -> dict:
+    params_arg = next(a.name for a in e.args if a.role == "params")
+    base = e.name[len(prefix) + 1:]
+    others = [a for a in e.args if a.role not in ("params", "mode")]
+    return {
+        "name": e.name + pr.suffix,
+        "model_name": f"{prefix}_model_{base}{pr.suffix}",
+        "eval_name": f"eval_{base}",
+        "base": base,
+        "cg_name": e.casadi.name(),
+        "doc": e.doc,
+        "kind": e.kind,
+        "needs_configuration": e.needs_configuration,
+        "args": [{"name": a.name, "role": a.role, "doc": a.doc, "decl": _decl(a, pr.real)} for a in e.args],
+        "other_args": [{"name": a.name, "role": a.role, "decl": _decl(a, pr.real)} for a in others],
+        "pointer_args": [a.name for a in others if a.role not in ("phi",)],
+        "params_arg": params_arg,
+        "mode_arg": "mode" if any(a.role == "mode" for a in e.args) else None,
+        "state_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "state"],
+        "gain_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "gain"],
+        "phi_arg": "phi" if any(a.role == "phi" for a in e.args) else None,
+        "outputs": [{"name": a.name, "length": a.length} for a in e.outputs],
+        "cg_args": [{"p": "p", "sigma": "&sigma"}.get(n, n) for n in e.casadi_inputs],
+        "work": work[e.name],
+        "op_count": op_counts[e.name],
+        "statuses": [f"{P}_{s}" for s in _statuses(e, model_form=False)],
+        "model_statuses": [f"{P}_{s}" for s in _statuses(e, model_form=True)],
+        "plant_macro": f"HMPLANT_{base.upper()}",
+    }
+
+
+def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bodies: str) -> dict:
+    return {
+        "real": pr.real, "sfx": pr.suffix, "msfx": pr.macro_suffix, "lit": pr.literal, "fabs": pr.fabs,
+        "uint": pr.uint, "mantissa_bits": pr.mantissa_bits, "exponent_mask": pr.exponent_mask,
+        "exponent_bits": pr.exponent_bits,
+        "singularity_tol": repr(pr.singularity_tol), "inertia_tol": repr(pr.inertia_tol),
+        "header": f"{prefix}{pr.suffix}.h", "source": f"{prefix}{pr.suffix}.c", "bodies": bodies,
+        "guard_macro": f"{P}{pr.macro_suffix}_H",
+        "model_type": f"{prefix}_model{pr.suffix}",
+        "functions": [_function(e, prefix, P, pr, op_counts, work) for e in exported],
+    }
+
+
+def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lines, op_counts, work,
+            version: tuple, inputs_sha256: str) -> MappingProxyType:
+    """The one immutable context every template prints from.
+
+    ``bodies`` maps each :class:`Precision`'s suffix to the name of its
+    CasADi bodies file; ``work`` maps each exported function to its CasADi
+    work-array sizes."""
     mech = model.mechanism
     dims = dimensions(model)
     P = prefix.upper()
@@ -75,101 +186,68 @@ def context(model: DerivedModel, exported, prefix: str, sizes: dict, banner_line
          "role": par.role, "unit": par.unit, "description": par.description}
         for i, par in enumerate(mech.parameters)
     ]
-    functions = []
-    for e in exported:
-        params_arg = next(a.name for a in e.args if a.role == "params")
-        cg_args = []
-        for name in e.casadi_inputs:
-            cg_args.append({"p": params_arg, "sigma": "&sigma"}.get(name, name))
-        functions.append({
-            "name": e.name,
-            "cg_name": e.casadi.name(),
-            "doc": e.doc,
-            "kind": e.kind,
-            "needs_configuration": e.needs_configuration,
-            "args": [{"name": a.name, "role": a.role, "length": a.length, "ctype": a.ctype, "doc": a.doc,
-                      "decl": _decl(a)} for a in e.args],
-            "params_arg": params_arg,
-            "mode_arg": "mode" if any(a.role == "mode" for a in e.args) else None,
-            "state_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "state"],
-            "gain_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "gain"],
-            "phi_arg": "phi" if any(a.role == "phi" for a in e.args) else None,
-            "outputs": [{"name": a.name, "length": a.length} for a in e.outputs],
-            "cg_args": cg_args,
-            "n_cg_res": e.casadi.n_out(),
-            "op_count": op_counts[e.name],
-            "plant_macro": f"HMPLANT_{e.name[len(prefix) + 1:].upper()}",
-        })
+    precisions = [_precision(pr, exported, prefix, P, op_counts, work, bodies[pr.suffix]) for pr in PRECISIONS]
     n_guard = len(model.kinematics.closure_margins) + 1
     ctx = {
         "prefix": prefix,
         "P": P,
         "banner_lines": list(banner_lines),
+        "version": {"major": version[0], "minor": version[1], "patch": version[2]},
+        "inputs_sha256": inputs_sha256,
         "dims": dims.sizes,
-        "nq": dims.nq,
-        "np": dims.np,
-        "ntheta": dims.ntheta,
         "name_macros": [
-            {"macro": f"{P}_PARAM_NAMES", "size": f"{P}_NP", "names": _c_strings(dims.param_names)},
-            {"macro": f"{P}_THETA_NAMES", "size": f"{P}_NTHETA", "names": _c_strings(dims.theta_names)},
-            {"macro": f"{P}_Q_NAMES", "size": f"{P}_NQ", "names": _c_strings(dims.q_names)},
-            {"macro": f"{P}_QDEP_NAMES", "size": f"{P}_NDEP", "names": _c_strings(dims.qdep_names)},
+            {"macro": f"{P}_PARAM_NAMES", "names": _c_strings(dims.param_names)},
+            {"macro": f"{P}_THETA_NAMES", "names": _c_strings(dims.theta_names)},
+            {"macro": f"{P}_Q_NAMES", "names": _c_strings(dims.q_names)},
+            {"macro": f"{P}_QDEP_NAMES", "names": _c_strings(dims.qdep_names)},
         ],
         "coordinates": [{"name": c.name, "kind": c.kind, "unit": c.unit, "independent": c.independent}
                         for c in dims.coordinates],
         "geometry": geometry(mech),
         "n_guard": n_guard,
         "n_margins": n_guard - 1,
-        "n_inertia_guard": len(mech.q_ind) + 1,
+        "n_inertia_guard": dims.nq + 1,
+        "nq": dims.nq,
         "params": params,
         "roles": {r: [p_["index"] for p_ in params if p_["role"] == r]
                   for r in ("length", "offset", "mass", "inertia", "gravity")},
         "theta": [{"name": nm, "expr": str(model.physical(expr))}
                   for nm, expr in zip(model.base.names, model.base.theta_std)],
-        "theta_std": [str(expr) for expr in model.base.theta_std],
         "status": [{"name": n, "macro": f"{P}_{n}", "code": c, "message": m.format(singularity=mech.singularity)}
                    for n, c, m in STATUS],
-        "functions": functions,
-        "sizes": dict(sizes),
-        "singularity_tol": repr(SINGULARITY_TOL),
-        "inertia_tol": repr(INERTIA_TOL),
+        "precisions": precisions,
+        "double": precisions[0],
         "notes": list(mech.notes),
-        "q_ind": [str(q) for q in mech.q_ind],
-        "q_dep": [str(q) for q in mech.q_dep],
+        "q_ind": list(dims.q_names),
+        "q_dep": list(dims.qdep_names),
+        "common_header": f"{prefix}_common.h",
     }
-    ctx["meta_json"] = json.dumps(_meta(ctx), indent=2, sort_keys=True)
+    ctx["meta_json"] = json.dumps(_meta(ctx, exported), indent=2, sort_keys=True)
     return MappingProxyType(ctx)
 
 
-def _decl(a) -> str:
-    if a.role == "mode":
-        return "int mode"
-    if a.role == "phi":
-        return f"double {a.name}"
-    const = "" if a.role == "out" else "const "
-    return f"{const}double {a.name}[{a.size}]"
-
-
-def _c_strings(names) -> str:
-    return "{" + ", ".join(json.dumps(n) for n in names) + "}"
-
-
-def _meta(ctx) -> dict:
+def _meta(ctx, exported) -> dict:
+    d = ctx["double"]
     return {
         "prefix": ctx["prefix"],
         "generator": ctx["banner_lines"],
+        "version": ctx["version"],
         "dimensions": ctx["dims"],
         # Transitional copies of dimensions[...] for consumers not yet moved.
-        "nq": ctx["nq"], "np": ctx["np"], "ntheta": ctx["ntheta"],
+        "nq": ctx["dims"]["nq"], "np": ctx["dims"]["np"], "ntheta": ctx["dims"]["ntheta"],
         "parameters": [{k: p[k] for k in ("index", "name", "role", "unit", "description")} for p in ctx["params"]],
         "theta": ctx["theta"],
         "status": {s["name"]: s["code"] for s in ctx["status"]},
         "status_messages": {str(s["code"]): s["message"] for s in ctx["status"]},
-        "singularity_tol": float(ctx["singularity_tol"]),
-        "inertia_tol": float(ctx["inertia_tol"]),
-        "functions": [{"name": f["name"], "op_count": f["op_count"],
-                       "args": [{"name": a["name"], "ctype": a["ctype"], "role": a["role"], "length": a["length"]}
-                                for a in f["args"]]} for f in ctx["functions"]],
+        "singularity_tol": float(d["singularity_tol"]),
+        "inertia_tol": float(d["inertia_tol"]),
+        "precisions": {pr["real"]: {"header": pr["header"], "suffix": pr["sfx"], "model_type": pr["model_type"],
+                                    "singularity_tol": float(pr["singularity_tol"]),
+                                    "inertia_tol": float(pr["inertia_tol"])} for pr in ctx["precisions"]},
+        "functions": [{"name": e.name, "model_name": f["model_name"], "op_count": f["op_count"],
+                       "statuses": [s[len(ctx["P"]) + 1:] for s in f["statuses"]],
+                       "args": [{"name": a.name, "ctype": a.ctype, "role": a.role, "length": a.length}
+                                for a in e.args]} for e, f in zip(exported, d["functions"])],
         "q_ind": ctx["q_ind"],
         "q_dep": ctx["q_dep"],
         "coordinates": ctx["coordinates"],
@@ -182,8 +260,10 @@ def _meta(ctx) -> dict:
 def render_all(ctx) -> list[RenderedFile]:
     env = _env()
     prefix = ctx["prefix"]
-    out = []
-    for tmpl, fname in (("library.h.jinja", f"{prefix}.h"), ("library.c.jinja", f"{prefix}.c"),
-                        ("plant.h.jinja", f"{prefix}_plant.h"), ("meta.json.jinja", f"{prefix}_meta.json")):
-        out.append(RenderedFile(fname, env.get_template(tmpl).render(**ctx)))
+    out = [RenderedFile(ctx["common_header"], env.get_template("common.h.jinja").render(**ctx))]
+    for pr in ctx["precisions"]:
+        out.append(RenderedFile(pr["header"], env.get_template("library.h.jinja").render(**ctx, pr=pr)))
+        out.append(RenderedFile(pr["source"], env.get_template("library.c.jinja").render(**ctx, pr=pr)))
+    out.append(RenderedFile(f"{prefix}_plant.h", env.get_template("plant.h.jinja").render(**ctx)))
+    out.append(RenderedFile(f"{prefix}_meta.json", env.get_template("meta.json.jinja").render(**ctx)))
     return out

@@ -27,6 +27,15 @@ _UNARY = {
 }
 
 
+def _sqrt(x):
+    # A square root in the closed form is of a loop-closure margin, negative
+    # where the loop cannot close; the guard reports that margin and the C
+    # layer refuses the call.  Clamping keeps libm from ever seeing a
+    # negative argument, which would set errno (EDOM), global state on
+    # newlib.  For x >= 0 the result is bit for bit sqrt(x).
+    return ca.sqrt(ca.fmax(x, 0))
+
+
 class Converter:
     """Convert SymPy expressions to SX given values for their free symbols.
 
@@ -114,9 +123,9 @@ class Converter:
                 return half * half * (b if n % 2 else 1)
             return ca.constpow(b, n)
         if exp == sp.Rational(1, 2):
-            return ca.sqrt(b)
+            return _sqrt(b)
         if exp == sp.Rational(-1, 2):
-            return 1 / ca.sqrt(b)
+            return 1 / _sqrt(b)
         if exp == sp.Rational(3, 2):
-            return b * ca.sqrt(b)
+            return b * _sqrt(b)
         raise UnsupportedExpression(f"no CasADi conversion for power {base}**{exp}")

@@ -18,7 +18,7 @@ from .errors import UnverifiedLibraryError
 REPO = Path(__file__).resolve().parent.parent
 GENERATED = REPO / "generated"
 STAMP = REPO / "build" / "verified.json"
-_SUFFIXES = (".c", ".h", ".json")
+_SUFFIXES = (".c", ".h", ".inc", ".json")
 
 
 def generated_hash(generated_dir: Path | str = GENERATED) -> str:
