@@ -11,7 +11,7 @@
 /* Library version, and the sha256 of the derivation's inputs (description,
  * generator, templates, tool versions) that produced this code. */
 #define FOURBAR_VERSION_MAJOR 0
-#define FOURBAR_VERSION_MINOR 1
+#define FOURBAR_VERSION_MINOR 2
 #define FOURBAR_VERSION_PATCH 0
 #define FOURBAR_INPUTS_SHA256 "58765069224d6109ff687ecabf2ca0aa36783c993ad4784f7f9d2a3787bb18d8"
 
