@@ -345,7 +345,7 @@ _add("(27)", "eq. (27), Sec. 2.3.1",
 _add("procedure", "the computation procedure 1)-2f) after (27), Sec. 2.3.1",
      "1) input L_i, Lc_i, m_i, I_i, i = 1..4; 2a) input q, qdot, qddot; b) q3, q4 by (7), (8); c) D by (24); "
      "d) C by (26); e) G by (27); f) tau12 by (4)",
-     inputs=("L1", "L2", "L3", "L4", "Lc1", "Lc2", "Lc3", "Lc4", "m1", "m2", "m3", "m4", "I1", "I2", "I3", "I4"),
+     inputs=("L_i", "Lc_i", "m_i", "I_i", "i = 1..4"),   # as printed: neither L5 nor g
      steps={"q3": "(7)", "q4": "(8)", "D": "(24)", "C": "(26)", "G": "(27)", "tau": "(4)"})
 
 # ----------------------------------------------------------------- Sec. 2.3.2

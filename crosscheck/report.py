@@ -22,8 +22,8 @@ but another equation defines are given their correct values.
 
 Discrepancies are relative (to the size of the correct value, or of the terms of a residual);
 angles are compared mod 2 pi. `<1e-12` means agreement to round-off. A counterexample's state can
-be reproduced with the library (`sim.binding.FiveBar`, parameter order L1..L5, Lc1..Lc4, m1..m4,
-I1..I4, g; `mode` is the assembly branch, +1 the paper's) or with `derive.model.fivebar_model()`.
+be reproduced with the library (`sim.binding.FiveBar`; `mode` is the assembly branch, +1 the
+paper's) or with `derive.model.fivebar_model()`. Parameter order: {order}.
 """
 
 TOOLCHAIN = """## Corrected forms the toolchain uses instead
@@ -71,11 +71,12 @@ def _value(v) -> str:
     return str(v)
 
 
-def to_markdown(results) -> str:
+def to_markdown(results, parameter_order: str) -> str:
+    """The report as Markdown; ``parameter_order`` names ``p[]`` in words (``Context.parameter_order``)."""
     counts = {}
     for r in results:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
-    out = [HEADER]
+    out = [HEADER.format(order=parameter_order)]
     out.append("## Summary\n")
     out.append(", ".join(f"**{v}** {k}" for k, v in sorted(counts.items())) + f" ({len(results)} items).\n")
     out.append("| id | status | finding |")

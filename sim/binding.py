@@ -1,10 +1,15 @@
-"""The one module through which Python talks to ``libfivebar.so``.
+"""The one module through which Python talks to a generated library.
 
 Everything above this file (simulation, tests, benchmarks) sees numpy arrays
-and typed exceptions; everything below it is the C API declared in
-``generated/fivebar.h``.  The dimensions and status codes are read from
-``generated/fivebar_meta.json``, which the code generator writes next to the
-header, so this module never hard-codes a number the derivation decides.
+and typed exceptions; everything below it is the C API of one mechanism,
+``generated/<p>.h``.  Every name, size and storage order comes from the
+``<p>_meta.json`` the code generator writes next to the header (see
+docs/contract.md): this module types in no number the derivation decides,
+and it loads the slider-crank as it loads the five-bar.
+
+>>> lib = library("slidercrank")
+>>> lib.dependent_angles(p, +1, [0.3])          # -> q_dep, shape (ndep,)
+>>> lib.mass_matrix(p, +1, [0.3])               # -> D, shape (nq, nq)
 """
 
 from __future__ import annotations
@@ -16,16 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen import cbuild
+
 from . import errors
 
-REPO = Path(__file__).resolve().parent.parent
-DEFAULT_LIB = REPO / "build" / "libfivebar.so"
-DEFAULT_META = REPO / "generated" / "fivebar_meta.json"
-
 _DP = ctypes.POINTER(ctypes.c_double)
+_CTYPES = {"const double *": _DP, "double *": _DP, "int": ctypes.c_int, "double": ctypes.c_double}
 
-# status name (as in the header, without the FIVEBAR_ prefix) -> exception class
-_STATUS_CLASSES = {
+# Status name (as in meta["status"], without the prefix) -> exception class.
+# A status the generator adds later and this table lacks still raises, as
+# the base class LibraryStatusError.
+STATUS_CLASSES = {
     "ERR_NULL_POINTER": errors.NullPointerError,
     "ERR_NONFINITE_INPUT": errors.NonFiniteInputError,
     "ERR_INVALID_PARAMETERS": errors.InvalidParametersStatus,
@@ -37,61 +43,115 @@ _STATUS_CLASSES = {
     "ERR_INVALID_GAIN": errors.InvalidGainError,
 }
 
+# Outputs that are matrices, by argument name, for a meta.json whose
+# arguments carry no "shape" (the contract lists name, ctype, role, length).
+# Each entry gives (rows, cols) as dimension names; the rest are vectors.
+_MATRIX_OUTPUTS = {"D": ("nq", "nq"), "C": ("nq", "nq"), "Ddot": ("nq", "nq"), "Y": ("nq", "ntheta")}
 
-def load_meta(path: Path | str = DEFAULT_META) -> dict:
+
+def load_meta(path: Path | str | None = None, name: str | None = None) -> dict:
+    """Read ``<p>_meta.json`` (default: mechanism ``name``'s, see codegen/cbuild.py)."""
+    path = Path(path) if path is not None else cbuild.paths(name).meta
     with open(path, encoding="utf-8") as fh:
         return json.load(fh)
 
 
-def _vec(x, n: int, name: str) -> np.ndarray:
+def dimensions(meta: dict) -> dict:
+    """``{"nq", "ndep", "np", "ntheta", ...}`` of a meta document."""
+    if "dimensions" in meta:
+        return {k: int(v) for k, v in meta["dimensions"].items()}
+    # A meta.json from before the dimension record (generated/ until the
+    # contract of docs/contract.md is regenerated): the same numbers, flat.
+    return {"nq": int(meta["nq"]), "ndep": len(meta["q_dep"]), "np": int(meta["np"]),
+            "ntheta": int(meta["ntheta"])}
+
+
+def _prefix(meta: dict) -> str:
+    if "prefix" in meta:
+        return meta["prefix"]
+    return meta["functions"][0]["name"].split("_", 1)[0]
+
+
+def _as_vector(x, n: int, name: str) -> np.ndarray:
     a = np.ascontiguousarray(x, dtype=np.float64)
+    if a.shape == () and n == 1:
+        a = a.reshape(1)
     if a.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},), got {a.shape}")
     return a
 
 
-def _ptr(a: np.ndarray):
-    return a.ctypes.data_as(_DP)
-
-
-class FiveBar:
-    """ctypes view of one compiled ``libfivebar.so``.
+class Library:
+    """ctypes view of one compiled generated library.
 
     Parameters
     ----------
     lib_path : path, optional
-        Shared library to load (default ``build/libfivebar.so``).
+        Shared library (default ``codegen.cbuild.paths(name).lib``).
     meta_path : path, optional
-        The ``fivebar_meta.json`` generated with it.
+        Its ``<p>_meta.json`` (default ``codegen.cbuild.paths(name).meta``).
+    name : str, optional
+        Mechanism name (default: the registry's first, the five-bar).
 
-    Every model method takes the parameter vector ``p`` (shape (18,), order as
-    in the header), the assembly ``mode`` (+1 or -1) and state vectors of shape
-    (2,), and returns new numpy arrays.  A non-OK status raises the matching
+    One method per entry of ``meta["functions"]``, named after the C function
+    without its ``<p>_`` prefix, taking the C arguments except the outputs in
+    C order: ``p`` / ``p_hat`` of shape (np,), ``mode`` (+1 or -1), state and
+    gain vectors of their meta length (nq for q, dq, ...; a bare number is
+    taken for a length-1 vector), ``phi`` a float.  Outputs are new numpy
+    arrays of their meta length, matrices reshaped (rows, cols) from the
+    library's column-major storage; a function with several outputs returns a
+    tuple.  A non-OK status raises the matching
     :class:`errors.LibraryStatusError` subclass naming the function and the
     inputs.
+
+    Attributes
+    ----------
+    meta : dict
+        The parsed meta.json.
+    prefix : str
+        C prefix, e.g. ``"fivebar"``.
+    nq, ndep, np, ntheta : int
+        Independent and dependent coordinates, parameters, base parameters.
+    param_names, theta_names, q_names, qdep_names : tuple of str
+        In storage order.
+    status_codes : dict
+        Status name (``"OK"``, ``"ERR_SINGULAR"``, ...) -> code.
     """
 
-    def __init__(self, lib_path: Path | str = DEFAULT_LIB, meta_path: Path | str = DEFAULT_META):
-        self.lib_path = Path(lib_path)
+    def __init__(self, lib_path: Path | str | None = None, meta_path: Path | str | None = None,
+                 name: str | None = None):
+        paths = None if (lib_path is not None and meta_path is not None) else cbuild.paths(name)
+        self.lib_path = Path(lib_path) if lib_path is not None else paths.lib
         if not self.lib_path.exists():
             raise FileNotFoundError(f"{self.lib_path} does not exist; run `make lib` first")
-        self.meta = load_meta(meta_path)
-        self.nq = int(self.meta["nq"])
-        self.np = int(self.meta["np"])
-        self.ntheta = int(self.meta["ntheta"])
+        self.meta = load_meta(meta_path if meta_path is not None else paths.meta)
+        self.prefix = _prefix(self.meta)
+        self.dims = dimensions(self.meta)
+        self.nq, self.ndep, self.np, self.ntheta = (self.dims[k] for k in ("nq", "ndep", "np", "ntheta"))
+        self.param_names = tuple(p["name"] for p in self.meta["parameters"])
+        self.theta_names = tuple(t["name"] for t in self.meta["theta"])
+        self.q_names, self.qdep_names = tuple(self.meta["q_ind"]), tuple(self.meta["q_dep"])
+        if len(self.param_names) != self.np:
+            raise ValueError(f"{self.lib_path}: meta lists {len(self.param_names)} parameters, np = {self.np}")
         self.status_codes = {k: int(v) for k, v in self.meta["status"].items()}
-        self._status_class = {self.status_codes[k]: c for k, c in _STATUS_CLASSES.items() if k in self.status_codes}
+        self._status_class = {code: STATUS_CLASSES.get(k, errors.LibraryStatusError)
+                              for k, code in self.status_codes.items() if code != 0}
         self.lib = ctypes.CDLL(str(self.lib_path))
-        self.lib.fivebar_status_message.restype = ctypes.c_char_p
-        self.lib.fivebar_status_message.argtypes = [ctypes.c_int]
-        for fn in self.meta["functions"]:
-            cf = getattr(self.lib, fn["name"])
+        self._message = getattr(self.lib, f"{self.prefix}_status_message")
+        self._message.restype = ctypes.c_char_p
+        self._message.argtypes = [ctypes.c_int]
+        self.functions = {}
+        for spec in self.meta["functions"]:
+            short = spec["name"].removeprefix(self.prefix + "_")
+            cf = getattr(self.lib, spec["name"])
             cf.restype = ctypes.c_int
-            cf.argtypes = [_ctype(a["ctype"]) for a in fn["args"]]
+            cf.argtypes = [_CTYPES[a["ctype"]] for a in spec["args"]]
+            self.functions[short] = spec
+            setattr(self, short, self._method(short, spec, cf))
 
     # ------------------------------------------------------------------ helpers
     def status_message(self, status: int) -> str:
-        return self.lib.fivebar_status_message(int(status)).decode("ascii")
+        return self._message(int(status)).decode("ascii")
 
     def raise_for(self, status: int, function: str, inputs: dict, p=None) -> None:
         if status == 0:
@@ -99,8 +159,8 @@ class FiveBar:
         cls = self._status_class.get(status, errors.LibraryStatusError)
         message = self.status_message(status)
         if p is not None and status == self.status_codes.get("ERR_INVALID_PARAMETERS"):
-            # The C status cannot say which entry broke which rule; the
-            # metadata knows each parameter's role, so say it here.
+            # The C status cannot say which entry broke which rule; the meta
+            # knows each parameter's role, so say it here.
             broken = self.parameter_problems(p)
             if broken:
                 message += ": " + "; ".join(broken)
@@ -108,99 +168,77 @@ class FiveBar:
 
     def parameter_problems(self, p) -> list[str]:
         """Human-readable list of the rules ``p`` breaks (empty if none)."""
+        from .params import rule_broken
+
         out = []
         for spec, v in zip(self.meta["parameters"], np.asarray(p, dtype=float)):
-            name, role = spec["name"], spec["role"]
-            if not np.isfinite(v):
-                out.append(f"{name} = {v} is not finite")
-            elif role == "length" and not v > 0:
-                out.append(f"{name} = {v:.6g} {spec['unit']}: a length must be > 0")
-            elif role in ("mass", "inertia") and v < 0:
-                out.append(f"{name} = {v:.6g} {spec['unit']}: a {role} must be >= 0")
+            why = rule_broken(spec["role"], float(v))
+            if why:
+                out.append(f"{spec['name']} = {v:.6g} {spec['unit']}: {why}")
         return out
 
-    def _call(self, name: str, inputs: dict, out_sizes: tuple[int, ...], *cargs, p=None):
-        outs = [np.zeros(n) for n in out_sizes]
-        st = getattr(self.lib, name)(*cargs, *[_ptr(o) for o in outs])
-        self.raise_for(st, name, inputs, p)
-        return outs[0] if len(outs) == 1 else outs
+    def output_shape(self, arg: dict) -> tuple[int, ...]:
+        """numpy shape of output ``arg`` (a meta argument record)."""
+        if "shape" in arg:
+            shape = tuple(int(n) for n in arg["shape"])
+        elif arg["name"] in _MATRIX_OUTPUTS:
+            shape = tuple(self.dims[d] for d in _MATRIX_OUTPUTS[arg["name"]])
+        else:
+            shape = (int(arg["length"]),)
+        if int(np.prod(shape)) != int(arg["length"]):
+            raise ValueError(f"{self.prefix}: output {arg['name']} of length {arg['length']} "
+                             f"cannot have shape {shape}")
+        return shape
 
-    # ------------------------------------------------------------------ API
-    def dependent_angles(self, p, mode, q):
-        p, q = _vec(p, self.np, "p"), _vec(q, 2, "q")
-        return self._call("fivebar_dependent_angles", {"mode": mode, "q": q}, (2,), _ptr(p), int(mode), _ptr(q), p=p)
+    def _method(self, short: str, spec: dict, cf):
+        args = spec["args"]
+        ins = [a for a in args if a["role"] != "out"]
+        outs = [(a["name"], self.output_shape(a)) for a in args if a["role"] == "out"]
+        fname = spec["name"]
 
-    def mass_matrix(self, p, mode, q):
-        p, q = _vec(p, self.np, "p"), _vec(q, 2, "q")
-        D = self._call("fivebar_mass_matrix", {"mode": mode, "q": q}, (4,), _ptr(p), int(mode), _ptr(q), p=p)
-        return D.reshape(2, 2, order="F")
+        def call(*values):
+            if len(values) != len(ins):
+                raise TypeError(f"{short}() takes {len(ins)} arguments ({', '.join(a['name'] for a in ins)}), "
+                                f"got {len(values)}")
+            cargs, inputs, p = [], {}, None
+            for a, v in zip(ins, values):
+                role = a["role"]
+                if role == "mode":
+                    v = int(v)
+                    cargs.append(v)
+                elif role == "phi":
+                    v = float(v)
+                    cargs.append(ctypes.c_double(v))
+                else:
+                    v = _as_vector(v, int(a["length"]), a["name"])
+                    cargs.append(v.ctypes.data_as(_DP))
+                    if role == "params":
+                        p = v
+                        continue
+                inputs[a["name"]] = v
+            results = [np.zeros(int(np.prod(shape))) for _, shape in outs]
+            st = cf(*cargs, *[r.ctypes.data_as(_DP) for r in results])
+            self.raise_for(st, fname, inputs, p)
+            shaped = [r.reshape(shape, order="F") if len(shape) > 1 else r for r, (_, shape) in zip(results, outs)]
+            return shaped[0] if len(shaped) == 1 else tuple(shaped)
 
-    def coriolis_matrix(self, p, mode, q, dq):
-        p, q, dq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq")
-        C = self._call("fivebar_coriolis_matrix", {"mode": mode, "q": q, "dq": dq}, (4,),
-                       _ptr(p), int(mode), _ptr(q), _ptr(dq), p=p)
-        return C.reshape(2, 2, order="F")
-
-    def gravity_vector(self, p, mode, q):
-        p, q = _vec(p, self.np, "p"), _vec(q, 2, "q")
-        return self._call("fivebar_gravity_vector", {"mode": mode, "q": q}, (2,), _ptr(p), int(mode), _ptr(q), p=p)
-
-    def mass_matrix_dot(self, p, mode, q, dq):
-        p, q, dq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq")
-        M = self._call("fivebar_mass_matrix_dot", {"mode": mode, "q": q, "dq": dq}, (4,),
-                       _ptr(p), int(mode), _ptr(q), _ptr(dq), p=p)
-        return M.reshape(2, 2, order="F")
-
-    def inverse_dynamics(self, p, mode, q, dq, ddq):
-        p, q, dq, ddq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq"), _vec(ddq, 2, "ddq")
-        return self._call("fivebar_inverse_dynamics", {"mode": mode, "q": q, "dq": dq, "ddq": ddq}, (2,),
-                          _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(ddq), p=p)
-
-    def forward_dynamics(self, p, mode, q, dq, tau):
-        p, q, dq, tau = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq"), _vec(tau, 2, "tau")
-        return self._call("fivebar_forward_dynamics", {"mode": mode, "q": q, "dq": dq, "tau": tau}, (2,),
-                          _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(tau), p=p)
-
-    def energy(self, p, mode, q, dq):
-        """Return ``[kinetic, potential]`` [J]."""
-        p, q, dq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq")
-        return self._call("fivebar_energy", {"mode": mode, "q": q, "dq": dq}, (2,),
-                          _ptr(p), int(mode), _ptr(q), _ptr(dq), p=p)
-
-    def base_parameters(self, p):
-        p = _vec(p, self.np, "p")
-        return self._call("fivebar_base_parameters", {}, (self.ntheta,), _ptr(p), p=p)
-
-    def regressor(self, p, mode, q, dq, ddq):
-        p, q, dq, ddq = _vec(p, self.np, "p"), _vec(q, 2, "q"), _vec(dq, 2, "dq"), _vec(ddq, 2, "ddq")
-        Y = self._call("fivebar_regressor", {"mode": mode, "q": q, "dq": dq, "ddq": ddq}, (2 * self.ntheta,),
-                       _ptr(p), int(mode), _ptr(q), _ptr(dq), _ptr(ddq), p=p)
-        return Y.reshape(2, self.ntheta, order="F")
-
-    def computed_torque(self, p_hat, mode, Kp, Kv, q, dq, q_des, dq_des, ddq_des):
-        a = [_vec(x, n, nm) for x, n, nm in ((p_hat, self.np, "p_hat"), (Kp, 2, "Kp"), (Kv, 2, "Kv"), (q, 2, "q"),
-                                             (dq, 2, "dq"), (q_des, 2, "q_des"), (dq_des, 2, "dq_des"),
-                                             (ddq_des, 2, "ddq_des"))]
-        names = ("Kp", "Kv", "q", "dq", "q_des", "dq_des", "ddq_des")
-        inputs = {"mode": mode, **dict(zip(names, a[1:]))}
-        return self._call("fivebar_computed_torque", inputs, (2,),
-                          _ptr(a[0]), int(mode), *[_ptr(x) for x in a[1:]], p=a[0])
-
-    def sliding_mode(self, p_hat, mode, P, Ks, phi, q, dq, q_des, dq_des, ddq_des):
-        a = [_vec(x, n, nm) for x, n, nm in ((p_hat, self.np, "p_hat"), (P, 2, "P"), (Ks, 2, "Ks"))]
-        b = [_vec(x, 2, nm) for x, nm in ((q, "q"), (dq, "dq"), (q_des, "q_des"), (dq_des, "dq_des"),
-                                            (ddq_des, "ddq_des"))]
-        inputs = {"mode": mode, "P": a[1], "Ks": a[2], "phi": phi,
-                  **dict(zip(("q", "dq", "q_des", "dq_des", "ddq_des"), b))}
-        return self._call("fivebar_sliding_mode", inputs,
-                          (2,), _ptr(a[0]), int(mode), _ptr(a[1]), _ptr(a[2]), ctypes.c_double(phi),
-                          *[_ptr(x) for x in b], p=a[0])
+        call.__name__ = short
+        call.__doc__ = (f"{fname}({', '.join(a['name'] for a in ins)}) -> "
+                        f"{', '.join(f'{n} {s}' for n, s in outs)}")
+        return call
 
 
-def _ctype(name: str):
-    return {"const double *": _DP, "double *": _DP, "int": ctypes.c_int, "double": ctypes.c_double}[name]
+#: Deprecated alias kept for one round while callers move to :class:`Library`.
+FiveBar = Library
 
 
-def library(lib_path: Path | str | None = None) -> FiveBar:
-    """Load the library at ``lib_path`` or ``$HMGEN_LIB`` or the default build path."""
-    return FiveBar(lib_path or os.environ.get("HMGEN_LIB", DEFAULT_LIB))
+def library(name: str | None = None, lib_path: Path | str | None = None) -> Library:
+    """Load mechanism ``name``'s library (default: the registry's first).
+
+    ``lib_path`` (or, for the default mechanism, ``$HMGEN_LIB``) replaces
+    the library file, e.g. a sanitiser or mutant build of the same sources.
+    """
+    if lib_path is None and name is None:
+        lib_path = os.environ.get("HMGEN_LIB")
+    p = cbuild.paths(name)
+    return Library(lib_path or p.lib, p.meta, name)

@@ -1,139 +1,264 @@
-"""ctypes driver of the C simulation loop ``build/libhmsim.so`` (sim/csrc/hmsim.c).
+"""ctypes driver of the C simulation loop (sim/csrc/hmsim.c), for any mechanism.
 
-One :func:`run_case` is one C call: Python preallocates every output array,
-C fills it and returns a status.  ``libhmsim.so`` is compiled from
-``sim/csrc/hmsim.c`` together with the same ``generated/*.c`` sources the
-verification stamp covers (``make sim`` builds it; :func:`build_library`
-does the same for tests).
+One :func:`Loop.run_case` is one C call: Python preallocates every output
+array, C fills it and returns a status.  ``build/libhmsim_<p>.so``
+(``codegen.cbuild.paths(name).hmsim``) is hmsim.c compiled against the
+mechanism's plant header together with the same generated sources the
+verification stamp covers; ``make sim`` builds it, :func:`build_library`
+does the same from Python.  The ctypes mirrors of hmsim's structs take their
+array sizes from the mechanism's meta.json, and the loaded library is asked
+for the sizes it was compiled with, so a mismatch is refused, not read past.
 """
 
 from __future__ import annotations
 
 import ctypes
 import os
-import subprocess
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import SimulationFault
-from .scenario import MAX_SINES, NQ, Case, Scenario
+from codegen import cbuild
 
-REPO = Path(__file__).resolve().parent.parent
+from .binding import dimensions, load_meta
+from .errors import SimulationFault
+from .scenario import MAX_SINES, Case, Scenario
+
+REPO = cbuild.REPO
 CSRC = Path(__file__).resolve().parent / "csrc"
-DEFAULT_LIB = REPO / "build" / "libhmsim.so"
-CSTD = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+#: The strict C flags (codegen/cbuild.py owns them).
+CSTD = cbuild.FLAGS["strict"]
 
 # Must match sim/csrc/hmsim.h.
 COMPUTED_TORQUE, SLIDING_MODE = 0, 1
 HMSIM_ERR_CONFIG, HMSIM_ERR_NONFINITE_STATE = -100, -101
-SOURCES = {0: "none", 1: "controller", 2: "plant (fivebar_forward_dynamics)",
-           3: "kinematics (fivebar_dependent_angles)", 4: "integrator (non-finite state)", 5: "configuration"}
+SOURCES = {0: "none", 1: "controller", 2: "plant (forward dynamics)", 3: "kinematics (dependent coordinates)",
+           4: "integrator (non-finite state)", 5: "configuration"}
 
 _D = ctypes.c_double
 _DP = ctypes.POINTER(ctypes.c_double)
 
 
-class HmsimTrajectory(ctypes.Structure):
-    _fields_ = [("offset", _D * NQ), ("rate", _D * NQ), ("nsines", ctypes.c_int * NQ),
-                ("amplitude", (_D * MAX_SINES) * NQ), ("omega", (_D * MAX_SINES) * NQ),
-                ("phase", (_D * MAX_SINES) * NQ)]
+@dataclass(frozen=True)
+class Structs:
+    """ctypes mirrors of hmsim.h's structs for one ``nq``."""
+
+    trajectory: type
+    controller: type
+    timing: type
+    result: type
 
 
-class HmsimController(ctypes.Structure):
-    _fields_ = [("law", ctypes.c_int), ("continuous", ctypes.c_int), ("Kp", _D * NQ), ("Kv", _D * NQ),
-                ("P", _D * NQ), ("Ks", _D * NQ), ("phi", _D)]
+_STRUCTS: dict[tuple[int, int], Structs] = {}
 
 
-class HmsimTiming(ctypes.Structure):
-    _fields_ = [("dt", _D), ("substeps", ctypes.c_int), ("nsteps", ctypes.c_long), ("mode", ctypes.c_int)]
+def structs(nq: int, max_sines: int = MAX_SINES) -> Structs:
+    """The struct classes for ``nq`` independent coordinates (cached)."""
+    key = (nq, max_sines)
+    if key not in _STRUCTS:
+        class Trajectory(ctypes.Structure):
+            _fields_ = [("offset", _D * nq), ("rate", _D * nq), ("nsines", ctypes.c_int * nq),
+                        ("amplitude", (_D * max_sines) * nq), ("omega", (_D * max_sines) * nq),
+                        ("phase", (_D * max_sines) * nq)]
 
+        class Controller(ctypes.Structure):
+            _fields_ = [("law", ctypes.c_int), ("continuous", ctypes.c_int), ("Kp", _D * nq), ("Kv", _D * nq),
+                        ("P", _D * nq), ("Ks", _D * nq), ("phi", _D)]
 
-class HmsimResult(ctypes.Structure):
-    _fields_ = [("status", ctypes.c_int), ("source", ctypes.c_int), ("step", ctypes.c_long),
-                ("nrows", ctypes.c_long), ("time", _D), ("state", _D * 4)]
+        class Timing(ctypes.Structure):
+            _fields_ = [("dt", _D), ("substeps", ctypes.c_int), ("nsteps", ctypes.c_long), ("mode", ctypes.c_int),
+                        ("qdep_every", ctypes.c_long)]
+
+        class Result(ctypes.Structure):
+            _fields_ = [("status", ctypes.c_int), ("source", ctypes.c_int), ("step", ctypes.c_long),
+                        ("nrows", ctypes.c_long), ("time", _D), ("state", _D * (2 * nq))]
+
+        _STRUCTS[key] = Structs(Trajectory, Controller, Timing, Result)
+    return _STRUCTS[key]
 
 
 @dataclass
 class Run:
-    """One simulated case; arrays have one row per sample ``t_k = k dt``."""
+    """One simulated case; arrays have one row per sample ``t_k = k dt``.
+
+    ``qdep`` rows that the loop did not record (``qdep_every`` > 1) are NaN;
+    ``qdep_recorded`` marks the others.
+    """
 
     case: str
     t: np.ndarray        # (n,) s
-    x: np.ndarray        # (n, 4) q1 q2 [rad], dq1 dq2 [rad/s]
-    xdes: np.ndarray     # (n, 6) q_des [rad], dq_des [rad/s], ddq_des [rad/s^2]
-    tau: np.ndarray      # (n, 2) N m, torque computed at t_k
-    q34: np.ndarray      # (n, 2) rad, plant's dependent angles
+    x: np.ndarray        # (n, 2 nq) q [rad], dq [rad/s]
+    xdes: np.ndarray     # (n, 3 nq) q_des [rad], dq_des [rad/s], ddq_des [rad/s^2]
+    tau: np.ndarray      # (n, nq) N m, torque computed at t_k
+    qdep: np.ndarray     # (n, ndep) plant's dependent coordinates [rad; m for a slider]
     complete: bool
     fault: SimulationFault | None = None
     wall_time: float = 0.0  # s, the C call alone
 
     @property
+    def nq(self) -> int:
+        return self.tau.shape[1]
+
+    @property
     def q(self):
-        return self.x[:, :NQ]
+        return self.x[:, :self.nq]
 
     @property
     def dq(self):
-        return self.x[:, NQ:]
+        return self.x[:, self.nq:]
 
     @property
     def q_des(self):
-        return self.xdes[:, :NQ]
+        return self.xdes[:, :self.nq]
 
     @property
     def error(self):
         return self.q - self.q_des
 
+    @property
+    def q34(self):
+        """Deprecated name of :attr:`qdep` (the five-bar's q3, q4), kept for one round."""
+        return self.qdep
 
-def build_library(out: str | Path = DEFAULT_LIB, generated_dir: str | Path = REPO / "generated",
-                  cc: str | None = None) -> Path:
-    """Compile ``libhmsim.so`` with the strict flags (what ``make`` does in sim/sim.mk)."""
-    out, gen = Path(out), Path(generated_dir)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    srcs = sorted(str(p) for p in gen.glob("*.c"))
+    @property
+    def qdep_recorded(self) -> np.ndarray:
+        return np.all(np.isfinite(self.qdep), axis=1)
+
+
+def _generated_dir(name: str | None, generated: Path | str | None) -> Path:
+    return Path(generated) if generated is not None else cbuild.paths(name).generated
+
+
+def _name_in(generated: Path) -> str:
+    """The mechanism whose meta.json a generated folder holds."""
+    metas = sorted(generated.glob("*_meta.json"))
+    if len(metas) != 1:
+        raise FileNotFoundError(f"{generated} must hold exactly one *_meta.json, found {[m.name for m in metas]}")
+    return metas[0].name.removesuffix("_meta.json")
+
+
+def build_library(out: str | Path | None = None, generated_dir: str | Path | None = None,
+                  cc: str | None = None, name: str | None = None) -> Path:
+    """Compile ``libhmsim_<p>.so`` with the strict flags (what sim/sim.mk does).
+
+    Parameters
+    ----------
+    out : path, optional
+        Default ``codegen.cbuild.paths(name).hmsim``.
+    generated_dir : path, optional
+        Folder of the mechanism's generated sources (default: its own).
+    cc : str, optional
+        Compiler (default ``$CC`` or ``cc``).
+    name : str, optional
+        Mechanism (default: the one in ``generated_dir``, else the registry's first).
+    """
+    if name is None and generated_dir is not None:
+        name = _name_in(Path(generated_dir))
+    gen = _generated_dir(name, generated_dir)
+    name = name or cbuild.default_mechanism()
+    out = Path(out) if out is not None else cbuild.paths(name).hmsim
     tmp = out.with_name(out.name + f".{os.getpid()}.tmp")
-    cmd = [cc or os.environ.get("CC", "cc"), *CSTD, "-fPIC", "-shared", "-o", str(tmp), str(CSRC / "hmsim.c"),
-           *srcs, f"-I{gen}", f"-I{CSRC}", "-lm"]
-    subprocess.run(cmd, check=True)
+    old_cc = os.environ.get("CC")
+    try:
+        if cc is not None:
+            os.environ["CC"] = cc
+        # The double-precision translation unit is the whole model the loop
+        # calls (<p>_f32.c, the single-precision twin, is not needed).
+        own = gen / f"{name}.c"
+        sources = [own] if own.exists() else sorted(gen.glob("*.c"))
+        cbuild.compile_shared([CSRC / "hmsim.c", *sources], tmp, include=[gen, CSRC],
+                              defines=[f'HM_PLANT_HEADER="{name}_plant.h"'])
+    finally:
+        if cc is not None:
+            if old_cc is None:
+                os.environ.pop("CC", None)
+            else:
+                os.environ["CC"] = old_cc
     os.replace(tmp, out)
     return out
 
 
-class Loop:
-    """The loaded C loop plus the status messages of the library it embeds."""
+def _stale(lib: Path, gen: Path) -> bool:
+    newest = max((f.stat().st_mtime for f in gen.iterdir() if f.suffix in (".c", ".h", ".inc")), default=0.0)
+    # Only the loop's own sources go into libhmsim (batch.c does not).
+    newest = max([newest] + [f.stat().st_mtime for f in CSRC.glob("hmsim.*")])
+    return lib.stat().st_mtime < newest
 
-    def __init__(self, lib_path: str | Path = DEFAULT_LIB, generated_dir: str | Path = REPO / "generated"):
-        self.path = Path(lib_path)
+
+class Loop:
+    """The loaded C loop of one mechanism plus the status messages of the library it embeds.
+
+    Parameters
+    ----------
+    lib_path : path, optional
+        ``libhmsim_<p>.so`` (default ``codegen.cbuild.paths(name).hmsim``).
+    generated_dir : path, optional
+        The generated sources it was built from (default: the mechanism's);
+        a library older than them is refused.
+    name : str, optional
+        Mechanism (default: the one in ``generated_dir``, else the registry's first).
+    build : bool
+        Compile the library first if it is missing or stale (default: refuse).
+    """
+
+    def __init__(self, lib_path: str | Path | None = None, generated_dir: str | Path | None = None, *,
+                 name: str | None = None, build: bool = False):
+        if name is None and generated_dir is not None:
+            name = _name_in(Path(generated_dir))
+        name = name or cbuild.default_mechanism()
+        gen = _generated_dir(name, generated_dir)
+        self.name = name
+        self.path = Path(lib_path) if lib_path is not None else cbuild.paths(name).hmsim
+        if build and (not self.path.exists() or _stale(self.path, gen)):
+            build_library(self.path, gen, name=name)
         if not self.path.exists():
             raise FileNotFoundError(f"{self.path} does not exist; run `make sim` (or build it with "
                                     "sim.cloop.build_library)")
-        gen = Path(generated_dir)
-        newest = max((f.stat().st_mtime for f in gen.iterdir() if f.suffix in (".c", ".h")), default=0.0)
-        # Only the loop's own sources go into libhmsim.so (batch.c does not).
-        newest = max([newest] + [f.stat().st_mtime for f in CSRC.glob("hmsim.*")])
-        if self.path.stat().st_mtime < newest:
+        if _stale(self.path, gen):
             raise FileNotFoundError(f"{self.path} is older than the sources it is built from "
                                     f"({gen}, {CSRC}); rebuild it with `make sim`")
+        self.meta = load_meta(gen / f"{name}_meta.json")
+        dims = dimensions(self.meta)
+        self.nq, self.ndep, self.np = dims["nq"], dims["ndep"], dims["np"]
         self.lib = ctypes.CDLL(str(self.path))
+        got = (ctypes.c_int * 4)()
+        self.lib.hmsim_dimensions.restype = None
+        self.lib.hmsim_dimensions(got)
+        want = (self.nq, self.ndep, self.np, MAX_SINES)
+        if tuple(got) != want:
+            raise FileNotFoundError(f"{self.path} was compiled for (nq, ndep, np, max sines) = {tuple(got)}, but "
+                                    f"{name}_meta.json and sim.scenario say {want}; rebuild it with `make sim`")
+        self.structs = structs(self.nq, MAX_SINES)
+        S = self.structs
         f = self.lib.hmsim_run
         f.restype = ctypes.c_int
-        f.argtypes = [_DP, _DP, ctypes.POINTER(HmsimTrajectory), ctypes.POINTER(HmsimController),
-                      ctypes.POINTER(HmsimTiming), _DP, _DP, _DP, _DP, _DP, _DP, ctypes.POINTER(HmsimResult)]
+        f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
+                      ctypes.POINTER(S.timing), _DP, _DP, _DP, _DP, _DP, _DP, ctypes.POINTER(S.result)]
         self.lib.hmsim_desired.restype = ctypes.c_int
-        self.lib.hmsim_desired.argtypes = [ctypes.POINTER(HmsimTrajectory), _D, _DP, _DP, _DP]
-        self.lib.fivebar_status_message.restype = ctypes.c_char_p
-        self.lib.fivebar_status_message.argtypes = [ctypes.c_int]
+        self.lib.hmsim_desired.argtypes = [ctypes.POINTER(S.trajectory), _D, _DP, _DP, _DP]
+        self.lib.hmsim_status_message.restype = ctypes.c_char_p
+        self.lib.hmsim_status_message.argtypes = [ctypes.c_int]
 
     def status_message(self, status: int) -> str:
         if status == HMSIM_ERR_CONFIG:
             return "invalid simulation configuration"
         if status == HMSIM_ERR_NONFINITE_STATE:
             return "non-finite state after an RK4 step"
-        return self.lib.fivebar_status_message(int(status)).decode("ascii")
+        return self.lib.hmsim_status_message(int(status)).decode("ascii")
 
-    def run_case(self, scenario: Scenario, case: Case, raise_on_fault: bool = True) -> Run:
+    def trajectory_struct(self, scenario: Scenario):
+        return trajectory_struct(scenario, self.structs)
+
+    def run_case(self, scenario: Scenario, case: Case, raise_on_fault: bool = True,
+                 qdep_every: int | None = None) -> Run:
         """Simulate ``case`` over the scenario's horizon in one C call.
+
+        ``qdep_every`` (default 1): record the plant's dependent coordinates
+        only at every that many samples (and the last); the others stay NaN.
+        They feed nothing else, so states, torques and metrics do not change,
+        and ``scenario.output_every`` saves one library call per sample.
 
         Raises
         ------
@@ -142,29 +267,36 @@ class Loop:
             ``raise_on_fault`` is false: then the partial run is returned
             with ``complete = False`` and ``fault`` set).
         """
-        import time
-
+        nq = self.nq
+        if scenario.initial_state().shape != (2 * nq,):
+            raise ValueError(f"scenario has {scenario.initial_state().size // 2} coordinates, the loop of "
+                             f"{self.name} {nq}")
         n = scenario.nsteps + 1
         t = np.zeros(n)
-        x = np.zeros((n, 4))
-        xdes = np.zeros((n, 6))
-        tau = np.zeros((n, NQ))
-        q34 = np.zeros((n, NQ))
-        traj = trajectory_struct(scenario)
-        ctrl = controller_struct(case)
-        timing = HmsimTiming(scenario.dt, scenario.substeps, scenario.nsteps, scenario.mode)
+        x = np.zeros((n, 2 * nq))
+        xdes = np.zeros((n, 3 * nq))
+        tau = np.zeros((n, nq))
+        qdep = np.full((n, self.ndep), np.nan)
+        S = self.structs
+        traj = trajectory_struct(scenario, S)
+        ctrl = controller_struct(case, S)
+        every = 1 if qdep_every is None else int(qdep_every)
+        timing = S.timing(scenario.dt, scenario.substeps, scenario.nsteps, scenario.mode, every)
         p_plant = np.ascontiguousarray(scenario.p_plant, dtype=np.float64)
         p_model = np.ascontiguousarray(case.p_model, dtype=np.float64)
+        for what, p in (("plant", p_plant), (f"case {case.name!r} model", p_model)):
+            if p.shape != (self.np,):
+                raise ValueError(f"{what}: p has shape {p.shape}, {self.name} needs ({self.np},)")
         x0 = np.ascontiguousarray(scenario.initial_state(), dtype=np.float64)
-        res = HmsimResult()
+        res = S.result()
         ptr = lambda a: a.ctypes.data_as(_DP)  # noqa: E731
         t0 = time.perf_counter()
         st = self.lib.hmsim_run(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
-                                ctypes.byref(timing), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau), ptr(q34),
+                                ctypes.byref(timing), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau), ptr(qdep),
                                 ctypes.byref(res))
         wall = time.perf_counter() - t0
         if st == 0:
-            return Run(case.name, t, x, xdes, tau, q34, True, None, wall)
+            return Run(case.name, t, x, xdes, tau, qdep, True, None, wall)
         where = SOURCES.get(res.source, "unknown")
         fault = SimulationFault(st, f"{self.status_message(st)} in {where}, case {case.name!r}",
                                 res.time, res.step, list(res.state))
@@ -173,23 +305,25 @@ class Loop:
         if raise_on_fault:
             raise fault
         k = res.nrows
-        return Run(case.name, t[:k], x[:k], xdes[:k], tau[:k], q34[:k], False, fault, wall)
+        return Run(case.name, t[:k], x[:k], xdes[:k], tau[:k], qdep[:k], False, fault, wall)
 
 
-def trajectory_struct(scenario: Scenario) -> HmsimTrajectory:
+def trajectory_struct(scenario: Scenario, s: Structs | None = None):
     tr = scenario.trajectory
-    s = HmsimTrajectory()
-    for i in range(NQ):
-        s.offset[i] = tr.offset[i]
-        s.rate[i] = tr.rate[i]
-        s.nsines[i] = len(tr.amplitude[i])
+    nq = len(tr.offset)
+    s = s or structs(nq)
+    out = s.trajectory()
+    for i in range(nq):
+        out.offset[i] = tr.offset[i]
+        out.rate[i] = tr.rate[i]
+        out.nsines[i] = len(tr.amplitude[i])
         for k, (a, w, ph) in enumerate(zip(tr.amplitude[i], tr.omega[i], tr.phase[i])):
-            s.amplitude[i][k], s.omega[i][k], s.phase[i][k] = a, w, ph
-    return s
+            out.amplitude[i][k], out.omega[i][k], out.phase[i][k] = a, w, ph
+    return out
 
 
-def controller_struct(case: Case) -> HmsimController:
-    c = HmsimController()
+def controller_struct(case: Case, s: Structs):
+    c = s.controller()
     c.continuous = 1 if case.control == "continuous" else 0
     g = case.gains
     if case.controller == "computed_torque":
@@ -201,9 +335,9 @@ def controller_struct(case: Case) -> HmsimController:
     return c
 
 
-
-
-def default_loop() -> Loop:
-    return Loop(os.environ.get("HMSIM_LIB", DEFAULT_LIB))
-
-
+def default_loop(name: str | None = None) -> Loop:
+    """The mechanism's loop at its build path (or ``$HMSIM_LIB``), compiled on first use."""
+    env = os.environ.get("HMSIM_LIB") if name is None else None
+    if env:
+        return Loop(env)
+    return Loop(name=name, build=True)

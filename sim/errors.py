@@ -124,3 +124,18 @@ def _fmt(v) -> str:
         return "[" + ", ".join(f"{x:.6g}" for x in arr.ravel()) + "]"
     except Exception:  # noqa: BLE001 - formatting must never mask the real error
         return repr(v)
+
+
+class OutputDirectoryError(HmgenError, OSError):
+    """``--out`` cannot take a run: it is a file, holds someone else's files,
+    or its folder cannot be written; or writing the outputs failed (then
+    ``--out`` keeps what it held before)."""
+
+
+class InsufficientMemoryError(HmgenError, MemoryError):
+    """A scenario's trajectories would not fit in the memory available; the
+    message names the key to change and the size."""
+
+
+class OutputWriteError(OutputDirectoryError):
+    """Writing a run's outputs failed part-way; nothing was put in place."""

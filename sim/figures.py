@@ -1,7 +1,22 @@
-"""Figures of a run (matplotlib, Agg backend), written atomically."""
+"""Figures of a run (matplotlib, Agg backend), for any scenario.
+
+Every figure is built from the scenario's cases, not from their names:
+cases are grouped by controller (one tracking-error figure each) and,
+within a figure, ordered by model; each case gets its own panel row, scaled
+to itself, so a case a thousand times more accurate than its neighbour is
+not a flat line.  Wherever a signal has more samples than a panel has
+pixels it is drawn as the min/max envelope of each bin (a torque switching
+sign every sample would otherwise alias into quiet stretches), and the
+x label says how many samples a bin holds.  A case that stopped early gets
+a red dashed line and a note at the time it stopped.
+"""
 
 from __future__ import annotations
 
+import ast
+import math
+import textwrap
+import operator
 from pathlib import Path
 
 import matplotlib
@@ -10,102 +25,331 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .cloop import Run  # noqa: E402
 from .output import atomic_path  # noqa: E402
 
 DPI = 120
+#: Bins per trace: about the width of a panel in pixels at DPI.
+MAX_POINTS = 1500
+ERROR_FIGURES = {"computed_torque": "fig4_computed_torque.png", "sliding_mode": "fig5_sliding_mode.png"}
+TITLES = {"computed_torque": "Computed torque", "sliding_mode": "Computed torque + sliding mode"}
 
 
 def _save(fig, path: Path) -> None:
     # A fixed metadata dict keeps matplotlib's version/date out of the PNG.
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None})
+        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None}, bbox_inches="tight")
     plt.close(fig)
 
 
-def _dec(run: Run, every: int):
-    return slice(None, None, max(1, every))
+# ------------------------------------------------------------------ helpers
+def grouped(pairs):
+    """``(case, run)`` pairs ordered by model (first appearance), then by scenario order."""
+    order = {}
+    for c, _ in pairs:
+        order.setdefault(c.model, len(order))
+    return sorted(pairs, key=lambda cr: order[cr[0].model])
 
 
-def desired_joints(path: Path, t: np.ndarray, q_des: np.ndarray, q34_des: np.ndarray) -> None:
-    """Fig. 3 analogue: q_d1, q_d2 (independent) and q_d3, q_d4 (dependent, unwrapped)."""
-    fig, axs = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
-    series = [q_des[:, 0], q_des[:, 1], np.unwrap(q34_des[:, 0]), np.unwrap(q34_des[:, 1])]
-    for i, (ax, y) in enumerate(zip(axs, series)):
-        ax.plot(t, y, lw=1.2)
-        ax.set_ylabel(f"$q_{{d{i + 1}}}$ [rad]")
+def envelope(t: np.ndarray, y: np.ndarray, bins: int = MAX_POINTS):
+    """``(t_bin, lo, hi, k)``: min and max of ``y`` over consecutive bins of ``k`` samples.
+
+    ``k = 1`` (no more samples than bins) returns the samples themselves as
+    both ``lo`` and ``hi``; ``t_bin`` is each bin's first sample time.
+    """
+    n = len(t)
+    if n == 0:
+        return t, y, y, 1
+    k = max(1, math.ceil(n / bins))
+    if k == 1:
+        return t, y, y, 1
+    idx = np.arange(0, n, k)
+    return t[idx], np.minimum.reduceat(y, idx), np.maximum.reduceat(y, idx), k
+
+
+def _trace(ax, t, y, color, label=None):
+    tb, lo, hi, k = envelope(t, y)
+    if k == 1:
+        ax.plot(tb, lo, color=color, lw=1.0, label=label)
+    else:
+        # The edge keeps a bin whose min equals its max visible.
+        ax.fill_between(tb, lo, hi, facecolor=color, edgecolor=color, alpha=0.6, lw=0.6, label=label, step="post")
+    return k
+
+
+def _mark_stop(ax, run, note: bool) -> None:
+    if run.complete:
+        return
+    ts = float(run.t[-1]) if len(run.t) else 0.0
+    ax.axvline(ts, color="red", ls="--", lw=1.2)
+    if note:
+        ax.text(ts, 0.95, f" stopped at t = {ts:.4g} s", transform=ax.get_xaxis_transform(), color="red",
+                fontsize=7, va="top", ha="left" if ts < 0.5 * max(ax.get_xlim()[1], 1e-9) else "right")
+
+
+def _bins_note(k: int) -> str:
+    return "every sample" if k == 1 else f"min/max over bins of {k} samples"
+
+
+def _row_label(case) -> str:
+    return "\n".join(textwrap.wrap(case.label, 26)) + f"\n({case.model}, {case.control})"
+
+
+def _colors(n: int):
+    cmap = plt.get_cmap("tab10")
+    return [cmap(i % 10) for i in range(n)]
+
+
+# ------------------------------------------------------------------ figures
+def desired_joints(path: Path, desired, scenario) -> None:
+    """Fig. 3 analogue: the independent and (loop-closure) dependent desired coordinates."""
+    names = list(scenario.q_names) + list(scenario.q_dep_names)
+    series = [desired.q[:, j] for j in range(scenario.nq)]
+    series += [np.unwrap(desired.q_dep[:, j]) for j in range(desired.q_dep.shape[1])]
+    fig, axs = plt.subplots(len(series), 1, figsize=(7, 1.9 * len(series) + 0.6), sharex=True, squeeze=False)
+    axs = axs[:, 0]
+    for ax, y, name in zip(axs, series, names):
+        ax.plot(desired.t, y, lw=1.2)
+        ax.set_ylabel(f"{name}$_d$ [rad]")
         ax.grid(True, alpha=0.3)
+    if desired.stops_at is not None:
+        for ax in axs:
+            ax.axvline(desired.stops_at, color="red", ls="--", lw=1.2)
+        axs[0].text(desired.stops_at, 0.95, f" leaves the workspace at t = {desired.stops_at:.4g} s",
+                    transform=axs[0].get_xaxis_transform(), color="red", fontsize=7, va="top")
     axs[-1].set_xlabel("time [s]")
-    axs[0].set_title("Desired joints (q$_{d3}$, q$_{d4}$ from the loop closure, plant parameters)")
+    dep = ", ".join(scenario.q_dep_names)
+    axs[0].set_title(f"Desired coordinates ({dep} from the loop closure, plant parameters)" if dep
+                     else "Desired coordinates")
     fig.tight_layout()
     _save(fig, path)
 
 
-def tracking_errors(path: Path, runs: list[tuple[str, Run]], title: str, every: int) -> None:
-    fig, axs = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-    for label, r in runs:
-        s = _dec(r, every)
-        for j in range(2):
-            axs[j].plot(r.t[s], r.error[s, j] * 1e3, lw=1.0, label=label)
-    for j in range(2):
-        axs[j].set_ylabel(f"$e_{j + 1} = q_{j + 1} - q_{{d{j + 1}}}$ [mrad]")
-        axs[j].grid(True, alpha=0.3)
-    axs[0].legend(fontsize=8, loc="upper right")
-    axs[-1].set_xlabel("time [s]")
-    axs[0].set_title(title)
-    fig.tight_layout()
-    _save(fig, path)
-
-
-def torques(path: Path, runs: list[tuple[str, Run]], every: int, zoom: tuple[float, float]) -> None:
-    """Full horizon (decimated) on the left, a short window at every sample on the right."""
-    fig, axs = plt.subplots(2, 2, figsize=(11, 6), sharey="row", gridspec_kw={"width_ratios": [2, 1]})
-    for n, (label, r) in enumerate(runs):
-        s = _dec(r, every)
-        z = (r.t >= zoom[0]) & (r.t <= zoom[1])
-        # The first run (the switching law) is drawn faint so the smooth ones stay visible on top.
-        style = {"lw": 0.6, "alpha": 0.45} if n == 0 else {"lw": 1.6 - 0.5 * (n - 1)}
-        for j in range(2):
-            axs[j, 0].plot(r.t[s], r.tau[s, j], label=label, zorder=n, **style)
-            axs[j, 1].step(r.t[z], r.tau[z, j], where="post", zorder=n, **style)
-    for j in range(2):
-        axs[j, 0].set_ylabel(f"$\\tau_{j + 1}$ [N m]")
-        for ax in axs[j]:
+def tracking_errors(path: Path, pairs, controller: str) -> None:
+    """One row per case, one column per independent coordinate: ``e = q - q_des`` [mrad]."""
+    nq = pairs[0][1].q.shape[1]
+    fig, axs = plt.subplots(len(pairs), nq, figsize=(5.2 * nq, 1.9 * len(pairs) + 0.9), sharex=True,
+                            squeeze=False)
+    colors = _colors(len(pairs))
+    k = 1
+    for row, ((case, r), color) in enumerate(zip(pairs, colors)):
+        for j in range(nq):
+            ax = axs[row, j]
+            k = max(k, _trace(ax, r.t, r.error[:, j] * 1e3, color))
             ax.grid(True, alpha=0.3)
-    axs[1, 0].set_xlabel(f"time [s] (every {every}th sample)")
-    axs[1, 1].set_xlabel("time [s] (every sample, ZOH)")
-    axs[0, 0].set_title("Joint torques")
-    axs[0, 1].set_title(f"zoom {zoom[0]:g}-{zoom[1]:g} s")
-    leg = axs[0, 0].legend(fontsize=8, loc="upper right", framealpha=0.9)
-    for h in leg.get_lines():
-        h.set_alpha(1.0)
+            ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+            _mark_stop(ax, r, note=(j == 0))
+            if row == 0:
+                ax.set_title(f"$e_{{{j + 1}}}$ [mrad]", fontsize=9)
+        axs[row, 0].set_ylabel(_row_label(case), fontsize=7)
+    for j in range(nq):
+        axs[-1, j].set_xlabel(f"time [s] ({_bins_note(k)})")
+    fig.suptitle(f"{TITLES.get(controller, controller)}: tracking errors, each case on its own scale", fontsize=10)
     fig.tight_layout()
     _save(fig, path)
 
 
-def mechanism(path: Path, p: np.ndarray, run: Run, instants) -> None:
-    """The linkage (plant geometry) drawn at a few instants of ``run``."""
-    L1, L2, L3, _L4, L5 = p[:5]
+def torques(path: Path, pairs, zoom: tuple[float, float] | None = None) -> None:
+    """Per case: each torque over the whole horizon (envelope) and a short window at every sample."""
+    nq = pairs[0][1].tau.shape[1]
+    horizon = max((float(r.t[-1]) for _, r in pairs if len(r.t)), default=0.0)
+    if zoom is None:
+        z0 = min(1.0, 0.5 * horizon)
+        zoom = (z0, z0 + min(0.005, 0.1 * horizon))
+    fig, axs = plt.subplots(len(pairs), 2 * nq, figsize=(3.6 * 2 * nq, 1.8 * len(pairs) + 0.9), squeeze=False,
+                            gridspec_kw={"width_ratios": [2] * nq + [1] * nq})
+    colors = _colors(len(pairs))
+    k = 1
+    for row, ((case, r), color) in enumerate(zip(pairs, colors)):
+        z = (r.t >= zoom[0]) & (r.t <= zoom[1])
+        for j in range(nq):
+            ax, axz = axs[row, j], axs[row, nq + j]
+            k = max(k, _trace(ax, r.t, r.tau[:, j], color))
+            _mark_stop(ax, r, note=(j == 0))
+            if z.any():
+                axz.step(r.t[z], r.tau[z, j], where="post", color=color, lw=0.9)
+            else:
+                axz.text(0.5, 0.5, "no samples\nin this window", transform=axz.transAxes, ha="center",
+                         va="center", fontsize=7, color="red")
+            axz.set_xlim(*zoom)
+            for a in (ax, axz):
+                a.grid(True, alpha=0.3)
+            if row == 0:
+                ax.set_title(f"$\\tau_{{{j + 1}}}$ [N m], whole horizon", fontsize=9)
+                axz.set_title(f"$\\tau_{{{j + 1}}}$, {zoom[0]:g}-{zoom[1]:g} s", fontsize=9)
+        axs[row, 0].set_ylabel(_row_label(case), fontsize=7)
+    for j in range(nq):
+        axs[-1, j].set_xlabel(f"time [s] ({_bins_note(k)})")
+        axs[-1, nq + j].set_xlabel("time [s] (every sample, ZOH)")
+    fig.suptitle("Joint torques, each case on its own scale", fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+# ------------------------------------------------------------------ mechanism
+_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+
+
+def evaluate_expression(text: str, values: dict) -> float:
+    """Value of a meta geometry expression: numbers, parameter names, ``+ - * /``, parentheses."""
+    def ev(node):
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value,
+                                                                                                      bool):
+            return float(node.value)
+        if isinstance(node, ast.Name):
+            if node.id not in values:
+                raise ValueError(f"geometry expression {text!r}: unknown name {node.id!r}")
+            return float(values[node.id])
+        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
+            return _OPS[type(node.op)](ev(node.left), ev(node.right))
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            v = ev(node.operand)
+            return -v if isinstance(node.op, ast.USub) else v
+        raise ValueError(f"geometry expression {text!r}: {type(node).__name__} is not allowed")
+
+    return ev(ast.parse(str(text), mode="eval"))
+
+
+def geometry_points(mech: dict, values: dict, coords: dict):
+    """Positions of every named point and the segments to draw, for one configuration.
+
+    Parameters
+    ----------
+    mech : dict
+        The meta's ``mechanism`` record (docs/contract.md).
+    values : dict
+        Parameter name -> value.
+    coords : dict
+        Coordinate name -> value [rad or m].
+
+    Returns
+    -------
+    (dict, list)
+        Point name -> ``np.array([x, y])`` [m]; segments as pairs of points.
+    """
+    e = lambda s: evaluate_expression(s, values)  # noqa: E731
+    pts = {g["name"]: np.array([e(g["x"]), e(g["y"])]) for g in mech["ground"]}
+
+    def point(name):
+        if name in pts:
+            return pts[name]
+        short = name.rsplit(".", 1)[-1]
+        if short in pts:
+            return pts[short]
+        raise KeyError(f"mechanism geometry: point {name!r} is used before it is defined")
+
+    segments = []
+    for body in mech["bodies"]:
+        q = float(coords[body["coordinate"]])
+        if body["type"] == "link":
+            o = point(body["proximal"])
+            u, n = np.array([math.cos(q), math.sin(q)]), np.array([-math.sin(q), math.cos(q)])
+            for p in body["points"]:
+                pts[p["name"]] = o + e(p["along"]) * u + e(p.get("across", "0")) * n
+                segments.append((o, pts[p["name"]]))
+        elif body["type"] == "slider":
+            o = point(body["origin"])
+            d = e(body["direction"])
+            block = o + q * np.array([math.cos(d), math.sin(d)])
+            for p in body["points"]:
+                pts[p["name"]] = block
+            segments.append((o, block))
+        else:
+            raise ValueError(f"mechanism geometry: unknown body type {body['type']!r}")
+    return pts, segments
+
+
+def _fivebar_fallback(values: dict, coords: dict):
+    # The paper's five-bar drawn from its parameter names, for a meta without
+    # a "mechanism" record (generated before docs/contract.md added it).
+    L1, L2, L3, L5 = (values[k] for k in ("L1", "L2", "L3", "L5"))
+    q1, q2, q3 = coords["q1"], coords["q2"], coords["q3"]
+    O1, O2 = np.zeros(2), np.array([L5, 0.0])
+    P1 = L1 * np.array([math.cos(q1), math.sin(q1)])
+    P2 = O2 + L2 * np.array([math.cos(q2), math.sin(q2)])
+    P3 = P1 + L3 * np.array([math.cos(q3), math.sin(q3)])
+    return {"O1": O1, "O2": O2, "P1": P1, "P2": P2, "P3": P3}, [(O1, P1), (P1, P3), (P3, P2), (P2, O2)]
+
+
+def drawer(scenario, meta: dict | None):
+    """``(configuration -> (points, segments), ground names, output point names)``, or None.
+
+    The output points are the loop-closing points (``loops[].a``: P3 on the
+    five-bar), whose path the figure draws.
+    """
+    names = [p["name"] for p in (meta or {}).get("parameters", [])]
+    if len(names) != len(scenario.p_plant):
+        names = ["L1", "L2", "L3", "L4", "L5"] if scenario.mechanism == "fivebar" else []
+    values = dict(zip(names, scenario.p_plant.tolist()))
+    mech = (meta or {}).get("mechanism")
+    if mech:
+        outputs = [lp["a"] for lp in mech.get("loops", [])]
+        ground = [g["name"] for g in mech["ground"]]
+        return (lambda coords: geometry_points(mech, values, coords)), ground, outputs
+    if scenario.mechanism == "fivebar":
+        return (lambda coords: _fivebar_fallback(values, coords)), ["O1", "O2"], ["P3"]
+    return None
+
+
+def mechanism(path: Path, scenario, run, instants, meta: dict | None = None) -> bool:
+    """The plant drawn at a few instants of ``run``, with the path of its output point(s).
+
+    Returns False (and writes nothing) when the meta has no geometry and the
+    mechanism is not the five-bar the fallback knows.
+    """
+    draw = drawer(scenario, meta)
+    if draw is None or len(run.t) == 0:
+        return False
+    at, ground, outputs = draw
+    qn, dn = scenario.q_names, scenario.q_dep_names
+    label = next((c.label for c in scenario.cases if c.name == run.case), run.case)
+
+    dep = run.qdep if hasattr(run, "qdep") else run.q34
+    # The loop may record the dependent coordinates only every few samples.
+    rows = np.flatnonzero(np.all(np.isfinite(dep), axis=1))
+    if len(rows) == 0:
+        return False
+
+    def coords(k):
+        c = {n: float(run.q[k, j]) for j, n in enumerate(qn)}
+        c.update({n: float(dep[k, j]) for j, n in enumerate(dn)})
+        return c
+
     fig, ax = plt.subplots(figsize=(8, 6))
+    path_pts = {o: [] for o in outputs}
+    for k in rows[::max(1, len(rows) // 4000)]:
+        pts, _ = at(coords(k))
+        for o in outputs:
+            path_pts[o].append(pts[o])
+    for o, xy in path_pts.items():
+        xy = np.array(xy)
+        ax.plot(xy[:, 0], xy[:, 1], "-", color="0.55", lw=0.8,
+                label=f"path of {o}, t = 0-{run.t[-1]:.3g} s ({label})")
     cmap = plt.get_cmap("viridis")
     for n, ti in enumerate(instants):
-        k = int(np.argmin(np.abs(run.t - ti)))
-        q1, q2 = run.q[k]
-        q3, _q4 = run.q34[k]
-        P1 = np.array([L1 * np.cos(q1), L1 * np.sin(q1)])
-        P2 = np.array([L5 + L2 * np.cos(q2), L2 * np.sin(q2)])
-        P3 = P1 + L3 * np.array([np.cos(q3), np.sin(q3)])
-        pts = np.array([[0.0, 0.0], P1, P3, P2, [L5, 0.0]])
+        k = int(rows[np.argmin(np.abs(run.t[rows] - ti))])
+        pts, segs = at(coords(k))
         c = cmap(n / max(1, len(instants) - 1))
-        ax.plot(pts[:, 0], pts[:, 1], "-o", color=c, lw=2, ms=4, label=f"t = {run.t[k]:.2f} s")
-        ax.plot(*P3, "s", color=c, ms=6)
-    ax.plot([0, L5], [0, 0], "k-", lw=4, alpha=0.5)
-    ax.plot([0, L5], [0, 0], "k^", ms=10)
+        for a, b in segs:
+            ax.plot([a[0], b[0]], [a[1], b[1]], "-", color=c, lw=2)
+        xy = np.array([p for name, p in pts.items() if name not in ground])
+        ax.plot(xy[:, 0], xy[:, 1], "o", color=c, ms=4, label=f"t = {run.t[k]:.2f} s")
+        for o in outputs:
+            ax.plot(*pts[o], "s", color=c, ms=6)
+    g = np.array([at(coords(rows[0]))[0][name] for name in ground])
+    ax.plot(g[:, 0], g[:, 1], "k^", ms=10)
+    if len(g) > 1:
+        ax.plot(g[:, 0], g[:, 1], "k-", lw=4, alpha=0.5)
+    if not run.complete:
+        ax.text(0.01, 0.01, f"{label} stopped at t = {run.t[-1]:.4g} s", transform=ax.transAxes, color="red",
+                fontsize=8)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax.set_title("Five-bar linkage at a few instants (squares: P3)")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title(f"{scenario.mechanism} at a few instants (squares: {', '.join(outputs) or 'none'})")
     fig.tight_layout()
     _save(fig, path)
+    return True

@@ -1,4 +1,9 @@
-"""Tracking and effort metrics of one simulated case, over the whole horizon."""
+"""Tracking and effort metrics of one simulated case, over the whole horizon.
+
+The statistics are small pure functions of sample arrays (one row per sample
+``t_k = k dt``, one column per joint) so that each can be tested against a
+closed-form answer; :func:`case_metrics` only assembles them for one run.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +16,57 @@ from .scenario import Case, Scenario
 #: than the physics warrants and few enough that the text is stable.
 DIGITS = 12
 
+#: The statistics written for every case and every boundary-layer sweep point.
+STATISTICS = ("rms_error", "max_error", "rms_torque", "max_torque", "chattering")
+
+
+def rms(a) -> np.ndarray:
+    """Root mean square over the samples: ``sqrt(mean(a[k]^2))``, shape (n, m) -> (m,)."""
+    a = np.asarray(a, dtype=np.float64)
+    return np.sqrt(np.mean(a**2, axis=0))
+
+
+def peak(a) -> np.ndarray:
+    """Largest magnitude over the samples: ``max |a[k]|``, shape (n, m) -> (m,)."""
+    return np.max(np.abs(np.asarray(a, dtype=np.float64)), axis=0)
+
+
+def chattering(tau) -> np.ndarray:
+    """Mean torque change per control period, ``mean |tau[k+1] - tau[k]|``, shape (n, m) -> (m,).
+
+    A torque switching between +K and -K every sample scores 2K, a constant
+    one 0.  A single sample has no step; it scores 0 rather than NaN.
+    """
+    tau = np.asarray(tau, dtype=np.float64)
+    if len(tau) < 2:
+        return np.zeros(tau.shape[1:])
+    return np.mean(np.abs(np.diff(tau, axis=0)), axis=0)
+
+
+def run_statistics(run: Run) -> dict:
+    """The :data:`STATISTICS` of ``run`` as per-joint lists ``[joint 1, joint 2]``.
+
+    A run that failed at its first sample has no samples: every statistic is
+    None rather than NaN.
+    """
+    if len(run.t) == 0:
+        return dict.fromkeys(STATISTICS)
+    e, tau = run.error, run.tau
+    return {
+        "rms_error": rms(e).tolist(),
+        "max_error": peak(e).tolist(),
+        "rms_torque": rms(tau).tolist(),
+        "max_torque": peak(tau).tolist(),
+        "chattering": chattering(tau).tolist(),
+    }
+
+
+def switching_law(case: Case) -> str | None:
+    """How the sliding-mode term switches; None for every other controller."""
+    if case.controller == "sliding_mode":
+        return "sat(s/phi)" if case.boundary_layer else "sgn(s)"
+    return None
+
 
 def case_metrics(scenario: Scenario, case: Case, run: Run) -> dict:
     """Per-joint metrics; lists are ``[joint 1, joint 2]``.
@@ -19,27 +75,17 @@ def case_metrics(scenario: Scenario, case: Case, run: Run) -> dict:
     rms_torque, max_torque [N m]: of the torque computed at every sample.
     chattering [N m per step]: mean ``|tau[k+1] - tau[k]|`` over the samples.
     """
-    e = run.error
-    tau = run.tau
-    dtau = np.abs(np.diff(tau, axis=0)) if len(tau) > 1 else np.zeros((1, 2))
-    if len(run.t) == 0:  # failed at the first sample: no statistics rather than NaN
-        e = tau = dtau = None
-    stat = lambda f, a: None if a is None else f(a).tolist()  # noqa: E731
     out = {
         "controller": case.controller,
         "model": case.model,
         "model_file": case.model_path.name,
         "control": case.control,
-        "switching": ("sat(s/phi)" if case.boundary_layer else "sgn(s)") if case.controller == "sliding_mode" else None,
+        "switching": switching_law(case),
         "gains": {k: (list(v) if isinstance(v, tuple) else v) for k, v in case.gains.items()},
         "dt": scenario.dt,
         "complete": run.complete,
         "samples": int(len(run.t)),
-        "rms_error": stat(lambda a: np.sqrt(np.mean(a**2, axis=0)), e),
-        "max_error": stat(lambda a: np.max(np.abs(a), axis=0), e),
-        "rms_torque": stat(lambda a: np.sqrt(np.mean(a**2, axis=0)), tau),
-        "max_torque": stat(lambda a: np.max(np.abs(a), axis=0), tau),
-        "chattering": stat(lambda a: np.mean(a, axis=0), dtau),
+        **run_statistics(run),
     }
     if not run.complete:
         f = run.fault

@@ -1,21 +1,18 @@
-"""Load and validate a five-bar parameter file into the library's ``p[18]``.
+"""Load and validate a parameter file into a library's ``p[np]``, for any mechanism.
 
-File layout (see ``params/table1.toml``)::
+A parameter file is flat TOML keyed on the parameter names of the
+mechanism's meta.json (see ``params/table1.toml``)::
 
-    g = 9.81            # m/s^2
-    [link.1]            # links 1..4 move: L, Lc [m], m [kg], I [kg m^2]
-    L = 0.08
-    Lc = 0.006
-    m = 0.91
-    I = 0.000847
+    mechanism = "fivebar"   # optional; must match the mechanism it is loaded for
+    L1 = 0.08               # m
+    Lc1 = 0.006             # m
     ...
-    [link.5]            # ground link: L [m] only
-    L = 0.25
 
-Rules (each error names the file, the field and the rule): every field
-present, no unknown key, every value a finite number, L > 0, m >= 0, I >= 0.
-``Lc`` may have either sign (a counterweighted crank has its centre of mass
-behind the pivot), so only finiteness is required of it.
+Rules (each error names the file, the key and the rule): every parameter
+present, no other key, every value a finite number, and the rule of the
+parameter's role in meta.json (:data:`RULES`).  An offset (a mass-centre
+distance) may have either sign - a counterweighted crank has its centre of
+mass behind the pivot - so only finiteness is asked of it.
 """
 
 from __future__ import annotations
@@ -27,105 +24,154 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen import cbuild
+
 from .errors import InvalidParametersError
-from .workspace import workspace_warnings
 
 
 class GeometryWarning(UserWarning):
     """The linkage does not assemble everywhere, or comes near a singular
-    configuration, somewhere on the (q1, q2) torus."""
-
-#: Order of ``p[18]`` as declared in ``generated/fivebar.h``.
-PARAM_NAMES = (
-    "L1", "L2", "L3", "L4", "L5",
-    "Lc1", "Lc2", "Lc3", "Lc4",
-    "m1", "m2", "m3", "m4",
-    "I1", "I2", "I3", "I4",
-    "g",
-)
-MOVING_FIELDS = ("L", "Lc", "m", "I")
-UNITS = {"L": "m", "Lc": "m", "m": "kg", "I": "kg m^2", "g": "m/s^2"}
+    configuration, somewhere on the torus of its independent angles."""
 
 
-def _fail(path, field: str, rule: str):
-    raise InvalidParametersError(f"{path}: {field}: {rule}")
+#: role -> (test, rule as printed); a value is accepted iff finite and test(value).
+RULES = {
+    "length": (lambda x: x > 0.0, "a length must be > 0"),
+    "offset": (lambda x: True, "an offset must be finite"),
+    "mass": (lambda x: x >= 0.0, "a mass must be >= 0"),
+    "inertia": (lambda x: x >= 0.0, "an inertia must be >= 0"),
+    "gravity": (lambda x: True, "gravity must be finite"),
+}
+
+# Shown once per distinct message (a scenario often loads one file twice).
+_WARNED: dict = {}
 
 
-def _number(path, field: str, value, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(path, field, f"must be a number in {unit}, got {type(value).__name__} {value!r}")
-    x = float(value)
+def rule_broken(role: str, x: float) -> str | None:
+    """The rule of ``role`` that ``x`` breaks, or None."""
+    if role not in RULES:
+        raise InvalidParametersError(f"unknown parameter role {role!r} in meta.json (known: {', '.join(RULES)})")
+    test, rule = RULES[role]
     if not math.isfinite(x):
-        _fail(path, field, f"non-finite value {value!r}")
-    return x
+        return "non-finite value"
+    return None if test(x) else rule
 
 
-def parse_params(doc: dict, path: str | Path = "<params>") -> np.ndarray:
-    """Validate an already-parsed parameter document; return ``p`` of shape (18,)."""
+def _fail(path, key: str, rule: str):
+    raise InvalidParametersError(f"{path}: {key}: {rule}")
+
+
+def _resolve(doc: dict, path, mechanism: str | None, lib, meta: dict | None) -> tuple[str, dict]:
+    """(mechanism name, its meta.json) for a parameter document."""
+    if lib is not None:
+        meta = lib.meta
+    if meta is not None:
+        known = meta.get("prefix") or meta["functions"][0]["name"].split("_", 1)[0]
+        if mechanism is not None and mechanism != known:
+            raise ValueError(f"mechanism {mechanism!r} given with the meta.json of {known!r}")
+        mechanism = known
+    stated = doc.get("mechanism")
+    if stated is not None:
+        if not isinstance(stated, str):
+            _fail(path, "mechanism", f"must be a string naming the mechanism, got {stated!r}")
+        if mechanism is not None and stated != mechanism:
+            _fail(path, "mechanism", f"the file is for {stated!r} but is loaded for {mechanism!r}")
+        mechanism = stated
+    mechanism = mechanism or cbuild.default_mechanism()
+    if meta is None:
+        if mechanism not in cbuild.mechanisms():
+            _fail(path, "mechanism", f"unknown mechanism {mechanism!r} (known: {', '.join(cbuild.mechanisms())})")
+        from .binding import load_meta
+
+        meta_path = cbuild.paths(mechanism).meta
+        if not meta_path.exists():
+            raise InvalidParametersError(f"{path}: no {meta_path} for mechanism {mechanism!r}: run `make derive`")
+        meta = load_meta(meta_path)
+    return mechanism, meta
+
+
+def parse_params(doc: dict, path: str | Path = "<params>", mechanism: str | None = None, *, lib=None,
+                 meta: dict | None = None, check_geometry: bool = True) -> np.ndarray:
+    """Validate an already-parsed parameter document; return ``p`` of shape (np,).
+
+    The mechanism is ``mechanism``, else that of ``lib`` or ``meta``, else
+    the file's ``mechanism`` key, else the default (the five-bar); a file
+    that names another mechanism is refused.  With ``check_geometry`` the
+    torus of the independent angles is sampled with ``lib`` (default: the
+    mechanism's built library, skipped while it is not built) and every
+    finding issued as one :class:`GeometryWarning` line.
+    """
+    mechanism, meta = _resolve(doc, path, mechanism, lib, meta)
+    specs = meta["parameters"]
+    names = [s["name"] for s in specs]
     for key in doc:
-        if key not in ("g", "link"):
-            _fail(path, key, "unknown key (expected 'g' and [link.1] .. [link.5])")
-    if "g" not in doc:
-        _fail(path, "g", "missing (gravitational acceleration, m/s^2)")
-    if "link" not in doc:
-        _fail(path, "link", "missing ([link.1] .. [link.5] tables)")
-    links = doc["link"]
-    if not isinstance(links, dict):
-        _fail(path, "link", "must be a table of [link.1] .. [link.5]")
-    for key in links:
-        if key not in ("1", "2", "3", "4", "5"):
-            _fail(path, f"link.{key}", "unknown key (links are numbered 1..5)")
-    values: dict[str, float] = {}
-    for i in range(1, 6):
-        name = f"link.{i}"
-        if str(i) not in links:
-            _fail(path, name, "missing")
-        tab = links[str(i)]
-        if not isinstance(tab, dict):
-            _fail(path, name, "must be a table")
-        fields = MOVING_FIELDS if i <= 4 else ("L",)
-        for key in tab:
-            if key not in fields:
-                _fail(path, f"{name}.{key}", f"unknown key (expected {', '.join(fields)})")
-        for f in fields:
-            field = f"{name}.{f}"
-            if f not in tab:
-                _fail(path, field, f"missing ({UNITS[f]})")
-            x = _number(path, field, tab[f], UNITS[f])
-            if f == "L" and x <= 0.0:
-                _fail(path, field, f"non-positive length {x!r} m (must be > 0)")
-            if f == "m" and x < 0.0:
-                _fail(path, field, f"negative mass {x!r} kg (must be >= 0)")
-            if f == "I" and x < 0.0:
-                _fail(path, field, f"negative inertia {x!r} kg m^2 (must be >= 0)")
-            values[f"{f}{i}"] = x
-    values["g"] = _number(path, "g", doc["g"], UNITS["g"])
-    p = np.array([values[n] for n in PARAM_NAMES], dtype=np.float64)
-    # A valid parameter set may still describe a linkage that cannot
-    # assemble, or passes near a singularity, somewhere on the (q1, q2)
-    # torus: legal, but the user should hear where before a run stops there.
-    for w in workspace_warnings(p):
-        warnings.warn(f"{path}: {w}", GeometryWarning, stacklevel=2)
+        if key != "mechanism" and key not in names:
+            _fail(path, key, f"unknown key (the parameters of {mechanism} are {', '.join(names)}; "
+                             "plus an optional mechanism = \"...\")")
+    values = []
+    for s in specs:
+        key, unit = s["name"], s["unit"]
+        if key not in doc:
+            what = f"{s['description']}, " if s.get("description") else ""
+            _fail(path, key, f"missing ({what}{s['role']} in {unit})")
+        v = doc[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            _fail(path, key, f"must be a number in {unit}, got {type(v).__name__} {v!r}")
+        why = rule_broken(s["role"], float(v))
+        if why:
+            _fail(path, key, f"{v!r} {unit}: {why}")
+        values.append(float(v))
+    p = np.array(values, dtype=np.float64)
+    if check_geometry:
+        _warn_geometry(p, path, mechanism, lib)
     return p
 
 
-def load_params(path: str | Path) -> np.ndarray:
+def _warn_geometry(p: np.ndarray, path, mechanism: str, lib) -> None:
+    # A valid parameter set may still describe a linkage that cannot
+    # assemble, or passes near a singularity, somewhere on the torus: legal,
+    # but the user should hear where before a run stops there.
+    from .workspace import workspace_warnings
+
+    if lib is None:
+        from .binding import Library
+
+        paths = cbuild.paths(mechanism)
+        if not paths.lib.exists():
+            return
+        lib = Library(paths.lib, paths.meta)
+    for w in workspace_warnings(lib, p):
+        # warn_explicit with the parameter file as the location and line 0:
+        # Python then prints one line, "FILE:0: GeometryWarning: ...", with
+        # no echoed source line.
+        warnings.warn_explicit(w, GeometryWarning, str(path), 0, registry=_WARNED)
+
+
+def load_params(path: str | Path, mechanism: str | None = None, *, lib=None, meta: dict | None = None,
+                check_geometry: bool = True) -> np.ndarray:
     """Read a parameter TOML file.
 
     Parameters
     ----------
     path : path
         TOML file in the layout above.
+    mechanism : str, optional
+        Mechanism name (a key of the registry); see :func:`parse_params`.
+    lib : sim.binding.Library, optional
+        The library whose meta.json defines the parameters (and which samples
+        the workspace).
+    meta : dict, optional
+        A meta.json to validate against instead (no library needed).
 
     Returns
     -------
-    numpy.ndarray, shape (18,)
-        ``p`` in the library's order (:data:`PARAM_NAMES`), SI units.
+    numpy.ndarray, shape (np,)
+        ``p`` in the library's storage order, SI units.
 
     Raises
     ------
     InvalidParametersError
-        Naming the file, the field and the rule broken.
+        Naming the file, the key and the rule broken.
     """
     path = Path(path)
     try:
@@ -135,4 +181,10 @@ def load_params(path: str | Path) -> np.ndarray:
         raise InvalidParametersError(f"{path}: cannot read parameter file: {exc.strerror}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise InvalidParametersError(f"{path}: not valid TOML: {exc}") from exc
-    return parse_params(doc, path)
+    return parse_params(doc, path, mechanism, lib=lib, meta=meta, check_geometry=check_geometry)
+
+
+def param_names(mechanism: str | None = None) -> tuple[str, ...]:
+    """Parameter names of ``mechanism`` (default: the registry's first), in storage order."""
+    _, meta = _resolve({}, "<names>", mechanism, None, None)
+    return tuple(s["name"] for s in meta["parameters"])

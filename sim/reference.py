@@ -10,20 +10,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from .binding import FiveBar
+from .binding import Library
 from .errors import LibraryStatusError, SimulationFault
 from .scenario import Case, Scenario
 
 
-def control(fb: FiveBar, scenario: Scenario, case: Case, t: float, x: np.ndarray) -> np.ndarray:
+def control(fb: Library, scenario: Scenario, case: Case, t: float, x: np.ndarray) -> np.ndarray:
     qd, dqd, ddqd = scenario.trajectory.evaluate(t)
-    g = case.gains
+    g, n = case.gains, fb.nq
     if case.controller == "computed_torque":
-        return fb.computed_torque(case.p_model, scenario.mode, g["Kp"], g["Kv"], x[:2], x[2:], qd, dqd, ddqd)
-    return fb.sliding_mode(case.p_model, scenario.mode, g["P"], g["Ks"], g["phi"], x[:2], x[2:], qd, dqd, ddqd)
+        return fb.computed_torque(case.p_model, scenario.mode, g["Kp"], g["Kv"], x[:n], x[n:], qd, dqd, ddqd)
+    return fb.sliding_mode(case.p_model, scenario.mode, g["P"], g["Ks"], g["phi"], x[:n], x[n:], qd, dqd, ddqd)
 
 
-def simulate(fb: FiveBar, scenario: Scenario, case: Case, nsteps: int | None = None):
+def simulate(fb: Library, scenario: Scenario, case: Case, nsteps: int | None = None):
     """Return ``(t, x, tau)`` for the first ``nsteps`` periods (default: the whole horizon)."""
     n = scenario.nsteps if nsteps is None else nsteps
     dt, m = scenario.dt, scenario.substeps
@@ -32,10 +32,12 @@ def simulate(fb: FiveBar, scenario: Scenario, case: Case, nsteps: int | None = N
     x = scenario.initial_state()
     ts, xs, us = [], [], []
 
+    nq = fb.nq
+
     def f(t, x, u):
         if cont:
             u = control(fb, scenario, case, t, x)
-        return np.concatenate([x[2:], fb.forward_dynamics(scenario.p_plant, scenario.mode, x[:2], x[2:], u)])
+        return np.concatenate([x[nq:], fb.forward_dynamics(scenario.p_plant, scenario.mode, x[:nq], x[nq:], u)])
 
     for k in range(n + 1):
         tk = k * dt

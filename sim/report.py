@@ -1,12 +1,22 @@
-"""report.md: the metrics table and what the numbers say beyond the paper.
+"""report.md: the metrics table and what the numbers say.
 
 Rendered only from the (rounded) metrics document, so it is as deterministic
-as metrics.json.
+as metrics.json, and every sentence is computed from it: which case plays
+which part in a comparison is found from the cases' controller, model,
+sampling, switching law and gains, never from their names; models are named
+by their ``[models]`` key and file; a sentence about the paper appears only
+when the document says the scenario reproduces it (``report.paper``, dropped
+when a parameter file was replaced on the command line).
 """
 
 from __future__ import annotations
 
+import numpy as np
 
+PAPERS = {"yu2006": "Yu (2006)"}
+
+
+# ------------------------------------------------------------------ formatting
 def _mrad(x):
     return f"{x * 1e3:.4g}"
 
@@ -15,129 +25,337 @@ def _nm(x):
     return f"{x:.4g}"
 
 
+def _g(x):
+    return f"{x:.3g}"
+
+
+def _r(x):
+    # A ratio keeps its trailing zeros: "1.00 times", not "1 times".
+    return f"{x:#.3g}".rstrip(".") if abs(x) < 1e5 else f"{x:.3g}"
+
+
 def _pair(vals, fmt):
     return "-" if vals is None else " / ".join(fmt(v) for v in vals)
 
 
-def _row(name, m):
-    cells = [name, m["controller"], m["model"], m["control"], m["switching"] or "-",
-             _pair(m["rms_error"], _mrad), _pair(m["max_error"], _mrad),
-             _pair(m["rms_torque"], _nm), _pair(m["max_torque"], _nm),
-             _pair(m["chattering"], lambda v: f"{v:.3g}"), "yes" if m["complete"] else "**no**"]
-    return "| " + " | ".join(cells) + " |"
+def _vec(vals, fmt=lambda v: f"{v:g}"):
+    return "(" + ", ".join(fmt(v) for v in vals) + ")"
 
 
 def _ratio(a, b):
     return f"{a / b:.3g}" if b else "inf"
 
 
+def _times(a: float, b: float) -> str:
+    # An exact model (b = 0) leaves nothing for Ks to dominate.
+    return f"{a / b:.3g}" if b > 0 else "infinitely many"
+
+
+def _row(name, m):
+    cells = [m.get("label", name), f"`{name}`", m["controller"], m["model"], m["control"], m["switching"] or "-",
+             _pair(m["rms_error"], _mrad), _pair(m["max_error"], _mrad),
+             _pair(m["rms_torque"], _nm), _pair(m["max_torque"], _nm),
+             _pair(m["chattering"], _g), "yes" if m["complete"] else f"**no** (stopped at {m.get('stopped_at', 0):g} s)"]
+    return "| " + " | ".join(cells) + " |"
+
+
+# ------------------------------------------------------------------ roles
+def _close(a, b) -> bool:
+    return a is not None and b is not None and len(a) == len(b) and bool(
+        np.allclose(np.asarray(a, float), np.asarray(b, float), rtol=1e-12, atol=0.0))
+
+
+def matched_to(ct: dict, smc: dict) -> bool:
+    """Computed torque whose error dynamics match the sliding surface: Kp = P^2, Kv = 2 P."""
+    P = np.asarray(smc["gains"]["P"], float)
+    return _close(ct["gains"]["Kp"], P**2) and _close(ct["gains"]["Kv"], 2 * P)
+
+
+def _find(cases: dict, **want):
+    for name, m in cases.items():
+        if all(m.get(k) == v for k, v in want.items()) and m["complete"]:
+            return name, m
+    return None, None
+
+
+def _exact_models(doc: dict) -> set:
+    """``[models]`` keys whose file has the plant's bytes (a controller that knows the plant)."""
+    files = doc.get("parameter_files", {})
+    plant = files.get("plant", {}).get("sha256")
+    return {k for k, f in files.items() if plant and f.get("sha256") == plant}
+
+
+def _model_name(doc: dict, key: str) -> str:
+    files = doc.get("parameter_files", {})
+    note = doc.get("report", {}).get("models", {}).get(key)
+    file = files.get(key, {}).get("path", "").rsplit("/", 1)[-1] or None
+    inside = ", ".join(x for x in (file, note) if x)
+    return f"the `{key}` model" + (f" ({inside})" if inside else "")
+
+
+def _slowest_pole(Kp, Kv) -> list[float]:
+    """Per joint: decay rate [1/s] of the slowest root of s^2 + Kv s + Kp (the error's time scale)."""
+    out = []
+    for kp, kv in zip(Kp, Kv):
+        roots = np.roots([1.0, kv, kp])
+        out.append(float(min(-r.real for r in roots)))
+    return out
+
+
+def _compare(a, b, names) -> str:
+    """How ``a`` (errors of one law) compares with ``b`` (another), joint by joint, in words."""
+    parts = []
+    for qa, qb, n in zip(a, b, names):
+        if qa < qb:
+            parts.append(f"{_ratio(qb, qa)}x smaller on {n}")
+        elif qa > qb:
+            parts.append(f"{_ratio(qa, qb)}x larger on {n}")
+        else:
+            parts.append(f"equal on {n}")
+    return ", ".join(parts)
+
+
+# ------------------------------------------------------------------ sections
+def _three_way(doc: dict, names) -> list[str]:
+    cases = doc["cases"]
+    smc_n, smc = _find(cases, controller="sliding_mode", switching="sgn(s)", control="sampled")
+    if smc is None:
+        return []
+    model = smc["model"]
+    bl_n, bl = _find(cases, controller="sliding_mode", switching="sat(s/phi)", control="sampled", model=model)
+    ct_cands = [(n, m) for n, m in cases.items() if m["controller"] == "computed_torque" and m["model"] == model
+                and m["control"] == "sampled" and m["complete"]]
+    mt_n, mt = next(((n, m) for n, m in ct_cands if matched_to(m, smc)), (None, None))
+    ref_n, ref = next(((n, m) for n, m in ct_cands if not matched_to(m, smc)), (None, None))
+    if mt is None:
+        return []
+    paper = PAPERS.get(doc.get("report", {}).get("paper"))
+    P = smc["gains"]["P"]
+    rows = [(mt_n, mt), (smc_n, smc)] + ([(bl_n, bl)] if bl else [])
+    lines = [
+        "## A like-for-like comparison",
+        "",
+        f"All three use {_model_name(doc, model)} and the same sampling. On the sliding surface "
+        f"s = de + P e the error decays like exp(-P_i t) with P = {_vec(P)} 1/s; computed torque with "
+        f"Kp = P^2 = {_vec(mt['gains']['Kp'])} 1/s^2 and Kv = 2 P = {_vec(mt['gains']['Kv'])} 1/s has a double "
+        "pole at -P_i, the same error dynamics, so the difference between the rows is the sliding-mode term alone.",
+        "",
+        "| case | gains | rms e [mrad] | max e [mrad] | rms tau [N m] | max tau [N m] | chattering [N m/step] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for n, m in rows:
+        gains = (f"Kp = {_vec(m['gains']['Kp'])}, Kv = {_vec(m['gains']['Kv'])}" if m["controller"] ==
+                 "computed_torque" else f"P = {_vec(m['gains']['P'])}, Ks = {_vec(m['gains']['Ks'])}"
+                 + (f", phi = {m['gains']['phi']:g}" if m["switching"] == "sat(s/phi)" else ""))
+        lines.append(f"| {m['label']} (`{n}`) | {gains} | {_pair(m['rms_error'], _mrad)} | "
+                     f"{_pair(m['max_error'], _mrad)} | {_pair(m['rms_torque'], _nm)} | "
+                     f"{_pair(m['max_torque'], _nm)} | {_pair(m['chattering'], _g)} |")
+    lines.append("")
+    e_mt, e_smc = mt["rms_error"], smc["rms_error"]
+    lines += [
+        f"**sgn(s) against matched computed torque.** The sliding-mode errors are {_compare(e_smc, e_mt, names)}, "
+        f"for {_pair([a / b for a, b in zip(smc['rms_torque'], mt['rms_torque'])], _r)} times the rms torque and "
+        f"{_pair([a / b if b else float('inf') for a, b in zip(smc['chattering'], mt['chattering'])], _r)} times "
+        "the chattering.",
+        "",
+    ]
+    if bl:
+        lines += [
+            f"**sat(s/phi) against matched computed torque.** With the boundary layer phi = "
+            f"{bl['gains']['phi']:g} rad/s the errors are {_compare(bl['rms_error'], e_mt, names)}, for "
+            f"{_pair([a / b for a, b in zip(bl['rms_torque'], mt['rms_torque'])], _r)} times the rms torque and "
+            f"{_pair([a / b if b else float('inf') for a, b in zip(bl['chattering'], mt['chattering'])], _r)} "
+            "times the chattering. Inside the layer the switching term is a proportional feedback Ks/phi = "
+            f"{_vec([k / bl['gains']['phi'] for k in bl['gains']['Ks']])} N m s/rad on s, added on top of the "
+            "model: a stiffer loop, not a switching one.",
+            "",
+        ]
+    if ref is not None:
+        e_ref = ref["rms_error"]
+        poles = _slowest_pole(ref["gains"]["Kp"], ref["gains"]["Kv"])
+        who = f"{paper} compares" if paper else "The scenario also compares"
+        lines += [
+            f"**Where the headline factor comes from.** {who} sliding mode with computed torque at Kp = "
+            f"{_vec(ref['gains']['Kp'])}, Kv = {_vec(ref['gains']['Kv'])} ({ref['label']}, `{ref_n}`), whose "
+            f"slowest error pole decays at {_vec(poles, _g)} 1/s against the surface's {_vec(P)} 1/s. Its rms "
+            f"errors are {_pair(e_ref, _mrad)} mrad, {_pair([a / b for a, b in zip(e_ref, e_smc)], _g)} times "
+            f"those of sgn(s) sliding mode. Of these factors, {_pair([a / b for a, b in zip(e_ref, e_mt)], _g)} "
+            f"come from the faster error dynamics alone (matched computed torque) and "
+            f"{_pair([a / b for a, b in zip(e_mt, e_smc)], _g)} from the sliding-mode term (a factor below 1 "
+            "means the term makes that joint worse).",
+            "",
+        ]
+    lines += _conclusion(e_mt, smc, bl, names, paper, ref['rms_error'] if ref else None)
+    return lines
+
+
+def _conclusion(e_mt, smc, bl, names, paper, e_ref=None) -> list[str]:
+    better = [a < b for a, b in zip(smc["rms_error"], e_mt)]
+    if all(better):
+        sgn = "sgn(s) sliding mode still tracks better than matched computed torque on every coordinate"
+    elif any(better):
+        sgn = ("sgn(s) sliding mode tracks better than matched computed torque on "
+               + ", ".join(n for n, b in zip(names, better) if b) + " but worse on "
+               + ", ".join(n for n, b in zip(names, better) if not b))
+    else:
+        sgn = "sgn(s) sliding mode tracks worse than matched computed torque on every coordinate"
+    text = f"**What this changes.** Compared like for like, {sgn}, while it switches the full Ks every sample"
+    bl_better = bool(bl) and all(a < b for a, b in zip(bl["rms_error"], e_mt))
+    if bl:
+        torque = _pair([a / b for a, b in zip(smc["rms_torque"], bl["rms_torque"])], _g)
+        text += (f" (rms torque {torque} times that of the boundary-layer law); the boundary-layer law "
+                 + ("beats" if bl_better else "does not beat") + " matched computed torque on every coordinate.")
+    else:
+        text += "."
+    if paper and e_ref is not None:
+        gains = [r / m for r, m in zip(e_ref, e_mt)]
+        term = [m / s for m, s in zip(e_mt, smc["rms_error"])]
+        if all(g > t for g, t in zip(gains, term)):
+            why = "rests mostly on the sliding-mode controller's faster error dynamics, not on its switching term"
+        else:
+            why = "holds even with the gains matched, on the coordinates where the switching term's factor is larger"
+        text += (f" The conclusion of {paper} that the sliding-mode controller tracks much better than computed torque "
+                 f"(Figs. 4-5) {why}")
+        text += ("; the structure's real gain is the stiffer in-layer feedback of the saturated law, which the paper "
+                 "does not use." if bl_better else ".")
+    return [text, ""]
+
+
+def _sgn_cost(doc: dict) -> list[str]:
+    """The sgn law against the first computed-torque case on the same model that is not matched to it."""
+    cases = doc["cases"]
+    d = doc["discretisation"]
+    smc_n, smc = _find(cases, controller="sliding_mode", switching="sgn(s)", control="sampled")
+    if smc is None:
+        return []
+    ct = next((m for m in cases.values() if m["controller"] == "computed_torque" and m["model"] == smc["model"]
+               and m["control"] == "sampled" and m["complete"] and not matched_to(m, smc)), None)
+    if ct is None:
+        return []
+    ks = smc["gains"]["Ks"]
+    return [
+        f"**Cost of the switching term.** The sgn(s) law ({smc['label']}) switches the full Ks = {_vec(ks)} N m "
+        f"at the sample rate: rms torque rises from {_pair(ct['rms_torque'], _nm)} N m ({ct['label']}) to "
+        f"{_pair(smc['rms_torque'], _nm)} N m (x{_pair([a / b for a, b in zip(smc['rms_torque'], ct['rms_torque'])], _g)}), "
+        f"peak torque to {_pair(smc['max_torque'], _nm)} N m, and the torque changes by "
+        f"{_pair(smc['chattering'], _g)} N m per {d['dt']:g} s sample on average (computed torque: "
+        f"{_pair(ct['chattering'], lambda v: f'{v:.2g}')}): a square wave near the sampling frequency that an "
+        "actuator would have to follow.",
+        "",
+    ]
+
+
+def _condition_31(doc: dict) -> list[str]:
+    c31 = doc.get("condition_31")
+    if not c31:
+        return []
+    smc = doc["cases"].get(c31.get("case", ""), None)
+    if smc is not None and not smc["complete"]:
+        return []
+    mx, ks, margin = c31["max_model_error_torque"], c31["Ks"], c31["Ks_minus_max_model_error"]
+    eta = c31.get("eta")
+    model = _model_name(doc, c31["model"])
+    head = (f"**Is Ks large enough?** Theorem 1 asks Ks_i >= |D~ dv + C~ v + G~|_i + eta_i. On the desired path "
+            f"(e = 0) the torque error of {model} peaks at {_pair(mx, _g)} N m ({c31['points']} points), against "
+            f"Ks = {_vec(ks)} N m: a margin of {_pair(margin, _g)} N m, so ")
+    if eta is None:
+        tail = ("the gains " + ("cover" if min(margin) >= 0 else "do not cover") + " the model's error; the "
+                "scenario gives no eta (controller.sliding_mode.eta), so the theorem's margin is not checked.")
+    elif all(m >= e for m, e in zip(margin, eta)):
+        tail = (f"the gains cover the model's error with room for eta = {_vec(eta)} N m: Ks is "
+                f"{' / '.join(_times(k, x) for k, x in zip(ks, mx))} times the uncertainty it has to dominate, and "
+                "with sgn(s) every N m of that excess is switched at the sample rate.")
+    else:
+        tail = (f"the gains cover the model's error plus eta = {_vec(eta)} N m only partly (the sampled loop may "
+                "still track, but the theorem's guarantee does not apply).")
+    return [head + tail, ""]
+
+
+def _sweep(doc: dict) -> list[str]:
+    sweep = doc.get("phi_sweep")
+    if not sweep:
+        return []
+    study = doc.get("study", {})
+    model = _model_name(doc, study["model"]) if "model" in study else "the study's model"
+    lines = [
+        f"**Boundary-layer sweep** (sampled sliding mode, {model}, whole horizon). Inside the layer the switching "
+        "term is a gain Ks/phi on s; sampled at dt it is a stable discrete loop only when dt Ks_i (D^-1)_ii / phi "
+        "< 2, so below a phi of that order the saturated law still jumps between +-Ks every sample just as sgn "
+        "does, and above it the chattering vanishes while the error grows roughly in proportion to phi.",
+        "",
+        "| phi [rad/s] | rms e [mrad] | max e [mrad] | rms tau [N m] | chattering [N m/step] | complete |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in sweep:
+        lines.append(
+            f"| {s['phi']:g}{' (sgn)' if s['phi'] == 0 else ''} | {_pair(s['rms_error'], _mrad)} | "
+            f"{_pair(s['max_error'], _mrad)} | {_pair(s['rms_torque'], _nm)} | "
+            f"{_pair(s['chattering'], _g)} | {'yes' if s['complete'] else '**no**'} |")
+    lines.append("")
+    return lines
+
+
+def _sampling_alone(doc: dict) -> list[str]:
+    cases = doc["cases"]
+    d = doc["discretisation"]
+    for key in sorted(_exact_models(doc)):
+        s_n, s = _find(cases, controller="computed_torque", model=key, control="sampled")
+        c_n, c = _find(cases, controller="computed_torque", model=key, control="continuous")
+        if s and c and s["gains"] == c["gains"]:
+            return [
+                f"**Sampling alone.** Computed torque with {_model_name(doc, key)}, which has the plant's bytes, is "
+                "exact only in continuous time: with the law re-evaluated at every RK4 stage the rms errors are "
+                f"{_pair(c['rms_error'], _g)} rad (RK4 truncation and round-off), while the {d['dt']:g} s "
+                f"zero-order hold leaves {_pair(s['rms_error'], _g)} rad: the floor of computed torque with "
+                "these gains at this rate.",
+                "",
+            ]
+    return []
+
+
 def render(doc: dict) -> str:
     d = doc["discretisation"]
     cases = doc["cases"]
+    mech = doc.get("mechanism", {})
+    names = mech.get("q") or ["q1", "q2"]  # documents written before the mechanism record were the five-bar's
+    joints = " / ".join(names)
+    files = doc.get("parameter_files", {})
+    paper = PAPERS.get(doc.get("report", {}).get("paper"))
     lines = [
         f"# Closed-loop simulation: {doc['scenario']}",
         "",
-        f"Generated sources sha256 `{doc['library_sha256']}`; plant `{doc['plant']['model_file']}`, "
-        f"assembly mode {doc['plant']['mode']:+d}.",
+    ]
+    if paper:
+        lines += [f"This scenario reproduces the simulation of {paper}, Section 4, and adds cases the paper does "
+                  "not have.", ""]
+    lines += [
+        f"Mechanism `{mech.get('name', '?')}`; generated sources sha256 `{doc['library_sha256']}`; the plant is "
+        f"{_model_name(doc, 'plant')}, assembly mode {doc['plant']['mode']:+d}.",
         "",
+    ]
+    if files:
+        lines += ["| model | file | sha256 |", "|---|---|---|"]
+        lines += [f"| `{k}` | `{f['path']}`{' (--params)' if f.get('replaced_on_command_line') else ''} | "
+                  f"`{f['sha256'][:16]}...` |" for k, f in files.items()]
+        lines.append("")
+    lines += [
         f"Discretisation: controller sampled every dt = {d['dt']:g} s with a zero-order hold "
         f"(`sampled`), or re-evaluated at every RK4 stage (`continuous`); plant integrated with "
         f"fixed-step RK4, {d['substeps']} step(s) per period; horizon {d['horizon']:g} s "
         f"({d['nsteps']} periods). Metrics are over every sample of the whole horizon; chattering is the "
-        "mean |tau[k+1] - tau[k]| per sample.",
+        f"mean |tau[k+1] - tau[k]| per sample. Pairs are per coordinate ({joints}).",
         "",
-        "| case | controller | model | control | switching | rms e1 / e2 [mrad] | max e1 / e2 [mrad] "
-        "| rms tau1 / tau2 [N m] | max tau1 / tau2 [N m] | chattering 1 / 2 [N m/step] | complete |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| case | name | controller | model | control | switching | rms e [mrad] | max e [mrad] "
+        "| rms tau [N m] | max tau [N m] | chattering [N m/step] | complete |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     lines += [_row(n, m) for n, m in cases.items()]
     lines.append("")
     if not doc["complete"]:
         lines += ["**Some cases stopped early** (see `fault` in metrics.json); their rows cover the partial "
                   "trajectory only.", ""]
-
-    g = cases.get
-    ct_x, ct_e, smc, smb = g("ct_exact"), g("ct_estimated"), g("smc_estimated"), g("smc_estimated_boundary_layer")
-    ct_xc = g("ct_exact_continuous")
-    if ct_e and smc and smb and all(c["complete"] for c in (ct_e, smc, smb)):
-        lines += ["## What the paper does not say", ""]
-        lines += [
-            "**Tracking.** With the Table 2 model, computed torque alone leaves rms errors of "
-            f"{_mrad(ct_e['rms_error'][0])} / {_mrad(ct_e['rms_error'][1])} mrad (max "
-            f"{_mrad(ct_e['max_error'][0])} / {_mrad(ct_e['max_error'][1])} mrad); adding the sliding-mode "
-            f"term with sgn(s) brings them to {_mrad(smc['rms_error'][0])} / {_mrad(smc['rms_error'][1])} mrad "
-            f"(factors {_ratio(ct_e['rms_error'][0], smc['rms_error'][0])} and "
-            f"{_ratio(ct_e['rms_error'][1], smc['rms_error'][1])}), as the paper's Figs. 4-5 report "
-            "qualitatively.",
-            "",
-            "**Cost of the sliding-mode gain.** The sgn(s) law switches the full Ks = "
-            f"{smc['gains']['Ks'][0]:g} / {smc['gains']['Ks'][1]:g} N m at the sample rate: rms torque rises "
-            f"from {_nm(ct_e['rms_torque'][0])} / {_nm(ct_e['rms_torque'][1])} N m (computed torque) to "
-            f"{_nm(smc['rms_torque'][0])} / {_nm(smc['rms_torque'][1])} N m (x"
-            f"{_ratio(smc['rms_torque'][0], ct_e['rms_torque'][0])} / x"
-            f"{_ratio(smc['rms_torque'][1], ct_e['rms_torque'][1])}), peak torque to "
-            f"{_nm(smc['max_torque'][0])} / {_nm(smc['max_torque'][1])} N m, and the torque changes by "
-            f"{smc['chattering'][0]:.3g} / {smc['chattering'][1]:.3g} N m per {d['dt']:g} s sample on "
-            f"average (computed torque: {ct_e['chattering'][0]:.2g} / {ct_e['chattering'][1]:.2g}), i.e. "
-            f"x{_ratio(smc['chattering'][0], ct_e['chattering'][0])} / "
-            f"x{_ratio(smc['chattering'][1], ct_e['chattering'][1])}: a square wave near the sampling "
-            "frequency that an actuator would have to follow.",
-            "",
-            f"**Boundary layer phi = {smb['gains']['phi']:g} rad/s** (sat(s/phi), same gains, same sampling): "
-            f"rms errors {_mrad(smb['rms_error'][0])} / {_mrad(smb['rms_error'][1])} mrad, rms torque "
-            f"{_nm(smb['rms_torque'][0])} / {_nm(smb['rms_torque'][1])} N m, chattering "
-            f"{smb['chattering'][0]:.3g} / {smb['chattering'][1]:.3g} N m per sample "
-            f"(x{_ratio(smb['chattering'][0], smc['chattering'][0])} / "
-            f"x{_ratio(smb['chattering'][1], smc['chattering'][1])} of the sgn law).",
-            "",
-        ]
-    c31 = doc.get("condition_31")
-    if c31 and smc and smc["complete"]:
-        mx, ks = c31["max_model_error_torque"], c31["Ks"]
-        lines += [
-            "**Is Ks large enough?** Theorem 1 asks Ks_i >= |D~ dv + C~ v + G~|_i + eta_i. On the desired path "
-            f"(e = 0) the {c31['model']} model's torque error peaks at {mx[0]:.3g} / {mx[1]:.3g} N m "
-            f"({c31['points']} points), against Ks = {ks[0]:g} / {ks[1]:g} N m: a margin of "
-            f"{c31['Ks_minus_max_model_error'][0]:.3g} / {c31['Ks_minus_max_model_error'][1]:.3g} N m, so "
-            f"the gains cover the {c31['model']} model's error "
-            + (f"with room for its eta = 0.4: Ks is {_times(ks[0], mx[0])} / {_times(ks[1], mx[1])} times the "
-               "uncertainty it has to dominate, and with sgn(s) every N m of that excess is switched at the "
-               "sample rate." if min(c31["Ks_minus_max_model_error"]) >= 0.4 else
-               "only partly (the sampled loop still tracks, but the theorem's guarantee does not apply)."),
-            "",
-        ]
-    sweep = doc.get("phi_sweep")
-    if sweep:
-        lines += [
-            "**Boundary-layer sweep** (sampled sliding mode, estimated model, whole horizon). Inside the layer "
-            "the switching term is a gain Ks/phi on s; sampled at dt it is a stable discrete loop only when "
-            "dt Ks_i (D^-1)_ii / phi < 2, so below a phi of that order the saturated law still jumps between "
-            "+-Ks every sample just as sgn does, and above it the chattering vanishes while the error grows "
-            "roughly in proportion to phi.",
-            "",
-            "| phi [rad/s] | rms e1 / e2 [mrad] | max e1 / e2 [mrad] | rms tau1 / tau2 [N m] | "
-            "chattering 1 / 2 [N m/step] | complete |",
-            "|---|---|---|---|---|---|",
-        ]
-        for s in sweep:
-            lines.append(
-                f"| {s['phi']:g}{' (sgn)' if s['phi'] == 0 else ''} | {_pair(s['rms_error'], _mrad)} | "
-                f"{_pair(s['max_error'], _mrad)} | {_pair(s['rms_torque'], _nm)} | "
-                f"{_pair(s['chattering'], lambda v: f'{v:.3g}')} | {'yes' if s['complete'] else '**no**'} |")
-        lines.append("")
-    if ct_x and ct_xc and ct_x["complete"] and ct_xc["complete"]:
-        lines += [
-            "**Sampling alone.** Computed torque with the exact model is exact only in continuous time: "
-            f"with the law re-evaluated at every RK4 stage the rms errors are {ct_xc['rms_error'][0]:.3g} / "
-            f"{ct_xc['rms_error'][1]:.3g} rad (RK4 truncation and round-off), while the {d['dt']:g} s "
-            f"zero-order hold leaves {ct_x['rms_error'][0]:.3g} / {ct_x['rms_error'][1]:.3g} rad: the floor of "
-            "computed torque with these gains at this rate. The boundary-layer sliding-mode loop goes below it "
-            "because inside the layer it adds a much stiffer feedback (Ks/phi on s) on top of the same model.",
-            "",
-        ]
+    lines += _three_way(doc, names)
+    extra = _sgn_cost(doc) + _condition_31(doc) + _sweep(doc) + _sampling_alone(doc)
+    if extra:
+        lines += ["## More on the sliding-mode law" if not paper else "## What the paper does not say", ""] + extra
     return "\n".join(lines)
-
-
-def _times(a: float, b: float) -> str:
-    # An exact model (b = 0) leaves nothing for Ks to dominate.
-    return f"{a / b:.3g}" if b > 0 else "infinitely many"

@@ -1,27 +1,39 @@
 """Run every case of a scenario on the verified library and write the outputs.
 
-Outputs in ``out_dir`` (each written atomically): metrics.json, metrics.csv,
-trajectories.npz, report.md, fig*.png, and timing.json (wall times; the only
-output that differs between two runs of the same scenario).
+Outputs in ``out_dir``: metrics.json, metrics.csv, trajectories.npz,
+report.md, fig*.png, optionally ``trajectories/<case>.csv``, and timing.json
+(wall times; the only output that differs between two runs of the same
+scenario).  The folder is written aside and renamed into place whole
+(:class:`sim.output.StagedDir`), so a run that fails while writing leaves
+``out_dir`` as it was.
+
+In memory (a notebook): :func:`open_loop` then
+``simulate(parse_scenario(...), loop)``; see sim/README.md.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
+import os
+import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from codegen import cbuild
+
 from . import figures, report
 from .binding import FiveBar
-from .cloop import REPO, Loop, Run
-from .errors import LibraryStatusError
+from .cloop import Loop, Run
+from .errors import InsufficientMemoryError, LibraryStatusError, OutputDirectoryError, OutputWriteError
 from .metrics import case_metrics, rounded
-from .output import atomic_path, write_json, write_text
+from .output import StagedDir, write_json, write_text
 from .scenario import Scenario, load_scenario
 from .stamp import generated_hash, require_verified
 
@@ -32,14 +44,34 @@ DISCRETISATION = {
     "plant": "classical fixed-step RK4, substeps steps of dt/substeps per control period",
     "time": "t_k = k dt, k = 0..nsteps; metrics over every sample, tau[k] is the torque computed at t_k",
 }
+#: Share of the available memory a run may plan to use; the rest is for
+#: numpy's temporaries, matplotlib and everything else on the machine.
+MEMORY_SHARE = 0.8
 
 
 @dataclass
 class Paths:
-    lib: Path = REPO / "build" / "libfivebar.so"
-    hmsim: Path = REPO / "build" / "libhmsim.so"
-    generated: Path = REPO / "generated"
-    stamp: Path = REPO / "build" / "verified.json"
+    """The built and verified pieces a run needs; None: the mechanism's own
+    (``codegen.cbuild.paths(name)``).  ``Paths()`` are the default
+    mechanism's."""
+
+    lib: Path | None = None        # lib<p>.so
+    hmsim: Path | None = None      # libhmsim_<p>.so, the C loop
+    generated: Path | None = None  # the generated sources
+    stamp: Path | None = None      # the gate's stamp for them
+
+    def __post_init__(self):
+        self._given = {k: getattr(self, k) is not None for k in ("lib", "hmsim", "generated", "stamp")}
+        d = cbuild.paths()
+        for k in ("lib", "hmsim", "generated", "stamp"):
+            v = getattr(self, k)
+            setattr(self, k, Path(v) if v is not None else getattr(d, k))
+
+    def for_mechanism(self, name: str) -> "Paths":
+        """These paths, with the ones not given explicitly taken from mechanism ``name``."""
+        d = cbuild.paths(name)
+        return Paths(*(getattr(self, k) if self._given[k] else getattr(d, k)
+                       for k in ("lib", "hmsim", "generated", "stamp")))
 
 
 @dataclass
@@ -54,7 +86,82 @@ class Result:
         return all(r.complete for r in self.runs.values())
 
 
+# ------------------------------------------------------------------ memory
+def memory_needed(scenario: Scenario) -> int:
+    """Bytes the trajectories of every case and sweep point take at once [B].
+
+    The C loop fills preallocated float64 arrays with one row per sample:
+    t, the state (2 nq), the desired q, dq, ddq (3 nq), the torque (nq) and
+    the dependent angles (ndep) (see ``Loop.run_case``); all runs stay in
+    memory until the outputs are written.  Metrics add about 4 nq columns of
+    temporaries for one run at a time.
+    """
+    rows = scenario.nsteps + 1
+    per_row = 8 * (1 + 6 * scenario.nq + scenario.ndep)
+    nruns = len(scenario.cases) + len(scenario.phi_sweep)
+    return rows * (per_row * nruns + 8 * 4 * scenario.nq)
+
+
+def available_memory() -> int | None:
+    """Bytes the kernel reports as available (MemAvailable), or None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+
+
+def check_memory(scenario: Scenario, available: int | None = None) -> int:
+    """Refuse a scenario whose trajectories would not fit; return the bytes needed.
+
+    Raises
+    ------
+    InsufficientMemoryError
+        Naming ``simulation.horizon``, the size needed and the size available.
+    """
+    need = memory_needed(scenario)
+    have = available_memory() if available is None else available
+    if have is not None and need > MEMORY_SHARE * have:
+        nruns = len(scenario.cases) + len(scenario.phi_sweep)
+        raise InsufficientMemoryError(
+            f"simulation.horizon: {scenario.horizon:g} s at dt = {scenario.dt:g} s is {scenario.nsteps + 1:.4g} "
+            f"samples per run; keeping every sample of {nruns} run(s) needs about {_size(need)} of memory and "
+            f"{_size(have)} is available. Shorten simulation.horizon or raise simulation.dt (or run fewer "
+            f"cases); simulation.output_every (now {scenario.output_every}) thins only the saved files, "
+            "because the metrics use every sample")
+    return need
+
+
+# ------------------------------------------------------------------ simulate
+def open_loop(paths: Paths | None = None, mechanism: str | None = None) -> Loop:
+    """The verified C loop for :func:`simulate` (refuses an unverified library)."""
+    paths = (paths or Paths()).for_mechanism(mechanism or cbuild.default_mechanism())
+    require_verified(paths.generated, paths.stamp)
+    return Loop(paths.hmsim, paths.generated)
+
+
 def simulate(scenario: Scenario, loop: Loop, log=print) -> tuple[dict[str, Run], dict[str, Run], dict]:
+    """Run every case and sweep point; return ``(runs, sweep, timing)``.
+
+    ``runs`` and ``sweep`` map case names to :class:`sim.cloop.Run`,
+    ``timing`` names to wall times [s].  A faulting case does not raise: its
+    run is partial with ``complete = False``.  Raises InsufficientMemoryError
+    before allocating if the trajectories would not fit.
+    """
+    check_memory(scenario)
     runs, sweep, timing = {}, {}, {}
     for case in scenario.cases:
         r = loop.run_case(scenario, case, raise_on_fault=False)
@@ -67,6 +174,11 @@ def simulate(scenario: Scenario, loop: Loop, log=print) -> tuple[dict[str, Run],
         sweep[case.name] = r
         timing[f"study.{case.name}"] = r.wall_time
     return runs, sweep, timing
+
+
+# ------------------------------------------------------------------ metrics
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def metrics_document(scenario: Scenario, runs: dict[str, Run], sweep: dict[str, Run], lib_hash: str) -> dict:
@@ -84,8 +196,24 @@ def metrics_document(scenario: Scenario, runs: dict[str, Run], sweep: dict[str, 
         "units": {"error": "rad", "torque": "N m", "chattering": "N m per step", "dt": "s", "phi": "rad/s"},
         "complete": all(r.complete for r in runs.values()),
         "cases": {c.name: case_metrics(scenario, c, runs[c.name]) for c in scenario.cases},
+        "mechanism": {"name": scenario.mechanism, "nq": scenario.nq, "q": list(scenario.q_names),
+                      "q_dep": list(scenario.q_dep_names)},
+        "parameter_files": {k: {"path": str(m.path), "given": m.given, "sha256": m.sha256,
+                                "replaced_on_command_line": m.overridden}
+                            for k, m in scenario.models.items()},
+        "report": {"paper": scenario.reproduces_paper, "models": dict(scenario.model_notes),
+                   "eta": None if scenario.eta is None else list(scenario.eta)},
     }
+    src = Path(scenario.source)
+    if src.is_file():
+        doc["scenario_file"] = {"path": str(src.resolve()), "sha256": _sha256(src)}
+    for c in scenario.cases:
+        doc["cases"][c.name]["label"] = c.label
+        run = runs[c.name]
+        if not run.complete:
+            doc["cases"][c.name]["stopped_at"] = float(run.t[-1]) if len(run.t) else 0.0
     if scenario.phi_sweep:
+        doc["study"] = {"model": scenario.phi_sweep[0].model, "model_file": scenario.phi_sweep[0].model_path.name}
         doc["phi_sweep"] = [
             {"phi": c.gains["phi"], **{k: v for k, v in case_metrics(scenario, c, sweep[c.name]).items()
                                          if k in ("complete", "rms_error", "max_error", "rms_torque",
@@ -99,47 +227,14 @@ def metrics_csv(doc: dict) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     cols = ["rms_error", "max_error", "rms_torque", "max_torque", "chattering"]
-    w.writerow(["case", "controller", "model", "control", "switching", "dt_s", "complete"]
-               + [f"{c}_{j}" for c in cols for j in (1, 2)])
+    nq = doc["mechanism"]["nq"]
+    w.writerow(["case", "label", "controller", "model", "control", "switching", "dt_s", "complete"]
+               + [f"{c}_{j}" for c in cols for j in range(1, nq + 1)])
     for name, m in doc["cases"].items():
-        w.writerow([name, m["controller"], m["model"], m["control"], m["switching"] or "", repr(m["dt"]),
-                    str(m["complete"]).lower()] + [repr(x) for c in cols for x in (m[c] or ["", ""])])
+        w.writerow([name, m["label"], m["controller"], m["model"], m["control"], m["switching"] or "",
+                    repr(m["dt"]), str(m["complete"]).lower()]
+                   + [repr(x) for c in cols for x in (m[c] or [""] * nq)])
     return buf.getvalue()
-
-
-def write_npz(path: Path, scenario: Scenario, runs: dict[str, Run], q34_des: np.ndarray, t_des: np.ndarray):
-    every = scenario.output_every
-    arrays = {"dt": np.array(scenario.dt), "output_every": np.array(every),
-              "desired.time": t_des, "desired.q34": q34_des}
-    for name, r in runs.items():
-        s = slice(None, None, every)
-        arrays.update({
-            f"{name}.time": r.t[s], f"{name}.q": r.q[s], f"{name}.dq": r.dq[s], f"{name}.q_des": r.q_des[s],
-            f"{name}.tau": r.tau[s], f"{name}.q3": r.q34[s, 0], f"{name}.q4": r.q34[s, 1],
-            f"{name}.complete": np.array(r.complete),
-        })
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-
-
-def desired_dependent(fb: FiveBar, scenario: Scenario, n: int = 2001, log=print):
-    """``t``, ``q_des`` and ``(q_d3, q_d4)`` of the plant on the desired trajectory (``n`` points).
-
-    If the desired path leaves the plant's workspace the arrays stop at the
-    last point that assembles (and a line is logged), rather than hold NaN.
-    """
-    t = np.linspace(0.0, scenario.horizon, n)
-    q_des, _, _ = scenario.trajectory.evaluate(t)
-    q34 = []
-    for k, q in enumerate(q_des):
-        try:
-            q34.append(fb.dependent_angles(scenario.p_plant, scenario.mode, q))
-        except LibraryStatusError as exc:
-            log(f"  desired trajectory does not assemble on the plant from t = {t[k]:.4g} s: {exc}")
-            break
-    k = len(q34)
-    return t[:k], q_des[:k], np.array(q34).reshape(k, 2)
 
 
 def model_error_bound(fb: FiveBar, scenario: Scenario, n: int = 2001) -> dict | None:
@@ -156,7 +251,7 @@ def model_error_bound(fb: FiveBar, scenario: Scenario, n: int = 2001) -> dict | 
         return None
     t = np.linspace(0.0, scenario.horizon, n)
     q, dq, ddq = scenario.trajectory.evaluate(t)
-    worst = np.zeros(2)
+    worst = np.zeros(scenario.nq)
     try:
         for k in range(n):
             d = (fb.inverse_dynamics(smc.p_model, scenario.mode, q[k], dq[k], ddq[k])
@@ -164,85 +259,205 @@ def model_error_bound(fb: FiveBar, scenario: Scenario, n: int = 2001) -> dict | 
             worst = np.maximum(worst, np.abs(d))
     except LibraryStatusError:
         return None
-    return {"model": smc.model, "points": n, "max_model_error_torque": worst.tolist(),
-            "Ks": list(smc.gains["Ks"]), "Ks_minus_max_model_error": (np.array(smc.gains["Ks"]) - worst).tolist()}
+    out = {"model": smc.model, "case": smc.name, "points": n, "max_model_error_torque": worst.tolist(),
+           "Ks": list(smc.gains["Ks"]), "Ks_minus_max_model_error": (np.array(smc.gains["Ks"]) - worst).tolist()}
+    if scenario.eta is not None:
+        out["eta"] = list(scenario.eta)
+    return out
 
 
-def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], t_des, q_des, q34_des):
-    every = scenario.output_every
-    figures.desired_joints(out / "fig3_desired_joints.png", t_des, q_des, q34_des)
-    pick = lambda *names: [(n, runs[n]) for n in names if n in runs]  # noqa: E731
-    figures.tracking_errors(out / "fig4_computed_torque.png", pick("ct_estimated", "ct_exact"),
-                            "Computed torque: tracking errors (sampled, ZOH)", 1)
-    figures.tracking_errors(out / "fig5_sliding_mode.png", pick("smc_estimated", "smc_estimated_boundary_layer"),
-                            "Computed torque + sliding mode, estimated model: tracking errors", 1)
-    z0 = min(1.0, scenario.horizon * 0.5)
-    figures.torques(out / "fig_torques.png", pick("smc_estimated", "smc_estimated_boundary_layer", "ct_estimated"),
-                    every, (z0, z0 + min(0.005, scenario.horizon * 0.1)))
-    base = next((r for r in runs.values() if r.complete), next(iter(runs.values())))
-    period = 2.0 * np.pi / abs(scenario.trajectory.rate[0]) if scenario.trajectory.rate[0] else scenario.horizon
-    span = min(base.t[-1], period)
-    figures.mechanism(out / "fig_mechanism.png", scenario.p_plant, base, np.linspace(0.0, span, 7)[:-1])
+# ------------------------------------------------------------------ trajectories
+def dependent(run: Run) -> np.ndarray:
+    """The plant's dependent coordinates of ``run``, shape (n, ndep)."""
+    # sim.cloop names them qdep since it became generic; q34 is the five-bar's older name.
+    return run.qdep if hasattr(run, "qdep") else run.q34
 
 
-def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths = Paths(), figs: bool = True,
-        log=print, model_overrides: dict | None = None) -> Result:
-    """Verify, simulate every case, write every output; return the :class:`Result`.
+@dataclass
+class DesiredPath:
+    """The plant on the desired trajectory: ``t`` (k,), ``q`` (k, nq), ``q_dep`` (k, ndep).
 
-    Raises UnverifiedLibraryError before loading anything if the stamp does
-    not match ``paths.generated``; InvalidScenarioError / InvalidParametersError
-    for a bad scenario.  A faulting case does not raise: it is written
-    marked incomplete (see ``Result.complete``).
+    ``stops_at``/``reason`` are set when the path leaves the plant's
+    workspace: the arrays then end at the last point that assembles.
     """
-    require_verified(paths.generated, paths.stamp)
+
+    t: np.ndarray
+    q: np.ndarray
+    q_dep: np.ndarray
+    stops_at: float | None = None
+    reason: str = ""
+
+
+def desired_path(fb: FiveBar, scenario: Scenario, n: int = 2001) -> DesiredPath:
+    """Solve the plant's loop closure along the desired trajectory (``n`` points)."""
+    t = np.linspace(0.0, scenario.horizon, n)
+    q_des, _, _ = scenario.trajectory.evaluate(t)
+    dep = []
+    for k, q in enumerate(q_des):
+        try:
+            dep.append(fb.dependent_angles(scenario.p_plant, scenario.mode, q))
+        except LibraryStatusError as exc:
+            return DesiredPath(t[:k], q_des[:k], np.array(dep).reshape(k, scenario.ndep), float(t[k]), str(exc))
+    return DesiredPath(t, q_des, np.array(dep).reshape(n, scenario.ndep))
+
+
+def write_npz(path: Path, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath):
+    every = scenario.output_every
+    arrays = {"dt": np.array(scenario.dt), "output_every": np.array(every),
+              "desired.time": desired.t, "desired.q_dep": desired.q_dep,
+              # the five-bar's historical name for q_dep
+              "desired.q34": desired.q_dep}
+    for name, r in runs.items():
+        s = slice(None, None, every)
+        arrays.update({
+            f"{name}.time": r.t[s], f"{name}.q": r.q[s], f"{name}.dq": r.dq[s], f"{name}.q_des": r.q_des[s],
+            f"{name}.tau": r.tau[s], f"{name}.complete": np.array(r.complete),
+        })
+        for j, qn in enumerate(scenario.q_dep_names):
+            arrays[f"{name}.{qn}"] = dependent(r)[s, j]
+    with open(path, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
+
+
+def trajectory_csv(scenario: Scenario, run: Run) -> str:
+    """One case's trajectory as CSV, every ``output_every``-th sample.
+
+    Columns: t [s], each q [rad], dq [rad/s], q_des [rad], tau [N m] per
+    independent coordinate, then each dependent angle [rad].
+    """
+    qn, dn = scenario.q_names, scenario.q_dep_names
+    head = (["t"] + list(qn) + [f"d{q}" for q in qn] + [f"{q}_des" for q in qn]
+            + [f"tau_{q}" for q in qn] + list(dn))
+    s = slice(None, None, scenario.output_every)
+    cols = np.column_stack([run.t[s], run.q[s], run.dq[s], run.q_des[s], run.tau[s], dependent(run)[s, :len(dn)]])
+    buf = io.StringIO()
+    buf.write(",".join(head) + "\n")
+    np.savetxt(buf, cols, delimiter=",", fmt="%.17g")
+    return buf.getvalue()
+
+
+def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath, meta: dict | None):
+    figures.desired_joints(out / "fig3_desired_joints.png", desired, scenario)
+    for controller, fname in figures.ERROR_FIGURES.items():
+        group = [(c, runs[c.name]) for c in scenario.cases if c.controller == controller]
+        if group:
+            figures.tracking_errors(out / fname, figures.grouped(group), controller)
+    figures.torques(out / "fig_torques.png", figures.grouped([(c, runs[c.name]) for c in scenario.cases]))
+    base = next((r for r in runs.values() if r.complete), next(iter(runs.values())))
+    rate = scenario.trajectory.rate[0]
+    period = 2.0 * np.pi / abs(rate) if rate else scenario.horizon
+    span = min(base.t[-1], period) if len(base.t) else 0.0
+    figures.mechanism(out / "fig_mechanism.png", scenario, base, np.linspace(0.0, span, 7)[:-1], meta)
+
+
+# ------------------------------------------------------------------ run
+def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = None, figs: bool = True,
+        log=print, model_overrides: dict | None = None, force: bool = False, csv_out: bool = False,
+        warn=None) -> Result:
+    """Verify, check, simulate every case, write every output; return the :class:`Result`.
+
+    Everything that can be refused is refused before the first case runs:
+    UnverifiedLibraryError if the stamp does not match ``paths.generated``;
+    InvalidScenarioError / InvalidParametersError for a bad scenario;
+    InsufficientMemoryError if the trajectories would not fit;
+    OutputDirectoryError if ``out_dir`` cannot take the run.  A failure while
+    writing raises OutputWriteError and leaves ``out_dir`` as it was.  A
+    faulting case does not raise: it is written marked incomplete (see
+    ``Result.complete``).  ``warn(text)`` reports a problem found before the
+    run (default: ``log``).
+    """
+    warn = warn or log
     scenario = load_scenario(scenario_path, model_overrides)
-    fb = FiveBar(paths.lib, paths.generated / "fivebar_meta.json")
-    loop = Loop(paths.hmsim, paths.generated)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    log(f"{scenario.source}: {len(scenario.cases)} cases, {scenario.nsteps} steps of {scenario.dt:g} s")
-    runs, sweep, timing = simulate(scenario, loop, log)
-    doc = metrics_document(scenario, runs, sweep, generated_hash(paths.generated))
-    bound = model_error_bound(fb, scenario)
-    if bound is not None:
-        doc["condition_31"] = rounded(bound)
-    t_des, q_des, q34_des = desired_dependent(fb, scenario, log=log)
-    write_npz(out / "trajectories.npz", scenario, runs, q34_des, t_des)
-    write_json(out / "metrics.json", doc)
-    write_text(out / "metrics.csv", metrics_csv(doc))
-    write_text(out / "report.md", report.render(doc))
-    if figs:
-        make_figures(out, scenario, runs, t_des, q_des, q34_des)
-    write_text(out / "timing.json", json.dumps({k: round(v, 6) for k, v in timing.items()}, indent=2) + "\n")
+    paths = (paths or Paths()).for_mechanism(scenario.mechanism)
+    require_verified(paths.generated, paths.stamp)
+    check_memory(scenario)
+    stage = StagedDir(out_dir, force)
+    tmp = stage.check()
+    try:
+        fb = FiveBar(paths.lib, paths.generated / f"{scenario.mechanism}_meta.json")
+        loop = Loop(paths.hmsim, paths.generated)
+        desired = desired_path(fb, scenario)
+        if desired.stops_at is not None:
+            warn(f"the desired trajectory leaves the plant's workspace at t = {desired.stops_at:.4g} s "
+                 f"({desired.reason}); every case will stop near there")
+        log(f"{scenario.source}: {len(scenario.cases)} cases, {scenario.nsteps} steps of {scenario.dt:g} s")
+        runs, sweep, timing = simulate(scenario, loop, log)
+        doc = metrics_document(scenario, runs, sweep, generated_hash(paths.generated))
+        bound = model_error_bound(fb, scenario)
+        if bound is not None:
+            doc["condition_31"] = rounded(bound)
+    except BaseException:
+        stage.abort()
+        raise
+    try:
+        write_npz(tmp / "trajectories.npz", scenario, runs, desired)
+        if csv_out:
+            (tmp / "trajectories").mkdir()
+            for name, r in runs.items():
+                write_text(tmp / "trajectories" / f"{name}.csv", trajectory_csv(scenario, r))
+        write_json(tmp / "metrics.json", doc)
+        write_text(tmp / "metrics.csv", metrics_csv(doc))
+        write_text(tmp / "report.md", report.render(doc))
+        if figs:
+            make_figures(tmp, scenario, runs, desired, getattr(fb, "meta", None))
+        write_text(tmp / "timing.json", json.dumps({k: round(v, 6) for k, v in timing.items()}, indent=2) + "\n")
+        stage.commit()
+    except OSError as exc:
+        stage.abort()
+        if isinstance(exc, OutputDirectoryError):
+            raise
+        what = Path(exc.filename).name if getattr(exc, "filename", None) else "an output"
+        raise OutputWriteError(f"--out {out_dir}: writing {what} failed: {exc.strerror or exc}; "
+                               f"nothing was written, {out_dir} keeps what it held") from None
+    except BaseException:
+        stage.abort()
+        raise
     return Result(scenario, runs, doc, timing)
+
+
+def _error(text: str) -> None:
+    print(f"error: {text}", file=sys.stderr)
+
+
+def _warning_line(message, category, filename, lineno, file=None, line=None):
+    # One line per warning: the message already names the file; Python's
+    # default would echo a source line under it.
+    print(f"warning: {message}", file=sys.stderr)
 
 
 def main_run(args) -> int:
     from .errors import InvalidParametersError, InvalidScenarioError, UnverifiedLibraryError
 
-    paths = Paths(Path(args.lib), Path(args.hmsim), Path(args.generated), Path(args.stamp))
+    paths = Paths(args.lib, args.hmsim, args.generated, args.stamp)
     t0 = time.perf_counter()
     overrides = {}
     for spec in args.params or []:
         key, sep, file = spec.partition("=")
         if not sep or not key or not file:
-            print(f"error: --params expects KEY=FILE (a key of the scenario's [models]), got {spec!r}")
+            _error(f"--params expects KEY=FILE (a key of the scenario's [models]), got {spec!r}")
             return 2
         overrides[key] = file
-    try:
-        res = run(args.scenario, args.out, paths, figs=not args.no_figures, model_overrides=overrides)
-    except UnverifiedLibraryError as exc:
-        print(f"error: refusing to simulate on an unverified library: {exc}")
-        return 2
-    except (InvalidScenarioError, InvalidParametersError) as exc:
-        print(f"error: {exc}")
-        return 2
-    except FileNotFoundError as exc:
-        print(f"error: {exc}")
-        return 2
+    with warnings.catch_warnings():
+        warnings.showwarning = _warning_line
+        try:
+            res = run(args.scenario, args.out, paths, figs=not args.no_figures, model_overrides=overrides,
+                      force=getattr(args, "force", False), csv_out=getattr(args, "csv", False),
+                      warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+        except UnverifiedLibraryError as exc:
+            _error(f"refusing to simulate on an unverified library: {exc}")
+            return 2
+        except OutputWriteError as exc:
+            _error(str(exc))
+            return 4
+        except (InvalidScenarioError, InvalidParametersError, InsufficientMemoryError, OutputDirectoryError) as exc:
+            _error(str(exc))
+            return 2
+        except FileNotFoundError as exc:
+            _error(str(exc))
+            return 2
     print(f"wrote {args.out} in {time.perf_counter() - t0:.2f} s")
     if not res.complete:
         bad = [n for n, r in res.runs.items() if not r.complete]
-        print(f"error: incomplete case(s) {', '.join(bad)}: partial trajectories written, marked incomplete")
+        _error(f"incomplete case(s) {', '.join(bad)}: partial trajectories written, marked incomplete")
         return 3
     return 0

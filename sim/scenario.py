@@ -2,19 +2,32 @@
 
 A scenario (see ``sim/scenarios/paper.toml`` for a commented example) holds
 
+``mechanism``     optional: a generated mechanism's name (default: the
+                  registry's first, the paper's five-bar); its ``*_meta.json``
+                  gives ``nq``, the length of every per-joint vector below,
+                  and the names of the trajectory tables;
 ``[simulation]``  horizon [s], dt [s] (control period), substeps, mode,
                   output_every (decimation of the saved trajectories);
-``[models]``      named parameter files (paths relative to the scenario);
-                  ``plant`` is the simulated machine, the others are models
-                  a controller may use;
-``[trajectory.q1]``, ``[trajectory.q2]``  offset [rad], rate [rad/s] and
-                  sine terms amplitude [rad], omega [rad/s], phase [rad];
+``[models]``      named parameter files (paths relative to the scenario's
+                  folder); ``plant`` is the simulated machine, the others
+                  are models a controller may use;
+``[trajectory.<q>]``  one table per independent coordinate (``q1``, ``q2``
+                  for the five-bar): offset [rad], rate [rad/s] and sine
+                  terms amplitude [rad], omega [rad/s], phase [rad];
 ``[initial]``     q_offset [rad], dq_offset [rad/s] from the desired start;
 ``[controller.computed_torque]``  Kp [1/s^2], Kv [1/s];
-``[controller.sliding_mode]``     P [1/s], Ks [N m], phi [rad/s];
-``[[case]]``      name, controller, model, control, boundary_layer;
+``[controller.sliding_mode]``     P [1/s], Ks [N m], phi [rad/s], and eta
+                  [N m], the margin of the paper's condition (31) (used by
+                  the report only, not by the law);
+``[[case]]``      name, label (for figures and the report), controller,
+                  model, control, boundary_layer, and optionally the
+                  controller's gains (Kp, Kv or P, Ks, phi) to override
+                  its ``[controller.*]`` table for this case alone;
 ``[study]``       optional: model and phi_sweep [rad/s], sampled sliding mode
-                  re-run at each boundary layer (0 = sgn) for the report.
+                  re-run at each boundary layer (0 = sgn) for the report;
+``[report]``      optional: ``paper`` (``"yu2006"``: the scenario reproduces
+                  that paper, which unlocks the report's sentences about it)
+                  and ``[report.models]``, a description per model key.
 
 Every rule broken raises :class:`InvalidScenarioError` naming the key
 (``simulation.dt``, ``case[2].controller``, ...).
@@ -22,20 +35,26 @@ Every rule broken raises :class:`InvalidScenarioError` naming the key
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .errors import InvalidScenarioError
+from .errors import InvalidParametersError, InvalidScenarioError
 from .params import load_params
 
 CONTROLLERS = ("computed_torque", "sliding_mode")
 CONTROL_MODES = ("sampled", "continuous")
+GAIN_KEYS = {"computed_torque": ("Kp", "Kv"), "sliding_mode": ("P", "Ks", "phi")}
+PAPERS = ("yu2006",)
 MAX_SINES = 8  # HMSIM_MAX_SINES in sim/csrc/hmsim.h
+#: The paper's five-bar.  Kept only for sim/cloop.py until it sizes its
+#: structs from the generated header; everything here uses ``Scenario.nq``.
 NQ = 2
 
 
@@ -43,19 +62,23 @@ NQ = 2
 class Trajectory:
     """Desired joints ``q_i(t) = offset_i + rate_i t + sum_k A_ik sin(w_ik t + ph_ik)``."""
 
-    offset: tuple[float, float]              # rad
-    rate: tuple[float, float]                # rad/s
+    offset: tuple[float, ...]                # rad, per joint
+    rate: tuple[float, ...]                  # rad/s, per joint
     amplitude: tuple[tuple[float, ...], ...]  # rad, per joint
     omega: tuple[tuple[float, ...], ...]      # rad/s, per joint
     phase: tuple[tuple[float, ...], ...]      # rad, per joint
 
+    @property
+    def nq(self) -> int:
+        return len(self.offset)
+
     def evaluate(self, t):
-        """Return ``(q, dq, ddq)``, each of shape ``t.shape + (2,)`` [rad, rad/s, rad/s^2]."""
+        """Return ``(q, dq, ddq)``, each of shape ``t.shape + (nq,)`` [rad, rad/s, rad/s^2]."""
         t = np.asarray(t, dtype=np.float64)
-        q = np.empty(t.shape + (NQ,))
+        q = np.empty(t.shape + (self.nq,))
         dq = np.empty_like(q)
         ddq = np.empty_like(q)
-        for i in range(NQ):
+        for i in range(self.nq):
             a = self.offset[i] + self.rate[i] * t
             da = np.full_like(t, self.rate[i])
             dda = np.zeros_like(t)
@@ -68,16 +91,28 @@ class Trajectory:
         return q, dq, ddq
 
 
+@dataclass(frozen=True)
+class ModelFile:
+    """One ``[models]`` entry: where its parameter file is and what it held."""
+
+    key: str
+    given: str        # as written in the scenario (or passed with --params)
+    path: Path        # resolved
+    sha256: str       # of the bytes that were loaded
+    overridden: bool  # replaced on the command line (--params)
+
+
 @dataclass(frozen=True, eq=False)
 class Case:
     name: str
     controller: str          # one of CONTROLLERS
     model: str               # key of [models]
     model_path: Path
-    p_model: np.ndarray      # (18,)
+    p_model: np.ndarray      # (np,)
     control: str             # one of CONTROL_MODES
     boundary_layer: bool     # sliding mode: sat(s/phi) instead of sgn(s)
     gains: dict              # Kp, Kv or P, Ks, phi (phi = 0 when boundary_layer is false)
+    label: str = ""          # for people: figures and the report (default: name)
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,15 +125,36 @@ class Scenario:
     mode: int                # +1 / -1
     output_every: int        # decimation of trajectories.npz
     plant_path: Path
-    p_plant: np.ndarray      # (18,)
+    p_plant: np.ndarray      # (np,)
     trajectory: Trajectory
-    q_offset: tuple[float, float]
-    dq_offset: tuple[float, float]
+    q_offset: tuple[float, ...]
+    dq_offset: tuple[float, ...]
     cases: tuple[Case, ...]
     phi_sweep: tuple[Case, ...] = ()  # [study]: sampled sliding mode at several boundary layers
+    mechanism: str = "fivebar"
+    nq: int = 2                        # independent coordinates (from the mechanism's meta)
+    q_names: tuple[str, ...] = ("q1", "q2")
+    q_dep_names: tuple[str, ...] = ("q3", "q4")
+    models: dict = field(default_factory=dict)  # key -> ModelFile
+    eta: tuple[float, ...] | None = None        # N m, condition (31)'s margin
+    paper: str | None = None                    # [report].paper
+    model_notes: dict = field(default_factory=dict)  # [report.models]
+    base_dir: Path = Path(".")                  # relative paths resolve against it
+
+    @property
+    def ndep(self) -> int:
+        return len(self.q_dep_names)
+
+    @property
+    def reproduces_paper(self) -> str | None:
+        """``[report].paper``, unless a parameter file was replaced with --params
+        (then the experiment is no longer the paper's)."""
+        if self.paper is None or any(m.overridden for m in self.models.values()):
+            return None
+        return self.paper
 
     def initial_state(self) -> np.ndarray:
-        """``[q1, q2, dq1, dq2]`` at t = 0 [rad, rad/s]."""
+        """``[q, dq]`` at t = 0, shape (2 nq,) [rad, rad/s]."""
         q, dq, _ = self.trajectory.evaluate(0.0)
         return np.concatenate([q + np.array(self.q_offset), dq + np.array(self.dq_offset)])
 
@@ -107,6 +163,40 @@ class Scenario:
             if c.name == name:
                 return c
         raise KeyError(name)
+
+
+def mechanism_meta(name: str | None = None) -> tuple[str, dict, Path]:
+    """``(name, meta, meta_path)`` of a generated mechanism (default: the registry's first).
+
+    Raises InvalidScenarioError naming ``mechanism`` for an unknown name or a
+    mechanism whose code has not been generated.
+    """
+    # codegen.cbuild is the standard-library-only module that owns the build
+    # names; sim/ imports nothing else from codegen/.
+    from codegen import cbuild
+
+    known = cbuild.mechanisms()
+    name = name or cbuild.default_mechanism()
+    if name not in known:
+        _err("mechanism", f"unknown mechanism {name!r} (expected one of {', '.join(known)})")
+    path = cbuild.paths(name).meta
+    try:
+        with open(path, encoding="utf-8") as fh:
+            meta = json.load(fh)
+    except OSError as exc:
+        _err("mechanism", f"no generated contract for {name!r}: cannot read {path} ({exc.strerror}); run `make derive`")
+    return name, meta, path
+
+
+def meta_dimensions(meta: dict) -> tuple[int, tuple[str, ...], tuple[str, ...]]:
+    """``(nq, q_ind names, q_dep names)``; reads ``dimensions.nq`` (docs/contract.md) or the older top-level ``nq``."""
+    dims = meta.get("dimensions") or meta
+    nq = int(dims["nq"])
+    q_ind = tuple(meta.get("q_ind") or (f"q{i + 1}" for i in range(nq)))
+    q_dep = tuple(meta.get("q_dep") or ())
+    if len(q_ind) != nq:
+        raise InvalidScenarioError(f"mechanism: meta lists {len(q_ind)} independent coordinates but nq = {nq}")
+    return nq, q_ind, q_dep
 
 
 # --------------------------------------------------------------------- checks
@@ -167,7 +257,7 @@ def _str(tab: dict, key: str, name: str, default=None) -> str:
     return v
 
 
-def _vector(tab: dict, key: str, name: str, length: int | None = NQ, default=None) -> tuple[float, ...]:
+def _vector(tab: dict, key: str, name: str, length: int | None, default=None) -> tuple[float, ...]:
     if key not in tab:
         if default is None:
             _err(name, "missing")
@@ -194,11 +284,85 @@ def _gains(vec: tuple[float, ...], name: str) -> tuple[float, ...]:
     return vec
 
 
-# --------------------------------------------------------------------- parse
-def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenario>") -> Scenario:
-    """Validate a parsed scenario document; paths resolve against ``base_dir``."""
+def _model_files(models: dict, base_dir: Path, overridden, mechanism: str, meta: dict) -> tuple[dict, dict]:
+    """Resolve, hash and load every ``[models]`` file; a path error names its key and where it was looked for."""
+    files: dict[str, ModelFile] = {}
+    values: dict[str, np.ndarray] = {}
+    for k in models:
+        key = f"models.{k}"
+        given = _str(models, k, key)
+        path = Path(given) if Path(given).is_absolute() else base_dir / given
+        path = path.resolve()
+        where = ("given with --params" if k in overridden else
+                 f"relative paths resolve against the scenario's folder {base_dir.resolve()}")
+        if not path.is_file():
+            why = "does not exist" if not path.exists() else "is not a file"
+            _err(key, f"parameter file {given!r} {why} (looked for {path}; {where})")
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            _err(key, f"cannot read parameter file {path}: {exc.strerror} ({where})")
+        try:
+            values[k] = load_params(path, mechanism, meta=meta)
+        except InvalidParametersError as exc:
+            raise InvalidParametersError(f"{key}: {exc}") from None
+        files[k] = ModelFile(k, given, path, hashlib.sha256(data).hexdigest(), k in overridden)
+    return files, values
+
+
+def _case_gains(c: dict, controller: str, gains: dict, nq: int, pre: str) -> dict:
+    """The controller table's gains with this case's own overrides applied."""
+    for other, keys in GAIN_KEYS.items():
+        for k in keys:
+            if k in c and other != controller:
+                _err(f"{pre}.{k}", f"only a {other} case takes {k} (this case's controller is {controller!r})")
+    g = dict(gains.get(controller, {}))
+    for k in GAIN_KEYS[controller]:
+        if k not in c:
+            continue
+        if k == "phi":
+            g[k] = _float(c, k, f"{pre}.{k}")
+            if g[k] < 0.0:
+                _err(f"{pre}.{k}", f"negative gain {g[k]!r} (boundary layer must be >= 0 rad/s)")
+        else:
+            g[k] = _gains(_vector(c, k, f"{pre}.{k}", nq), f"{pre}.{k}")
+    missing = [k for k in GAIN_KEYS[controller] if k not in g and k != "phi"]
+    if missing:
+        _err(f"controller.{controller}", f"missing (gains {', '.join(missing)} for {pre}, controller {controller!r})")
+    if controller == "sliding_mode":
+        g.setdefault("phi", 0.0)
+    return g
+
+
+def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenario>", *,
+                   meta: dict | None = None, overridden=()) -> Scenario:
+    """Validate a parsed scenario document.
+
+    Parameters
+    ----------
+    doc : dict
+        The parsed TOML (not modified).
+    base_dir : path
+        Folder that relative ``[models]`` paths resolve against (the
+        scenario file's folder for :func:`load_scenario`).
+    source : str
+        Name for messages and the report.
+    meta : dict, optional
+        The mechanism's generated ``*_meta.json``; default: read the one of
+        ``doc["mechanism"]`` through :mod:`codegen.cbuild`.
+    overridden : iterable of str
+        ``[models]`` keys whose file was replaced on the command line.
+    """
     base_dir = Path(base_dir)
-    _no_unknown(doc, ("simulation", "models", "trajectory", "initial", "controller", "case", "study"), "")
+    overridden = frozenset(overridden)
+    _no_unknown(doc, ("mechanism", "simulation", "models", "trajectory", "initial", "controller", "case", "study",
+                      "report"), "")
+    mech_name = _str(doc, "mechanism", "mechanism", "") or None
+    if meta is None:
+        mech_name, meta, _ = mechanism_meta(mech_name)
+    else:
+        mech_name = mech_name or meta.get("prefix", "fivebar")
+    nq, q_names, q_dep_names = meta_dimensions(meta)
 
     sim = _table(doc, "simulation", "simulation")
     _no_unknown(sim, ("horizon", "dt", "substeps", "mode", "output_every"), "simulation")
@@ -224,20 +388,15 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     models = _table(doc, "models", "models")
     if "plant" not in models:
         _err("models.plant", "missing")
-    model_paths: dict[str, Path] = {}
-    model_p: dict[str, np.ndarray] = {}
-    for k in models:
-        rel = _str(models, k, f"models.{k}")
-        path = (base_dir / rel).resolve() if not Path(rel).is_absolute() else Path(rel)
-        model_paths[k] = path
-        model_p[k] = load_params(path)  # InvalidParametersError names the file and field
+    model_files, model_p = _model_files(models, base_dir, overridden, mech_name, meta)
+    model_paths = {k: f.path for k, f in model_files.items()}
 
     tr = _table(doc, "trajectory", "trajectory")
-    _no_unknown(tr, ("q1", "q2"), "trajectory")
+    _no_unknown(tr, q_names, "trajectory")
     offs, rates, amps, oms, phs = [], [], [], [], []
-    for i in (1, 2):
-        pre = f"trajectory.q{i}"
-        t = _table(tr, f"q{i}", pre)
+    for qn in q_names:
+        pre = f"trajectory.{qn}"
+        t = _table(tr, qn, pre)
         _no_unknown(t, ("offset", "rate", "amplitude", "omega", "phase"), pre)
         offs.append(_float(t, "offset", f"{pre}.offset"))
         rates.append(_float(t, "rate", f"{pre}.rate"))
@@ -253,30 +412,35 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
 
     ini = _table(doc, "initial", "initial", required=False) or {}
     _no_unknown(ini, ("q_offset", "dq_offset"), "initial")
-    q_off = _vector(ini, "q_offset", "initial.q_offset", NQ, (0.0, 0.0))
-    dq_off = _vector(ini, "dq_offset", "initial.dq_offset", NQ, (0.0, 0.0))
+    q_off = _vector(ini, "q_offset", "initial.q_offset", nq, (0.0,) * nq)
+    dq_off = _vector(ini, "dq_offset", "initial.dq_offset", nq, (0.0,) * nq)
 
     ctrl = _table(doc, "controller", "controller", required=False) or {}
     _no_unknown(ctrl, CONTROLLERS, "controller")
     gains: dict[str, dict] = {}
+    eta = None
     if "computed_torque" in ctrl:
-        g = _table(ctrl, "computed_torque", "controller.computed_torque")
-        _no_unknown(g, ("Kp", "Kv"), "controller.computed_torque")
+        pre = "controller.computed_torque"
+        g = _table(ctrl, "computed_torque", pre)
+        _no_unknown(g, ("Kp", "Kv"), pre)
         gains["computed_torque"] = {
-            "Kp": _gains(_vector(g, "Kp", "controller.computed_torque.Kp"), "controller.computed_torque.Kp"),
-            "Kv": _gains(_vector(g, "Kv", "controller.computed_torque.Kv"), "controller.computed_torque.Kv"),
+            "Kp": _gains(_vector(g, "Kp", f"{pre}.Kp", nq), f"{pre}.Kp"),
+            "Kv": _gains(_vector(g, "Kv", f"{pre}.Kv", nq), f"{pre}.Kv"),
         }
     if "sliding_mode" in ctrl:
-        g = _table(ctrl, "sliding_mode", "controller.sliding_mode")
-        _no_unknown(g, ("P", "Ks", "phi"), "controller.sliding_mode")
-        phi = _float(g, "phi", "controller.sliding_mode.phi", 0.0)
+        pre = "controller.sliding_mode"
+        g = _table(ctrl, "sliding_mode", pre)
+        _no_unknown(g, ("P", "Ks", "phi", "eta"), pre)
+        phi = _float(g, "phi", f"{pre}.phi", 0.0)
         if phi < 0.0:
-            _err("controller.sliding_mode.phi", f"negative gain {phi!r} (boundary layer must be >= 0 rad/s)")
+            _err(f"{pre}.phi", f"negative gain {phi!r} (boundary layer must be >= 0 rad/s)")
         gains["sliding_mode"] = {
-            "P": _gains(_vector(g, "P", "controller.sliding_mode.P"), "controller.sliding_mode.P"),
-            "Ks": _gains(_vector(g, "Ks", "controller.sliding_mode.Ks"), "controller.sliding_mode.Ks"),
+            "P": _gains(_vector(g, "P", f"{pre}.P", nq), f"{pre}.P"),
+            "Ks": _gains(_vector(g, "Ks", f"{pre}.Ks", nq), f"{pre}.Ks"),
             "phi": phi,
         }
+        if "eta" in g:
+            eta = _gains(_vector(g, "eta", f"{pre}.eta", nq), f"{pre}.eta")
 
     raw_cases = doc.get("case")
     if raw_cases is None:
@@ -284,19 +448,22 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     if not isinstance(raw_cases, list) or not raw_cases or not all(isinstance(c, dict) for c in raw_cases):
         _err("case", "wrong type: must be an array of tables [[case]]")
     cases: list[Case] = []
+    case_keys = ("name", "label", "controller", "model", "control", "boundary_layer") + tuple(
+        k for ks in GAIN_KEYS.values() for k in ks)
     for j, c in enumerate(raw_cases):
         pre = f"case[{j}]"
-        _no_unknown(c, ("name", "controller", "model", "control", "boundary_layer"), pre)
+        _no_unknown(c, case_keys, pre)
         name = _str(c, "name", f"{pre}.name")
         if not re.fullmatch(r"[A-Za-z0-9_]+", name):
             _err(f"{pre}.name", f"must match [A-Za-z0-9_]+, got {name!r}")
         if any(x.name == name for x in cases):
             _err(f"{pre}.name", f"duplicate case name {name!r}")
+        label = _str(c, "label", f"{pre}.label", name)
+        if not label.strip() or "\n" in label:
+            _err(f"{pre}.label", f"must be a non-empty single line, got {label!r}")
         controller = _str(c, "controller", f"{pre}.controller")
         if controller not in CONTROLLERS:
             _err(f"{pre}.controller", f"unknown controller {controller!r} (expected one of {', '.join(CONTROLLERS)})")
-        if controller not in gains:
-            _err(f"controller.{controller}", f"missing (gains for {pre}, controller {controller!r})")
         model = _str(c, "model", f"{pre}.model")
         if model not in model_paths:
             _err(f"{pre}.model", f"unknown model {model!r} (expected a key of [models]: {', '.join(model_paths)})")
@@ -308,13 +475,14 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
             _err(f"{pre}.boundary_layer", f"wrong type: must be true or false, got {bl!r}")
         if bl and controller != "sliding_mode":
             _err(f"{pre}.boundary_layer", "only a sliding_mode case has a boundary layer")
-        g = dict(gains[controller])
+        g = _case_gains(c, controller, gains, nq, pre)
         if controller == "sliding_mode":
             if bl and not g["phi"] > 0.0:
-                _err("controller.sliding_mode.phi", f"must be > 0 rad/s for {pre} (boundary_layer = true)")
+                where = f"{pre}.phi" if "phi" in c else "controller.sliding_mode.phi"
+                _err(where, f"must be > 0 rad/s for {pre} (boundary_layer = true)")
             if not bl:
                 g["phi"] = 0.0
-        cases.append(Case(name, controller, model, model_paths[model], model_p[model], control, bl, g))
+        cases.append(Case(name, controller, model, model_paths[model], model_p[model], control, bl, g, label))
 
     study = _table(doc, "study", "study", required=False)
     sweep: tuple[Case, ...] = ()
@@ -328,19 +496,37 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
         phis = _gains(_vector(study, "phi_sweep", "study.phi_sweep", None), "study.phi_sweep")
         sweep = tuple(
             Case(f"phi_{j}", "sliding_mode", model, model_paths[model], model_p[model], "sampled", phi > 0.0,
-                 dict(gains["sliding_mode"], phi=phi))
+                 dict(gains["sliding_mode"], phi=phi), f"phi = {phi:g} rad/s")
             for j, phi in enumerate(phis))
 
-    return Scenario(source, horizon, dt, substeps, nsteps, mode, output_every, model_paths["plant"],
-                    model_p["plant"], traj, q_off, dq_off, tuple(cases), sweep)
+    rep = _table(doc, "report", "report", required=False) or {}
+    _no_unknown(rep, ("paper", "models"), "report")
+    paper = _str(rep, "paper", "report.paper", "") or None
+    if paper is not None and paper not in PAPERS:
+        _err("report.paper", f"unknown paper {paper!r} (expected one of {', '.join(PAPERS)})")
+    notes = _table(rep, "models", "report.models", required=False) or {}
+    for k in notes:
+        if k not in model_paths:
+            _err(f"report.models.{k}", f"not a key of [models] ({', '.join(model_paths)})")
+        _str(notes, k, f"report.models.{k}")
+    # A description of a file says nothing about the file that replaced it.
+    notes = {k: v for k, v in notes.items() if k not in overridden}
+
+    return Scenario(source=source, horizon=horizon, dt=dt, substeps=substeps, nsteps=nsteps, mode=mode,
+                    output_every=output_every, plant_path=model_paths["plant"], p_plant=model_p["plant"],
+                    trajectory=traj, q_offset=q_off, dq_offset=dq_off, cases=tuple(cases), phi_sweep=sweep,
+                    mechanism=mech_name, nq=nq, q_names=q_names, q_dep_names=q_dep_names, models=model_files,
+                    eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve())
 
 
-def load_scenario(path: str | Path, model_overrides: dict[str, str | Path] | None = None) -> Scenario:
+def load_scenario(path: str | Path, model_overrides: dict[str, str | Path] | None = None, *,
+                  meta: dict | None = None) -> Scenario:
     """Read and validate a scenario TOML file (see the module docstring).
 
     ``model_overrides`` maps keys of ``[models]`` (e.g. ``plant``,
     ``estimated``) to parameter files that replace the scenario's own: the
-    same experiment on another machine or with another estimate.
+    same experiment on another machine or with another estimate.  Relative
+    override paths resolve against the current directory.
     """
     path = Path(path)
     try:
@@ -357,6 +543,6 @@ def load_scenario(path: str | Path, model_overrides: dict[str, str | Path] | Non
             raise InvalidScenarioError(f"{path}: override models.{key}: not a key of [models] (known: {known})")
         models[key] = str(Path(file).resolve())
     try:
-        return parse_scenario(doc, path.parent, str(path))
+        return parse_scenario(doc, path.parent, str(path), meta=meta, overridden=(model_overrides or {}).keys())
     except InvalidScenarioError as exc:
         raise InvalidScenarioError(f"{path}: {exc}") from None

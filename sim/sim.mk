@@ -1,15 +1,46 @@
-# Closed-loop simulation (issue 4).  Included by the top Makefile, which
-# defines PY, CC, CSTD, LIB, STAMP, GEN_SOURCES and the targets verify / lib.
+# Closed-loop simulation, for every registered mechanism.  Included by the
+# top Makefile, which defines PY, CC, CSTD, CSHARED (flags from
+# codegen/cbuild.py), MECHANISMS, gendir and the targets verify and
+# build/lib<p>.so for each mechanism.
 #
-# build/libhmsim.so is the C simulation loop (sim/csrc/hmsim.c) compiled with
-# the same generated sources as $(LIB), so one ctypes call runs a whole case.
+# Per mechanism <p> (names: python3 -m codegen.cbuild mechanisms; paths and
+# flags: codegen/cbuild.py):
+#   build/libhmsim_<p>.so   the C loop (sim/csrc/hmsim.c) compiled against
+#                           <p>_plant.h with the generated double-precision
+#                           unit <p>.c (the stamp covers it), so one ctypes
+#                           call runs a whole case;
+#   build/libhmbatch_<p>.so the batch API (sim/csrc/batch.c), linked against
+#                           build/lib<p>.so with an $ORIGIN rpath.
 
-HMSIM     := build/libhmsim.so
-HMSIM_SRC := sim/csrc/hmsim.c sim/csrc/hmsim.h
+SIM_MECHANISMS := $(MECHANISMS)
+SIM_CFLAGS     := $(CSTD) $(CSHARED)
+SIM_LIBS       := $(shell $(CBUILD) flags libs)
+SIM_DEFAULT    := $(firstword $(SIM_MECHANISMS))
+sim_gen         = $(call gendir,$(1))
 
-$(HMSIM): $(HMSIM_SRC) $(GEN_SOURCES)
+define SIM_MECHANISM_RULES
+build/libhmsim_$(1).so: sim/csrc/hmsim.c sim/csrc/hmsim.h $$(wildcard $(call sim_gen,$(1))/*.c $(call sim_gen,$(1))/*.h $(call sim_gen,$(1))/*.inc)
 	@mkdir -p build
-	$(CC) $(CSTD) -fPIC -shared -o $@ sim/csrc/hmsim.c generated/*.c -Igenerated -Isim/csrc -lm
+	$$(CC) $$(SIM_CFLAGS) -DHM_PLANT_HEADER='"$(1)_plant.h"' -I$(call sim_gen,$(1)) -Isim/csrc -o $$@ \
+	    sim/csrc/hmsim.c $(call sim_gen,$(1))/$(1).c $$(SIM_LIBS)
 
-sim: verify $(HMSIM)
+build/libhmbatch_$(1).so: sim/csrc/batch.c build/lib$(1).so $$(wildcard $(call sim_gen,$(1))/*.h)
+	@mkdir -p build
+	$$(CC) $$(SIM_CFLAGS) -DHM_PLANT_HEADER='"$(1)_plant.h"' -I$(call sim_gen,$(1)) -o $$@ sim/csrc/batch.c \
+	    -Lbuild -l$(1) -Wl,-rpath,'$$$$ORIGIN' $$(SIM_LIBS)
+endef
+$(foreach m,$(SIM_MECHANISMS),$(eval $(call SIM_MECHANISM_RULES,$(m))))
+
+HMSIM        := build/libhmsim_$(SIM_DEFAULT).so
+HMSIM_LIBS   := $(foreach m,$(SIM_MECHANISMS),build/libhmsim_$(m).so)
+HMBATCH_LIBS := $(foreach m,$(SIM_MECHANISMS),build/libhmbatch_$(m).so)
+
+.PHONY: sim-libs
+sim-libs: $(HMSIM_LIBS) $(HMBATCH_LIBS)
+
+# The batch libraries are built here so that sim.batch works right after
+# `make` (sim.batch also builds a missing one on first use).
+sim: verify sim-libs
 	$(PY) -m sim run sim/scenarios/paper.toml --out out/paper
+	$(PY) -m sim run sim/scenarios/slidercrank.toml --out out/slidercrank
+	$(PY) -m sim run sim/scenarios/fourbar.toml --out out/fourbar

@@ -1,10 +1,12 @@
 """Verification stamp: which generated sources the gate has checked.
 
-The gate (``python -m tests.reference.gate``) writes ``build/verified.json``
-after every check passes; the simulation calls :func:`require_verified`
-before it loads the library.  The stamp records a hash of the *sources* in
-``generated/`` (not of the ``.so``, whose bytes depend on the compiler), so
-editing or regenerating ``generated/`` without re-running the gate is caught.
+The gate (``python -m verify --mechanism NAME``, :mod:`verify.stamp`) writes
+``codegen.cbuild.paths(NAME).stamp`` after every check passes; the
+simulation calls :func:`require_verified` before it loads a library.  The
+stamp records a hash of the *sources* in the mechanism's generated folder
+(not of the ``.so``, whose bytes depend on the compiler), so editing or
+regenerating them without re-running the gate is caught.  This module only
+reads stamps: writing one is the gate's job alone.
 """
 
 from __future__ import annotations
@@ -13,17 +15,20 @@ import hashlib
 import json
 from pathlib import Path
 
+from codegen import cbuild
+
 from .errors import UnverifiedLibraryError
 
-REPO = Path(__file__).resolve().parent.parent
-GENERATED = REPO / "generated"
-STAMP = REPO / "build" / "verified.json"
+# Every kind of file the generator writes into a mechanism's folder (the
+# .inc bodies are #included by the .c files, so they are sources too).
 _SUFFIXES = (".c", ".h", ".inc", ".json")
 
 
-def generated_hash(generated_dir: Path | str = GENERATED) -> str:
-    """sha256 over the names and bytes of every source in ``generated_dir``."""
-    d = Path(generated_dir)
+def generated_hash(generated_dir: Path | str | None = None) -> str:
+    """sha256 over the names and bytes of every source directly in
+    ``generated_dir`` (default: the default mechanism's folder; the folders
+    of other mechanisms inside it are not part of it)."""
+    d = Path(generated_dir) if generated_dir is not None else cbuild.paths().generated
     files = sorted(f for f in d.iterdir() if f.is_file() and f.suffix in _SUFFIXES)
     if not files:
         raise UnverifiedLibraryError(f"{d} holds no generated sources")
@@ -35,20 +40,13 @@ def generated_hash(generated_dir: Path | str = GENERATED) -> str:
     return h.hexdigest()
 
 
-def write_stamp(report: dict, generated_dir: Path | str = GENERATED, stamp_path: Path | str = STAMP) -> Path:
-    """Write the stamp atomically; ``report`` holds the gate's worst errors."""
-    stamp_path = Path(stamp_path)
-    stamp_path.parent.mkdir(parents=True, exist_ok=True)
-    body = {"generated_sha256": generated_hash(generated_dir), **report}
-    tmp = stamp_path.with_suffix(stamp_path.suffix + ".tmp")
-    tmp.write_text(json.dumps(body, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    tmp.replace(stamp_path)
-    return stamp_path
+def require_verified(generated_dir: Path | str | None = None, stamp_path: Path | str | None = None) -> dict:
+    """Return the stamp if it matches ``generated_dir``; raise otherwise.
 
-
-def require_verified(generated_dir: Path | str = GENERATED, stamp_path: Path | str = STAMP) -> dict:
-    """Return the stamp if it matches ``generated_dir``; raise otherwise."""
-    stamp_path = Path(stamp_path)
+    Defaults are the default mechanism's folder and stamp."""
+    paths = cbuild.paths()
+    generated_dir = Path(generated_dir) if generated_dir is not None else paths.generated
+    stamp_path = Path(stamp_path) if stamp_path is not None else paths.stamp
     if not stamp_path.exists():
         raise UnverifiedLibraryError(
             f"no verification stamp at {stamp_path}: run `make verify` before simulating")

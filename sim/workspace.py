@@ -1,140 +1,162 @@
-"""Where on the (q1, q2) torus a five-bar geometry works (pure numpy).
+"""Where on the torus of its independent angles a geometry works, for any mechanism.
 
-The loop closes at (q1, q2) iff the distance between the crank tips,
+The check samples the independent coordinates on a regular grid and asks
+the library itself, through ``<p>_dependent_angles``, whether the loop closes
+at each point (``NOT_ASSEMBLED`` / ``SINGULAR`` / OK).  Where it does, the
+singularity measure - |det J_dep| over the product of its column norms, the
+quantity the library compares with ``singularity_tol`` - is computed from
+the dependent coordinates and meta.json's geometry (:mod:`sim.geometry`).
 
-    r = |P1 P2|,  P1 = L1 (cos q1, sin q1),  P2 = (L5 + L2 cos q2, L2 sin q2),
+Warnings (:func:`workspace_warnings`), one line each:
 
-satisfies |L3 - L4| < r < L3 + L4.  Links 3 and 4 then meet at P3 with the
-angle gamma between them given by the law of cosines, and
+* every connected region of the torus where the loop cannot close, with its
+  coordinate ranges and share of the torus;
+* if the loop closes everywhere but the measure comes below
+  :data:`WARN_MARGIN` somewhere.  The library refuses a configuration only
+  below ``singularity_tol`` (1e-4), but long before that the dependent
+  velocities grow like 1/measure and the round-off of the closed form like
+  eps/measure^2: at 0.1 (links 6 deg from aligned) the velocity gain is
+  already 10 and a controller's torques follow.  The shipped parameter files
+  stay above 0.22.  0.1 is a warning, not a rule; pass ``margin`` to change
+  it.
 
-    |sin(q4 - q3)| = sin(gamma) = sqrt(1 - c^2),  c = (L3^2 + L4^2 - r^2) / (2 L3 L4),
+The grid has :data:`GRID_POINTS` points in all (128 x 128 for two
+coordinates, spacing 2 pi / 128 = 0.049 rad; 16384 for one), so a region or
+a dip of the measure narrower than one spacing can be missed.
 
-the same on both assembly branches.  It goes to 0 exactly on the assembly
-boundary, so the library's FIVEBAR_ERR_SINGULAR band lies just inside every
-boundary of a non-assembling region.  sin(gamma) is unimodal in r, so its
-minimum over the torus is at r_min or r_max, both in closed form.
-
-This module needs only the geometry and ``singularity_tol`` from
-``generated/fivebar_meta.json``; it never calls the C library.
+Only angles are sampled: an independent displacement has no natural range,
+and a mechanism with one is not checked (:func:`workspace_warnings` says so
+in its one warning).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from .errors import InvalidParametersError
+from .geometry import Geometry
 
-META = Path(__file__).resolve().parent.parent / "generated" / "fivebar_meta.json"
-#: Grid points per angle (the torus grid is n x n, spacing 2 pi / n).
-DEFAULT_N = 180
-
-
-def singularity_tol(meta_path: Path | str = META) -> float:
-    """FIVEBAR_SINGULARITY_TOL, read from the generated metadata."""
-    import json
-
-    with open(meta_path, encoding="utf-8") as fh:
-        return float(json.load(fh)["singularity_tol"])
+#: Total grid points over the independent torus.
+GRID_POINTS = 16384
+#: Warn when the singularity measure falls below this on the torus (see above).
+WARN_MARGIN = 0.1
 
 
-def _lengths(p) -> tuple[float, float, float, float, float]:
-    p = np.asarray(p, dtype=float)
-    if p.shape != (18,):
-        raise InvalidParametersError(f"workspace: p must have shape (18,), got {p.shape}")
-    L = p[:5]
-    for i, x in enumerate(L, start=1):
-        if not (math.isfinite(x) and x > 0.0):
-            raise InvalidParametersError(f"workspace: L{i}: non-positive or non-finite length {x!r} m")
-    return tuple(float(x) for x in L)  # type: ignore[return-value]
-
-
-def crank_distance_range(p) -> tuple[float, float]:
-    """(r_min, r_max) [m] of |P1P2| over the whole torus (closed form)."""
-    L1, L2, _, _, L5 = _lengths(p)
-    r_max = L5 + L1 + L2
-    r_min = max(0.0, L5 - L1 - L2, L1 - L5 - L2, L2 - L5 - L1)
-    return r_min, r_max
-
-
-def sin_gamma(L3: float, L4: float, r):
-    """|sin(q4 - q3)| for crank distance r (0 where the loop cannot close)."""
-    r = np.asarray(r, dtype=float)
-    c = (L3 * L3 + L4 * L4 - r * r) / (2.0 * L3 * L4)
-    return np.sqrt(np.clip(1.0 - c * c, 0.0, None))
-
-
-def assembles_everywhere(p) -> bool:
-    """True iff the loop closes at every (q1, q2) (strict inequalities).
-
-    Closed form: |L3 - L4| < r_min and r_max < L3 + L4.  A geometry can
-    assemble everywhere and still come within the singularity threshold;
-    :func:`workspace_warnings` reports that separately.
-    """
-    _, _, L3, L4, _ = _lengths(p)
-    r_min, r_max = crank_distance_range(p)
-    return abs(L3 - L4) < r_min and r_max < L3 + L4
+def grid_size(nq: int, total: int = GRID_POINTS) -> int:
+    """Points per coordinate for ``total`` points over an nq-torus."""
+    return max(8, int(round(total ** (1.0 / nq))))
 
 
 @dataclass(frozen=True)
 class Workspace:
-    """Grid analysis of one geometry.
+    """Grid analysis of one geometry in one assembly mode.
 
     Attributes
     ----------
-    q1, q2 : ndarray, shape (n,)
-        Grid angles [rad], in [-pi, pi).
-    r : ndarray, shape (n, n)
-        |P1P2| [m], indexed [i1, i2].
-    too_far : ndarray of bool, shape (n, n)
-        r >= L3 + L4: links 3 and 4 cannot reach each other.
-    too_close : ndarray of bool, shape (n, n)
-        r <= |L3 - L4|: the shorter coupler cannot reach around.
-    sin34 : ndarray, shape (n, n)
-        |sin(q4 - q3)| (0 where the loop does not close).
+    names : tuple of str
+        Independent coordinates (axes of the arrays below).
+    grid : ndarray, shape (n,)
+        Grid angles [rad] per axis, in [-pi, pi).
+    status : ndarray of int, shape (n,) * nq
+        The library's status at each grid point.
+    measure : ndarray, shape (n,) * nq
+        Singularity measure (0 where the loop does not close).
+    codes : dict
+        Status name -> code (meta["status"]).
     tol : float
         The library's singularity threshold.
     """
 
-    q1: np.ndarray
-    q2: np.ndarray
-    r: np.ndarray
-    too_far: np.ndarray
-    too_close: np.ndarray
-    sin34: np.ndarray
+    names: tuple
+    grid: np.ndarray
+    status: np.ndarray
+    measure: np.ndarray
+    codes: dict
     tol: float
 
     @property
     def assembled(self) -> np.ndarray:
-        return ~(self.too_far | self.too_close)
+        return self.status == self.codes["OK"]
+
+    @property
+    def not_assembled(self) -> np.ndarray:
+        return self.status == self.codes["ERR_NOT_ASSEMBLED"]
 
     @property
     def singular(self) -> np.ndarray:
-        """Assembled grid points within the library's threshold."""
-        return self.assembled & (self.sin34 < self.tol)
+        return self.status == self.codes["ERR_SINGULAR"]
+
+    def min_measure(self) -> tuple[float, tuple]:
+        """(smallest measure where the loop closes, its grid angles)."""
+        m = np.where(self.assembled, self.measure, np.inf)
+        k = np.unravel_index(np.argmin(m), m.shape)
+        return float(m[k]), tuple(float(self.grid[i]) for i in k)
 
 
-def analyse(p, n: int = DEFAULT_N, tol: float | None = None) -> Workspace:
-    """Evaluate the geometry on an n x n grid of the (q1, q2) torus."""
-    L1, L2, L3, L4, L5 = _lengths(p)
-    tol = singularity_tol() if tol is None else float(tol)
-    q = -np.pi + 2.0 * np.pi * np.arange(n) / n
-    c1, s1 = np.cos(q)[:, None], np.sin(q)[:, None]
-    c2, s2 = np.cos(q)[None, :], np.sin(q)[None, :]
-    r = np.hypot(L1 * c1 - L5 - L2 * c2, L1 * s1 - L2 * s2)
-    too_far = r >= L3 + L4
-    too_close = r <= abs(L3 - L4)
-    s = np.where(too_far | too_close, 0.0, sin_gamma(L3, L4, r))
-    return Workspace(q.copy(), q.copy(), r, too_far, too_close, s, tol)
+_CACHE: dict = {}
 
 
-def _components(mask: np.ndarray) -> list[np.ndarray]:
-    """Connected components (4-neighbour, periodic in both axes) as index arrays (k, 2)."""
-    n1, n2 = mask.shape
+def analyse(lib, p, mode: int = 1, n: int | None = None) -> Workspace:
+    """Sample the torus of ``lib``'s independent angles for parameters ``p``.
+
+    Parameters
+    ----------
+    lib : sim.binding.Library
+        The mechanism's library (its meta.json gives names and geometry).
+    p : array_like, shape (np,)
+        Parameters [SI]; they must pass the parameter rules.
+    mode : int
+        Assembly mode, +1 or -1.
+    n : int, optional
+        Points per coordinate (default :func:`grid_size`).
+    """
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    if p.shape != (lib.np,):
+        raise InvalidParametersError(f"workspace: p must have shape ({lib.np},), got {p.shape}")
+    broken = lib.parameter_problems(p)
+    if broken:
+        raise InvalidParametersError("workspace: " + "; ".join(broken))
+    nq, ndep = lib.nq, lib.ndep
+    n = grid_size(nq) if n is None else int(n)
+    key = (str(lib.lib_path), p.tobytes(), int(mode), n)
+    if key in _CACHE:
+        return _CACHE[key]
+    grid = -np.pi + 2.0 * np.pi * np.arange(n) / n
+    axes = np.meshgrid(*([grid] * nq), indexing="ij")
+    q_ind = np.stack([a.ravel() for a in axes], axis=-1)          # (n^nq, nq)
+    q_ind = np.ascontiguousarray(q_ind)
+    q_dep = np.zeros((q_ind.shape[0], ndep))
+    # The raw C call on addresses into the two arrays, not the checked
+    # wrapper: ~1 us a point instead of ~10 us.
+    f = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(
+        ctypes.cast(getattr(lib.lib, f"{lib.prefix}_dependent_angles"), ctypes.c_void_p).value)
+    pp, m = p.ctypes.data, int(mode)
+    qa, oa = q_ind.ctypes.data, q_dep.ctypes.data
+    sq, so = 8 * nq, 8 * ndep
+    status = np.array([f(pp, m, qa + sq * k, oa + so * k) for k in range(q_ind.shape[0])], dtype=int)
+    ok = status == lib.status_codes["OK"]
+    measure = np.zeros(q_ind.shape[0])
+    if ok.any():
+        geo = Geometry(lib.meta, p)
+        measure[ok] = geo.singularity_measure(np.concatenate([q_ind[ok], q_dep[ok]], axis=1))
+    shape = (n,) * nq
+    ws = Workspace(tuple(lib.q_names), grid, status.reshape(shape), measure.reshape(shape),
+                   dict(lib.status_codes), float(lib.meta["singularity_tol"]))
+    if len(_CACHE) > 64:
+        _CACHE.clear()
+    _CACHE[key] = ws
+    return ws
+
+
+def components(mask: np.ndarray) -> list[np.ndarray]:
+    """Connected components of ``mask`` (face neighbours, periodic in every
+    axis) as index arrays of shape (k, ndim)."""
     label = np.full(mask.shape, -1, dtype=int)
+    shape = mask.shape
     comps = []
     for start in zip(*np.nonzero(mask)):
         if label[start] >= 0:
@@ -143,17 +165,21 @@ def _components(mask: np.ndarray) -> list[np.ndarray]:
         stack, members = [start], []
         label[start] = k
         while stack:
-            i, j = stack.pop()
-            members.append((i, j))
-            for a, b in ((i + 1) % n1, j), ((i - 1) % n1, j), (i, (j + 1) % n2), (i, (j - 1) % n2):
-                if mask[a, b] and label[a, b] < 0:
-                    label[a, b] = k
-                    stack.append((a, b))
+            idx = stack.pop()
+            members.append(idx)
+            for ax in range(len(shape)):
+                for step in (1, -1):
+                    nb = list(idx)
+                    nb[ax] = (nb[ax] + step) % shape[ax]
+                    nb = tuple(nb)
+                    if mask[nb] and label[nb] < 0:
+                        label[nb] = k
+                        stack.append(nb)
         comps.append(np.array(members))
     return comps
 
 
-def _circular_range(idx: np.ndarray, grid: np.ndarray) -> tuple[float, float, bool]:
+def circular_range(idx: np.ndarray, grid: np.ndarray) -> tuple[float, float, bool]:
     """(lo, hi, full) [rad] of the smallest arc covering the grid indices.
 
     hi may exceed pi when the arc wraps through +-pi; full is True when every
@@ -174,6 +200,7 @@ def _circular_range(idx: np.ndarray, grid: np.ndarray) -> tuple[float, float, bo
                 best_len, best_end = run, k % n
         else:
             run = 0
+    best_len = min(best_len, n)
     start = (best_end + 1) % n
     width = n - best_len
     step = 2 * math.pi / n
@@ -187,52 +214,62 @@ def _fmt_range(name: str, lo: float, hi: float, full: bool) -> str:
     return f"{name} in [{lo:.3f}, {hi:.3f}] rad" + (" (through +-pi)" if hi > math.pi else "")
 
 
-def workspace_warnings(p, n: int = DEFAULT_N, tol: float | None = None) -> list[str]:
-    """Human-readable warnings on where the geometry fails.
+def _at(names, angles) -> str:
+    return ", ".join(f"{n} = {a:.3f} rad" for n, a in zip(names, angles))
+
+
+def _mode_warnings(ws: Workspace, margin: float, singular_text: str) -> list[str]:
+    out = []
+    # SINGULAR grid points belong to the region they border: the library
+    # refuses them as it refuses the points beyond.
+    for comp in components(ws.not_assembled | ws.singular):
+        ranges = ", ".join(_fmt_range(name, *circular_range(comp[:, i], ws.grid)) for i, name in enumerate(ws.names))
+        share = 100.0 * len(comp) / ws.status.size
+        out.append(f"the loop cannot close for {ranges} ({share:.1f}% of the torus): the library returns "
+                   f"NOT_ASSEMBLED there and SINGULAR (measure < {ws.tol:g}) along its edge")
+    if not out and ws.assembled.any():
+        m, where = ws.min_measure()
+        if m < margin:
+            out.append(f"the geometry comes within {m:.3g} of singular (margin {margin:g}; {singular_text}) near "
+                       f"{_at(ws.names, where)}; the library refuses below {ws.tol:g}, and dependent velocities "
+                       f"grow like 1/{m:.3g} = {1.0 / m:.3g} there")
+    return out
+
+
+def workspace_warnings(lib, p, n: int | None = None, margin: float = WARN_MARGIN) -> list[str]:
+    """One-line warnings on where the geometry fails, for both assembly modes.
 
     Parameters
     ----------
-    p : array_like, shape (18,)
-        Parameters in the library's order (only L1..L5 are used) [m].
-    n : int
-        Grid points per angle (resolution 2 pi / n rad).
-    tol : float, optional
-        Singularity threshold on |sin(q4 - q3)|; default
-        ``singularity_tol`` from ``generated/fivebar_meta.json``.
+    lib : sim.binding.Library
+        The mechanism's library.
+    p : array_like, shape (np,)
+        Parameters [SI].
+    n : int, optional
+        Grid points per coordinate (default :func:`grid_size`).
+    margin : float
+        Warn when the singularity measure falls below this (:data:`WARN_MARGIN`).
 
     Returns
     -------
     list of str
-        Empty when the loop closes everywhere and stays clear of the
-        threshold.  Otherwise one warning per region of the torus where the
-        loop cannot close (with its q1, q2 ranges and share of the torus; the
-        library returns FIVEBAR_ERR_NOT_ASSEMBLED there and
-        FIVEBAR_ERR_SINGULAR along its edge), and one if the geometry comes
-        within the singularity threshold.
+        Empty when the loop closes everywhere, in both modes, with the
+        measure at or above ``margin``.  When the two modes give different
+        warnings each is prefixed with its mode.
 
     Raises
     ------
     InvalidParametersError
-        If a length is non-positive or non-finite.
+        If ``p`` breaks a parameter rule.
     """
-    L1, L2, L3, L4, L5 = _lengths(p)
-    ws = analyse(p, n, tol)
-    r_min, r_max = crank_distance_range(p)
-    out: list[str] = []
-    for mask, why in ((ws.too_far, f"|P1P2| >= L3 + L4 = {L3 + L4:.6g} m: links 3 and 4 cannot reach each other"),
-                      (ws.too_close, f"|P1P2| <= |L3 - L4| = {abs(L3 - L4):.6g} m: "
-                                     "the shorter coupler cannot reach around")):
-        for comp in _components(mask):
-            a = _fmt_range("q1", *_circular_range(comp[:, 0], ws.q1))
-            b = _fmt_range("q2", *_circular_range(comp[:, 1], ws.q2))
-            share = 100.0 * len(comp) / mask.size
-            out.append(f"the loop cannot close for {a}, {b} ({share:.1f}% of the torus; {why}); the library "
-                       f"returns NOT_ASSEMBLED there and SINGULAR (|sin(q4 - q3)| < {ws.tol:g}, links 3 and 4 "
-                       "aligned) along the edge of this region")
-    s_min = float(min(sin_gamma(L3, L4, r_min), sin_gamma(L3, L4, r_max)))
-    if not out and s_min < ws.tol:
-        i1, i2 = np.unravel_index(np.argmin(np.where(ws.assembled, ws.sin34, np.inf)), ws.sin34.shape)
-        out.append(f"links 3 and 4 come within the singularity threshold (min |sin(q4 - q3)| = {s_min:.3g} < "
-                   f"{ws.tol:g}) near q1 = {ws.q1[i1]:.3f} rad, q2 = {ws.q2[i2]:.3f} rad; the library returns "
-                   "SINGULAR there")
-    return out
+    kinds = {c["name"]: c["kind"] for c in lib.meta.get("coordinates", [])}
+    shifted = [q for q in lib.q_names if kinds.get(q, "angle") != "angle"]
+    if shifted:
+        return [f"workspace not checked: independent coordinate(s) {', '.join(shifted)} are displacements "
+                "(only a torus of angles is sampled)"]
+    text = lib.meta.get("status_messages", {}).get(str(lib.status_codes["ERR_SINGULAR"]), "singular configuration")
+    text = text.removeprefix("singular configuration: ")
+    per_mode = {mode: _mode_warnings(analyse(lib, p, mode, n), margin, text) for mode in (1, -1)}
+    if per_mode[1] == per_mode[-1]:
+        return per_mode[1]
+    return [f"mode {mode:+d}: {w}" for mode, ws in per_mode.items() for w in ws]

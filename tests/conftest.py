@@ -1,83 +1,195 @@
-"""Shared fixtures: the compiled library and consistent states of the chain.
+"""Shared fixtures: gate-verified libraries and consistent states of the chain.
 
-Every state handed to a dynamics test satisfies the loop closure: the fixture
-solves the loop (with the library when it is the object under test, else with
-the reference) and asserts the residual is at round-off before returning.
+A test that needs a library gets one the gate has passed: :func:`verified`
+copies a mechanism's generated sources into a session temp folder, compiles
+them, runs ``python -m verify`` on the copy (in process) and hands back the
+paths, stamp included.  Nothing is written to build/ and no stamp is ever
+written without the gate.
+
+Every state handed to a dynamics test satisfies the loop closure: the
+fixture solves the loop (with the library when it is the object under test,
+else with the reference) and asserts the residual is at round-off.
 """
 
 from __future__ import annotations
 
-import os
+import contextlib
+import io
+import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.reference import numeric as R
-from tests.reference.sampling import assert_approx, closure_residual_of, parameter_sets, sample_states
+from codegen import cbuild
+from tests.approx import assert_approx
+from verify import parameters as VP
+from verify.gate import parameter_sets as _parameter_sets
+from verify.library import load_meta
+from verify.reference import Reference
+from verify.sampling import sample_states
 
 REPO = Path(__file__).resolve().parent.parent
-LIB = Path(os.environ.get("HMGEN_LIB", REPO / "build" / "libfivebar.so"))
-META = REPO / "generated" / "fivebar_meta.json"
+PARAMS = REPO / "params"
 EPS = np.finfo(float).eps
+MECHANISMS = tuple(cbuild.mechanisms())
+DEFAULT = cbuild.default_mechanism()
+
+
+@dataclass(frozen=True)
+class Verified:
+    """A gate-verified build of one mechanism, in a temp folder.
+
+    lib, generated, stamp, meta: paths; paths: ``codegen.cbuild.paths``
+    for the same folders (hmsim, batch land next to lib); params: the
+    parameter files the gate used; gate_output: its printed table."""
+
+    name: str
+    lib: Path
+    generated: Path
+    stamp: Path
+    meta: Path
+    paths: cbuild.Paths
+    params: tuple
+    gate_output: str
+
+
+def parameter_files(name: str) -> list[Path]:
+    """The params/*.toml that declare ``mechanism = name``."""
+    return VP.files_for(PARAMS, name)
+
+
+def _verify(name: str, root: Path) -> Verified:
+    src = cbuild.paths(name)
+    gen = root / "generated"
+    gen.mkdir(parents=True)
+    for f in src.generated.iterdir():
+        if f.is_file():
+            shutil.copy2(f, gen / f.name)
+    paths = cbuild.paths(name, generated=gen, build=root / "build")
+    cbuild.compile_shared(paths.sources, paths.lib, include=[gen])
+    files = parameter_files(name)
+    if not files:
+        pytest.fail(f"no params/*.toml declares mechanism = {name!r}: the gate needs a parameter file")
+    from verify.gate import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+        rc = main(["--mechanism", name, "--lib", str(paths.lib), "--generated", str(gen),
+                   "--stamp", str(paths.stamp), "--params", *map(str, files)])
+    if rc != 0:
+        pytest.fail(f"the gate rejected {name} (exit {rc}):\n{buf.getvalue()}")
+    return Verified(name, paths.lib, gen, paths.stamp, paths.meta, paths, tuple(files), buf.getvalue())
+
+
+@pytest.fixture(scope="session")
+def verified(tmp_path_factory):
+    """``verified(name=None) -> Verified``: the mechanism's library, built
+    and passed by the gate once per session (default: the five-bar)."""
+    cache: dict[str, Verified] = {}
+
+    def get(name: str | None = None) -> Verified:
+        name = name or DEFAULT
+        if name not in cache:
+            cache[name] = _verify(name, tmp_path_factory.mktemp(f"verified-{name}"))
+        return cache[name]
+
+    return get
 
 
 def pytest_report_header(config):
-    return f"hmgen library under test: {LIB} ({'present' if LIB.exists() else 'missing'})"
+    return f"hmgen: libraries under test are built from generated/ and gated per session ({', '.join(MECHANISMS)})"
+
+
+def binding(v: Verified):
+    from sim.binding import Library
+
+    return Library(v.lib, v.meta)
 
 
 @pytest.fixture(scope="session")
-def fb():
-    """The compiled library through sim.binding.FiveBar (skip if not built)."""
-    if not (LIB.exists() and META.exists()):
-        pytest.skip(f"{LIB} or {META} missing: run `make lib`")
-    from sim.binding import FiveBar
-
-    return FiveBar(LIB, META)
+def fb(verified):
+    """The default mechanism's gate-verified library through sim.binding."""
+    return binding(verified())
 
 
 @pytest.fixture(scope="session")
-def param_sets():
-    """[(label, p)]: Table 1, Table 2, two random, one with reachable boundary."""
-    return parameter_sets(np.random.default_rng(12345), n_random=2, n_boundary=1)
-
-
-def closure_bound(p, sin34):
-    """Round-off bound of the loop-closure residual [m].
-
-    q34 carries ~eps/|sin(q3-q4)| relative error; the residual sums eight
-    terms of size <= max L: 64 ulp of sum(L) over |sin| is a generous bound.
-    """
-    return 64 * EPS * float(np.sum(np.asarray(p)[:5])) / sin34
+def meta(verified):
+    return load_meta(verified().meta)
 
 
 @pytest.fixture(scope="session")
-def ref_states(param_sets):
+def ref(meta):
+    """The independent reference for the default mechanism."""
+    return Reference(meta)
+
+
+@pytest.fixture(scope="session")
+def tables(meta):
+    """label -> p for the default mechanism's parameter files (params/*.toml)."""
+    return {f.stem: VP.load(f, meta) for f in parameter_files(DEFAULT)}
+
+
+@pytest.fixture(scope="session")
+def param_sets(ref, tables):
+    """[(label, p)]: the parameter files, two random sets, one with a reachable boundary."""
+    return _parameter_sets(ref, np.random.default_rng(12345), list(tables.items()), n_random=2, n_boundary=1)
+
+
+def closure_bound(ref, p, measure):
+    """Round-off bound of the loop-closure residual [m]: q_dep carries
+    ~eps/measure relative error, the residual sums terms of size <= the
+    length scale; 64 ulp of it over the measure is a generous bound."""
+    return 64 * EPS * ref.machine(p).length_scale / measure
+
+
+@pytest.fixture(scope="session")
+def ref_states(ref, param_sets):
     """Consistent states (reference-solved), 10 per mode per parameter set."""
     rng = np.random.default_rng(777)
     out = []
     for label, p in param_sets:
-        for s in sample_states(rng, p, 10, label, min_sin=0.1):
-            q34 = R.dependent(s.p, s.mode, s.q)
-            res = closure_residual_of(s.p, s.q, q34)
-            assert res <= closure_bound(s.p, s.sin34), f"reference closure residual {res:.3e} m at {label} {s.q}"
+        for s in sample_states(ref, rng, p, 10, label, min_measure=0.1):
+            res = ref.closure_residual(s.p, s.q, ref.dependent(s.p, s.mode, s.q))
+            assert res <= closure_bound(ref, s.p, s.measure), f"reference closure residual {res:.3e} m at {label} {s.q}"
             out.append(s)
     return out
 
 
 @pytest.fixture(scope="session")
-def states(fb, param_sets):
-    """Consistent states checked with the library's own dependent angles."""
+def states(fb, ref, param_sets):
+    """Consistent states checked with the library's own dependent coordinates."""
     rng = np.random.default_rng(4242)
     out = []
     for label, p in param_sets:
-        for s in sample_states(rng, p, 10, label, min_sin=0.1):
-            q34 = fb.dependent_angles(s.p, s.mode, s.q)
-            res = closure_residual_of(s.p, s.q, q34)
-            assert res <= closure_bound(s.p, s.sin34), (
+        for s in sample_states(ref, rng, p, 10, label, min_measure=0.1):
+            res = ref.closure_residual(s.p, s.q, fb.dependent_angles(s.p, s.mode, s.q))
+            assert res <= closure_bound(ref, s.p, s.measure), (
                 f"library closure residual {res:.3e} m at {label} mode={s.mode} q={s.q}")
             out.append(s)
     return out
+
+
+@dataclass(frozen=True)
+class Machine:
+    """One registered mechanism for a generic test: name, gate-verified
+    build, binding, meta, reference and its first parameter file's p."""
+
+    name: str
+    verified: Verified
+    lib: object
+    meta: dict
+    ref: Reference
+    p: np.ndarray
+
+
+@pytest.fixture(scope="session", params=MECHANISMS)
+def machine(request, verified):
+    """Each registered mechanism in turn (parametrised)."""
+    v = verified(request.param)
+    m = load_meta(v.meta)
+    return Machine(request.param, v, binding(v), m, Reference(m), VP.load(v.params[0], m))
 
 
 @pytest.fixture

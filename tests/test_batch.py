@@ -1,4 +1,5 @@
-"""The batch API (sim/batch.py + sim/csrc/batch.c) against the per-call library."""
+"""The batch API (sim/batch.py + sim/csrc/batch.c) against the per-call
+library, for the five-bar and the slider-crank."""
 
 from __future__ import annotations
 
@@ -8,93 +9,137 @@ import subprocess
 import numpy as np
 import pytest
 
+from codegen import cbuild
 from sim import errors
-from tests.conftest import LIB, REPO
+from sim.batch import Batch, build_library
+from sim.binding import Library
+from sim.params import load_params
+
+PARAMS = cbuild.REPO / "params"
+FILES = {"fivebar": "table1.toml", "slidercrank": "slidercrank.toml"}
 
 
-@pytest.fixture(scope="module")
-def batch(tmp_path_factory):
-    """libhmbatch.so built next to a copy of the library under test."""
-    if not LIB.exists():
-        pytest.skip(f"{LIB} missing: run `make lib`")
-    from sim.batch import Batch, build_library
+@pytest.fixture(scope="module", params=["fivebar", "slidercrank"])
+def setup(request, tmp_path_factory):
+    """(name, Batch, Library, p): libhmbatch_<p>.so built next to a scratch copy of lib<p>.so."""
+    name = request.param
+    paths = cbuild.paths(name)
+    if not paths.plant_header.exists():
+        pytest.skip(f"{paths.plant_header} missing: run `make derive`")
+    d = tmp_path_factory.mktemp(f"hmbatch_{name}")
+    lib = cbuild.compile_shared([paths.generated / f"{name}.c"], d / f"lib{name}.so")
+    batch = Batch(build_library(d / f"libhmbatch_{name}.so", lib, name), name)
+    return name, batch, Library(lib, paths.meta), load_params(PARAMS / FILES[name], name, check_geometry=False)
 
-    d = tmp_path_factory.mktemp("hmbatch")
-    shutil.copy(LIB, d / "libfivebar.so")
-    return Batch(build_library(d / "libhmbatch.so", d / "libfivebar.so"))
 
-
-def _arrays(states, mode):
-    rows = [s for s in states if s.mode == mode]
-    p = rows[0].p
-    rows = [s for s in rows if np.array_equal(s.p, p)]
-    return p, *(np.array([getattr(s, k) for s in rows]) for k in ("q", "dq", "ddq", "tau"))
+def _states(lib, n=40, seed=5):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, (n, lib.nq))
+    dq, ddq, tau = (rng.normal(0, s, (n, lib.nq)) for s in (3.0, 20.0, 0.5))
+    return q, dq, ddq, tau
 
 
 @pytest.mark.parametrize("mode", [1, -1])
-def test_batch_equals_per_call_library_bit_for_bit(batch, fb, states, mode):
-    p, q, dq, ddq, tau = _arrays(states, mode)
+def test_batch_equals_per_call_library_bit_for_bit(setup, mode):
+    _, batch, lib, p = setup
+    q, dq, ddq, tau = _states(lib)
     tau_b = batch.inverse_dynamics(p, mode, q, dq, ddq)
     ddq_b = batch.forward_dynamics(p, mode, q, dq, tau)
+    assert tau_b.shape == ddq_b.shape == (len(q), lib.nq)
     for i in range(len(q)):
-        assert np.array_equal(tau_b[i], fb.inverse_dynamics(p, mode, q[i], dq[i], ddq[i]))
-        assert np.array_equal(ddq_b[i], fb.forward_dynamics(p, mode, q[i], dq[i], tau[i]))
+        assert np.array_equal(tau_b[i], lib.inverse_dynamics(p, mode, q[i], dq[i], ddq[i]))
+        assert np.array_equal(ddq_b[i], lib.forward_dynamics(p, mode, q[i], dq[i], tau[i]))
 
 
-def test_forward_of_inverse_dynamics_is_identity(batch, states):
-    p, q, dq, ddq, _ = _arrays(states, 1)
+def test_forward_of_inverse_dynamics_is_identity(setup):
+    _, batch, lib, p = setup
+    q, dq, ddq, _ = _states(lib)
     back = batch.forward_dynamics(p, 1, q, dq, batch.inverse_dynamics(p, 1, q, dq, ddq))
     np.testing.assert_allclose(back, ddq, rtol=1e-8, atol=1e-8 * np.max(np.abs(ddq)))
 
 
-def test_batch_stops_at_first_failing_row(batch, states):
-    p, q, dq, ddq, _ = _arrays(states, 1)
-    dq = dq.copy()
-    dq[4, 1] = np.nan
+def test_batch_stops_at_first_failing_row(setup):
+    _, batch, lib, p = setup
+    q, dq, ddq, _ = _states(lib)
+    dq[4, -1] = np.nan
     dq[7, 0] = np.inf
     with pytest.raises(errors.LibraryStatusError) as ei:
         batch.inverse_dynamics(p, 1, q, dq, ddq)
     e = ei.value
     assert e.row == 4 and e.cause is errors.NonFiniteInputError
-    assert e.status == batch.fivebar.status_codes["ERR_NONFINITE_INPUT"]
+    assert e.status == lib.status_codes["ERR_NONFINITE_INPUT"]
     assert np.all(np.isfinite(e.partial[:4])) and np.all(np.isnan(e.partial[4:]))
     assert "row=4" in str(e)
 
 
-def test_batch_reports_an_unassembled_row(batch, states):
-    p, q, dq, ddq, tau = _arrays(states, 1)
-    q = q.copy()
-    p_far = p.copy()
-    # Links 3 and 4 too short to reach: every row fails, the first is reported.
-    p_far[2] = p_far[3] = 0.01
+def test_batch_reports_an_unassembled_row(setup):
+    name, batch, lib, p = setup
+    q, dq, _, tau = _states(lib)
+    far = p.copy()
+    # Links that cannot reach: the five-bar's couplers, the slider-crank's rod.
+    for key in {"fivebar": ("L3", "L4"), "slidercrank": ("ell",)}[name]:
+        far[lib.param_names.index(key)] = 0.001
+    q[:] = np.pi / 2  # the slider-crank's rod reaches the line only near u1 = 0, pi
     with pytest.raises(errors.LibraryStatusError) as ei:
-        batch.forward_dynamics(p_far, 1, q, dq, tau)
+        batch.forward_dynamics(far, 1, q, dq, tau)
     assert ei.value.row == 0 and ei.value.cause is errors.NotAssembledError
 
 
-def test_batch_rejects_bad_parameters_with_the_rule_broken(batch, states):
-    p, q, dq, ddq, _ = _arrays(states, 1)
+def test_batch_rejects_bad_parameters_with_the_rule_broken(setup):
+    _, batch, lib, p = setup
+    q, dq, ddq, _ = _states(lib)
     bad = p.copy()
-    bad[9] = -1.0
-    with pytest.raises(errors.LibraryStatusError, match="m1"):
+    mass = next(s["name"] for s in lib.meta["parameters"] if s["role"] == "mass")
+    bad[lib.param_names.index(mass)] = -1.0
+    with pytest.raises(errors.LibraryStatusError, match=f"{mass} = -1"):
         batch.inverse_dynamics(bad, 1, q, dq, ddq)
 
 
-def test_batch_checks_shapes_and_accepts_empty_input(batch, states):
-    p, q, dq, ddq, _ = _arrays(states, 1)
+def test_batch_checks_shapes_and_accepts_empty_input(setup):
+    _, batch, lib, p = setup
+    q, dq, ddq, _ = _states(lib)
     with pytest.raises(ValueError, match="dq must have shape"):
         batch.inverse_dynamics(p, 1, q, dq[:-1], ddq)
     with pytest.raises(ValueError, match="q must have shape"):
-        batch.inverse_dynamics(p, 1, q.ravel(), dq, ddq)
+        batch.inverse_dynamics(p, 1, np.zeros((len(q), lib.nq + 1)), dq, ddq)
     with pytest.raises(ValueError, match="p must have shape"):
         batch.inverse_dynamics(p[:-1], 1, q, dq, ddq)
-    out = batch.inverse_dynamics(p, 1, np.empty((0, 2)), np.empty((0, 2)), np.empty((0, 2)))
-    assert out.shape == (0, 2)
+    empty = np.empty((0, lib.nq))
+    assert batch.inverse_dynamics(p, 1, empty, empty, empty).shape == (0, lib.nq)
+
+
+def test_batch_refuses_a_build_for_another_mechanism(tmp_path):
+    four, slider = cbuild.paths("fourbar"), cbuild.paths("slidercrank")
+    if not (four.plant_header.exists() and slider.meta.exists()):
+        pytest.skip("fourbar / slidercrank not generated")
+    lib = cbuild.compile_shared([four.generated / "fourbar.c"], tmp_path / "libslidercrank.so")
+    out = cbuild.compile_shared([cbuild.REPO / "sim" / "csrc" / "batch.c"], tmp_path / "libhmbatch_x.so",
+                                include=[four.generated], defines=['HM_PLANT_HEADER="fourbar_plant.h"'],
+                                link=[f"-L{tmp_path}", "-lslidercrank", "-Wl,-rpath,$ORIGIN"])
+    with pytest.raises((FileNotFoundError, AttributeError)):
+        Batch(out, "slidercrank")
+    assert lib.exists()
 
 
 def test_batch_object_does_not_allocate(tmp_path):
-    obj = tmp_path / "batch.o"
-    subprocess.run(["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c",
-                    f"-I{REPO / 'generated'}", "-o", str(obj), str(REPO / "sim" / "csrc" / "batch.c")], check=True)
-    undefined = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True, check=True).stdout.split()
-    assert not {"malloc", "calloc", "realloc", "free"} & set(undefined), undefined
+    for name in ("fivebar", "slidercrank"):
+        p = cbuild.paths(name)
+        obj = tmp_path / f"batch_{name}.o"
+        subprocess.run([shutil.which("cc"), *cbuild.FLAGS["strict"], "-c", f'-DHM_PLANT_HEADER="{name}_plant.h"',
+                        f"-I{p.generated}", "-o", str(obj), str(cbuild.REPO / "sim" / "csrc" / "batch.c")],
+                       check=True)
+        undefined = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True, check=True).stdout.split()
+        assert not {"malloc", "calloc", "realloc", "free"} & set(undefined), undefined
+
+
+def test_default_batch_builds_on_first_use(tmp_path, monkeypatch):
+    """sim.batch works right after `make lib`: a missing libhmbatch_<p>.so is built."""
+    name = "slidercrank"
+    paths = cbuild.paths(name, build=tmp_path)
+    if not cbuild.paths(name).plant_header.exists():
+        pytest.skip("slidercrank not generated")
+    cbuild.compile_shared([paths.generated / f"{name}.c"], paths.lib)
+    monkeypatch.setattr(cbuild, "paths", lambda n=None, **kw: paths)
+    assert not paths.batch.exists()
+    b = Batch(name=name)
+    assert paths.batch.exists() and b.nq == 1

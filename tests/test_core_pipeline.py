@@ -20,13 +20,10 @@ from codegen.sympy_to_casadi import Converter, UnsupportedExpression
 from derive.mechanism import GroundPoint, Link, Mechanism, MechanismError, RRRDyad
 from derive.mechanisms.fivebar import FIVEBAR
 from derive.model import fivebar_model
-from sim.binding import FiveBar
+from tests import fivebar_analytic as R
 from sim.errors import NotAssembledError, SingularConfigurationError
 
-TABLE1 = np.array([0.08, 0.1, 0.25, 0.25, 0.25, 0.006, 0.028, 0.125, 0.125, 0.91, 0.28, 0.38, 0.38,
-                   0.000847, 0.00063, 0.004002, 0.004002, 9.81])
-TABLE2 = np.array([0.08, 0.11, 0.24, 0.26, 0.25, 0.006, 0.025, 0.12, 0.13, 0.90, 0.29, 0.39, 0.37,
-                   0.0008, 0.0006, 0.004, 0.0035, 9.81])
+TABLE1, TABLE2 = R.TABLE1, R.TABLE2
 # Relative agreement expected between three evaluations of one expression in
 # double precision: each loses a few hundred ulps at most on well-conditioned
 # states (the sampler keeps |sin(q4 - q3)| > 0.05).
@@ -41,8 +38,8 @@ def assert_close(actual, expected, rtol=RTOL, what=""):
 
 
 @pytest.fixture(scope="module")
-def lib():
-    return FiveBar()
+def lib(fb):
+    return fb
 
 
 @pytest.fixture(scope="module")

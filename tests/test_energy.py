@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.reference import numeric as R
+from tests import fivebar_analytic as R
 
 DT = 1e-4
 

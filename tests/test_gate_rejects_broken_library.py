@@ -1,10 +1,12 @@
-"""The gate must be able to fail: broken libraries get no stamp.
+"""The gate must be able to fail: broken libraries get no stamp, for the
+five-bar and for another mechanism (the slider-crank).
 
-Mutants are built from a temporary copy of generated/ (never the real one):
-a flipped sign in the CasADi arithmetic near the start and in the middle of
-the model file, a constant perturbed by 1e-6 relative (far below what a
-visual review would notice, far above the gate's 1e-9 tolerance), and a
-wrapper library that hands every function the other assembly mode.
+Mutants are built from a temporary copy of the mechanism's generated
+sources (never the real ones): a flipped sign in the CasADi arithmetic near
+the start and in the middle of the double-precision model bodies, a
+constant perturbed by 1e-6 relative (far below what a visual review would
+notice, far above the gate's 1e-9 tolerance), and a wrapper library that
+hands every function the other assembly mode.
 """
 
 from __future__ import annotations
@@ -18,22 +20,33 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
-GENERATED = REPO / "generated"
-CC = shutil.which("cc") or shutil.which("gcc")
+from codegen import cbuild
+from tests.conftest import parameter_files
 
-pytestmark = pytest.mark.skipif(not (GENERATED / "fivebar.h").exists() or CC is None,
-                                reason="generated/ or a C compiler is missing")
+REPO = Path(__file__).resolve().parent.parent
+CC = shutil.which(cbuild.cc())
+MUTATED = ("fivebar", "slidercrank")
+
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
 
 _PLUS = re.compile(r"^(\s*a\d+=\(a\d+)\+(a\d+\);)\s*$")
 _LITERAL = re.compile(r"^(\s*a\d+=)(-?\d\.\d{16}e[-+]\d\d)(;)\s*$")
 
 
+def _copy(name: str, tmp: Path) -> cbuild.Paths:
+    gen = tmp / "generated"
+    gen.mkdir()
+    for f in cbuild.paths(name).generated.iterdir():
+        if f.is_file():
+            shutil.copy2(f, gen / f.name)
+    return cbuild.paths(name, generated=gen, build=tmp / "build")
+
+
 def _model_file(gen: Path) -> Path:
-    for f in sorted(gen.glob("*.c")):
-        if "casadi_f0" in f.read_text(encoding="utf-8"):
+    for f in sorted(gen.iterdir()):
+        if f.is_file() and "_f32" not in f.name and "casadi_f0" in f.read_text(encoding="utf-8"):
             return f
-    raise AssertionError("no CasADi-generated C file in generated/")
+    raise AssertionError(f"no double-precision CasADi body in {gen}")
 
 
 def _mutate(gen: Path, kind: str) -> str:
@@ -54,18 +67,14 @@ def _mutate(gen: Path, kind: str) -> str:
     return f"{f.name}:{i + 1}: {old.strip()} -> {new.strip()}"
 
 
-def _build(gen: Path, out: Path, extra=()):
-    subprocess.run([CC, "-std=c99", "-O0", "-fPIC", "-shared", "-o", str(out), *map(str, sorted(gen.glob("*.c"))),
-                    *extra, "-lm"], check=True, capture_output=True, text=True)
-
-
-def _build_mode_swapped(gen: Path, tmp: Path) -> Path:
-    """Every exported function renamed real_*, then a wrapper with -mode."""
-    meta = json.loads((gen / "fivebar_meta.json").read_text(encoding="utf-8"))
+def _build_mode_swapped(paths: cbuild.Paths, tmp: Path) -> Path:
+    """Every exported function renamed real_*, then a wrapper passing -mode."""
+    meta = json.loads(paths.meta.read_text(encoding="utf-8"))
     objs = []
-    for c in sorted(gen.glob("*.c")):
+    for c in paths.sources:
         o = tmp / (c.stem + ".o")
-        subprocess.run([CC, "-std=c99", "-O0", "-fPIC", "-c", "-o", str(o), str(c)], check=True)
+        subprocess.run([CC, "-std=c99", "-O0", "-fPIC", "-c", f"-I{paths.generated}", "-o", str(o), str(c)],
+                       check=True)
         objs.append(str(o))
     combined = tmp / "combined.o"
     subprocess.run(["ld", "-r", "-o", str(combined), *objs], check=True)
@@ -74,53 +83,58 @@ def _build_mode_swapped(gen: Path, tmp: Path) -> Path:
     src = ["/* mode-swapping wrapper: a deliberately broken library */"]
     for fn in meta["functions"]:
         params = ", ".join(f"{a['ctype']} {a['name']}" for a in fn["args"])
-        call = ", ".join(("-" + a["name"]) if a["name"] == "mode" else a["name"] for a in fn["args"])
+        call = ", ".join(("-" + a["name"]) if a["role"] == "mode" else a["name"] for a in fn["args"])
         src.append(f"int real_{fn['name']}({params});")
         src.append(f"int {fn['name']}({params}) {{ return real_{fn['name']}({call}); }}")
     wrapper = tmp / "wrapper.c"
     wrapper.write_text("\n".join(src) + "\n", encoding="utf-8")
     so = tmp / "libbroken.so"
-    # fivebar_status_message is not in meta["functions"] and passes through
+    # <p>_status_message is not in meta["functions"] and passes through
     subprocess.run([CC, "-std=c99", "-fPIC", "-shared", "-o", str(so), str(wrapper), str(combined), "-lm"],
                    check=True)
     return so
 
 
-def _run_gate(lib: Path, gen: Path, stamp: Path):
-    return subprocess.run([sys.executable, "-m", "tests.reference.gate", "--lib", str(lib), "--generated", str(gen),
-                           "--stamp", str(stamp), "--states", "8"],
-                          cwd=REPO, capture_output=True, text=True, timeout=300)
+def _run_gate(name: str, lib: Path, paths: cbuild.Paths, stamp: Path):
+    return subprocess.run([sys.executable, "-m", "verify", "--mechanism", name, "--lib", str(lib),
+                           "--generated", str(paths.generated), "--stamp", str(stamp), "--states", "6",
+                           "--params", *map(str, parameter_files(name))],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.parametrize("name", MUTATED)
 @pytest.mark.parametrize("kind", ["sign-first", "sign-middle", "constant-1e-6", "mode-swapped"])
-def test_gate_rejects_broken_library(kind, tmp_path):
-    gen = tmp_path / "generated"
-    shutil.copytree(GENERATED, gen)
+def test_gate_rejects_broken_library(name, kind, tmp_path):
+    paths = _copy(name, tmp_path)
     if kind == "mode-swapped":
-        lib, what = _build_mode_swapped(gen, tmp_path), "wrapper passing -mode"
+        lib, what = _build_mode_swapped(paths, tmp_path), "wrapper passing -mode"
     else:
-        what = _mutate(gen, kind)
-        lib = tmp_path / "libfivebar.so"
-        _build(gen, lib)
-    stamp = tmp_path / "build" / "verified.json"
-    stamp.parent.mkdir()
+        what = _mutate(paths.generated, kind)
+        lib = cbuild.compile_shared(paths.sources, paths.lib, include=[paths.generated], flags=("shared",))
+    stamp = paths.stamp
+    stamp.parent.mkdir(parents=True, exist_ok=True)
     stamp.write_text('{"generated_sha256": "stale"}\n')  # a stale stamp must be removed
-    r = _run_gate(lib, gen, stamp)
-    assert r.returncode != 0, f"gate accepted a broken library ({what}):\n{r.stdout}\n{r.stderr}"
-    assert "GATE FAILED" in r.stderr, r.stderr
+    r = _run_gate(name, lib, paths, stamp)
+    assert r.returncode == 1, f"gate accepted a broken {name} library ({what}):\n{r.stdout}\n{r.stderr}"
+    assert f"GATE FAILED for {name}" in r.stderr, r.stderr
     assert not stamp.exists(), "gate left a stamp behind for a broken library"
 
 
-def test_gate_accepts_the_unmodified_library(tmp_path):
+@pytest.mark.parametrize("name", MUTATED)
+def test_gate_accepts_the_unmodified_library(name, tmp_path):
     """Control for the mutants: the same pipeline on an untouched copy passes."""
-    gen = tmp_path / "generated"
-    shutil.copytree(GENERATED, gen)
-    lib = tmp_path / "libfivebar.so"
-    _build(gen, lib)
-    stamp = tmp_path / "verified.json"
-    r = _run_gate(lib, gen, stamp)
+    paths = _copy(name, tmp_path)
+    lib = cbuild.compile_shared(paths.sources, paths.lib, include=[paths.generated], flags=("shared",))
+    r = _run_gate(name, lib, paths, paths.stamp)
     assert r.returncode == 0, r.stdout + r.stderr
-    body = json.loads(stamp.read_text())
+    body = json.loads(paths.stamp.read_text())
     from sim.stamp import generated_hash
 
-    assert body["generated_sha256"] == generated_hash(gen)
+    assert body["generated_sha256"] == generated_hash(paths.generated)
+    assert body["gate"]["mechanism"] == name
+
+
+def test_gate_cli_refuses_an_unknown_mechanism():
+    r = subprocess.run([sys.executable, "-m", "verify", "--mechanism", "sevenbar"], cwd=REPO,
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "unknown mechanism 'sevenbar'" in r.stderr and not r.stdout

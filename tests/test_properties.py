@@ -13,8 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from tests.reference import numeric as R
-from tests.reference.sampling import TOLERANCE_REL, assert_approx, closure_residual_of
+from tests import fivebar_analytic as R
+from tests.approx import assert_approx
+from verify.sampling import TOLERANCE_REL, sample_states
 
 EPS = np.finfo(float).eps
 
@@ -95,7 +96,7 @@ def test_mass_matrix_dot_is_time_derivative_of_mass_matrix(fb, states):
     c <= 10.  Tolerance 1e-8 of (|D| + |dD|) |dq|_1; a wrong Ddot is off by O(1).
     """
     for s in states:
-        h = 1e-3 * s.sin34 ** 2 / np.max(np.abs(s.dq))
+        h = 1e-3 * s.measure ** 2 / np.max(np.abs(s.dq))
         F = lambda hh: (fb.mass_matrix(s.p, s.mode, s.q + hh * s.dq)  # noqa: E731
                         - fb.mass_matrix(s.p, s.mode, s.q - hh * s.dq)) / (2 * hh)
         fd = (4 * F(h) - F(2 * h)) / 3
@@ -129,7 +130,7 @@ def test_gravity_is_gradient_of_potential(fb, states):
     tolerance 1e-8 of (|G| + V scale) with V scale = g sum(m) sum(L).
     """
     for s in states:
-        h = 1e-3 * s.sin34 ** 2
+        h = 1e-3 * s.measure ** 2
         V = lambda q: fb.energy(s.p, s.mode, q, np.zeros(2))[1]  # noqa: E731
         G = fb.gravity_vector(s.p, s.mode, s.q)
         L, Lc, m, I, g = R.unpack(s.p)
@@ -168,7 +169,7 @@ def test_forward_dynamics_inverts_inverse_dynamics(fb, states):
 
 # ----------------------------------------------------------------------------- loop closure
 @pytest.mark.parametrize("label,p", [("table1", R.TABLE1), ("table2", R.TABLE2)])
-def test_dependent_angles_close_the_loop_over_full_turns_of_q1(fb, label, p, capsys):
+def test_dependent_angles_close_the_loop_over_full_turns_of_q1(fb, ref, label, p, capsys):
     """Closure residual at round-off over q1 in [-2pi, 2pi] (two full turns)
     and q2 in [-pi, pi], both modes; the branch sign follows the mode."""
     worst = 0.0
@@ -177,7 +178,7 @@ def test_dependent_angles_close_the_loop_over_full_turns_of_q1(fb, label, p, cap
             for b in np.linspace(-math.pi, math.pi, 37):
                 q = np.array([a, b])
                 q34 = fb.dependent_angles(p, mode, q)
-                res = closure_residual_of(p, q, q34)
+                res = ref.closure_residual(p, q, q34)
                 s34 = abs(math.sin(q34[0] - q34[1]))
                 assert res <= 64 * EPS * np.sum(p[:5]) / s34, (res, mode, q)
                 worst = max(worst, res)
@@ -200,13 +201,11 @@ def test_dependent_angles_are_periodic_in_q1(fb):
 
 
 # ----------------------------------------------------------------------------- regressor
-def test_regressor_reproduces_inverse_dynamics(fb, param_sets):
+def test_regressor_reproduces_inverse_dynamics(fb, ref):
     rng = np.random.default_rng(5)
     for i in range(8):
         p = R.random_parameters(rng)
-        from tests.reference.sampling import sample_states
-
-        for s in sample_states(rng, p, 4, f"random{i}"):
+        for s in sample_states(ref, rng, p, 4, f"random{i}"):
             Y = fb.regressor(s.p, s.mode, s.q, s.dq, s.ddq)
             theta = fb.base_parameters(s.p)
             tau = fb.inverse_dynamics(s.p, s.mode, s.q, s.dq, s.ddq)
@@ -215,20 +214,18 @@ def test_regressor_reproduces_inverse_dynamics(fb, param_sets):
                           what="Y theta")
 
 
-def test_regressor_has_full_column_rank_and_ntheta_is_minimal(fb, capsys):
+def test_regressor_has_full_column_rank_and_ntheta_is_minimal(fb, ref, capsys):
     rng = np.random.default_rng(9)
-    from tests.reference.sampling import sample_states
-
     for label, p in (("table1", R.TABLE1), ("table2", R.TABLE2), ("random", R.random_parameters(rng))):
         Y = np.vstack([fb.regressor(s.p, s.mode, s.q, s.dq, s.ddq)
-                       for s in sample_states(rng, p, 15, label, min_sin=0.2)])
+                       for s in sample_states(ref, rng, p, 15, label, min_measure=0.2)])
         n = np.linalg.norm(Y, axis=0)
         assert np.all(n > 0), n
         sv = np.linalg.svd(Y / n, compute_uv=False)
         sv = sv / sv[0]
         assert Y.shape[1] == fb.ntheta
         assert sv[-1] > 1e-6, sv  # full column rank with a wide gap to round-off (1e-15)
-        ref_rank, _ = R.base_parameter_count(p, rng, nstates=15)
+        ref_rank, _ = ref.base_parameter_count(p, rng, nstates=15)
         assert fb.ntheta == ref_rank
         with capsys.disabled():
             print(f"\n{label}: regressor {Y.shape}, smallest scaled singular value {sv[-1]:.3e}; "

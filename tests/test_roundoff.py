@@ -22,8 +22,8 @@ import mpmath
 import numpy as np
 import pytest
 
-from tests.reference import numeric as R
-from tests.reference.sampling import wrap
+from tests import fivebar_analytic as R
+from verify.sampling import wrap
 from sim.errors import SingularConfigurationError
 
 EPS = np.finfo(float).eps

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -68,7 +69,7 @@ def test_unverified_library_is_refused(env, short_scenario, tmp_path):
     bad.write_text(json.dumps({"generated_sha256": "0" * 64}))
     r = _cli(env.paths, short_scenario, tmp_path / "out", stamp=bad)
     assert r.returncode == 2
-    assert "unverified" in r.stdout and "make verify" in r.stdout
+    assert "unverified" in r.stderr and "make verify" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "out").exists()
     with pytest.raises(UnverifiedLibraryError, match="no verification stamp"):
         require_verified(env.paths.generated, tmp_path / "missing.json")
@@ -81,13 +82,25 @@ def test_invalid_scenario_exits_nonzero_naming_the_key(env, tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text(paper_text().replace('controller = "sliding_mode"', 'controller = "fuzzy"', 1))
     r = _cli(env.paths, p, tmp_path / "out")
-    assert r.returncode == 2 and "case[2].controller" in r.stdout and "unknown controller" in r.stdout
+    assert r.returncode == 2 and "case[2].controller" in r.stderr and "unknown controller" in r.stderr
+    assert r.stderr.count("\n") == 1, r.stderr
+
+
+def short_coupler_params(tmp_path):
+    """Table 1 with both couplers shortened to 0.2 m: at q2 = 0 the crank tips
+    P1 = L1 (cos q1, sin q1) and P2 = (L5 + L2, 0) get up to L1 + L5 + L2 = 0.43 m
+    apart, more than L3 + L4 = 0.4 m, so the loop cannot close there."""
+    text = (PARAMS / "table1.toml").read_text()
+    short = re.sub(r"(?m)^L([34]) = 0\.25\b", r"L\1 = 0.2", text)
+    short = re.sub(r"(?m)^Lc([34]) = 0\.125\b", r"Lc\1 = 0.1", short)
+    assert short != text, "table1.toml layout changed; update this edit"
+    pf = tmp_path / "short_couplers.toml"
+    pf.write_text(short)
+    return pf
 
 
 def test_faulting_case_writes_partial_trajectory_marked_incomplete(env, tmp_path):
-    short = (PARAMS / "table1.toml").read_text().replace("L = 0.25      # m\nLc = 0.125", "L = 0.2\nLc = 0.1")
-    pf = tmp_path / "short_couplers.toml"
-    pf.write_text(short)
+    pf = short_coupler_params(tmp_path)
     text = paper_text().replace("horizon = 10.0 ", "horizon = 2.0 ").replace("dt = 1.0e-4", "dt = 1.0e-3")
     text = text.replace(f'plant = "{PARAMS}/table1.toml"', f'plant = "{pf}"')
     text = text.replace("amplitude = [0.6, 0.3, 0.1]", "amplitude = [0.0, 0.0, 0.0]")
@@ -98,6 +111,10 @@ def test_faulting_case_writes_partial_trajectory_marked_incomplete(env, tmp_path
     r = _cli(env.paths, sc, out, "--no-figures")
     assert r.returncode == 3, r.stdout + r.stderr
     assert "INCOMPLETE" in r.stdout and "simulation stopped at t=" in r.stdout
+    assert "incomplete case(s)" in r.stderr
+    # the desired path was found to leave the workspace before any case ran
+    assert "warning: the desired trajectory leaves the plant's workspace" in r.stderr
+    assert all(line.startswith(("warning: ", "error: ")) for line in r.stderr.splitlines()), r.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["complete"] is False
     c = m["cases"]["ct_exact"]

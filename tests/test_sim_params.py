@@ -1,87 +1,156 @@
-"""Parameter files: the shipped tables load, and every broken rule is named."""
+"""Parameter files: keyed on each mechanism's meta.json, every broken rule named."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from codegen import cbuild
+from sim.binding import load_meta
 from sim.errors import InvalidParametersError
-from sim.params import PARAM_NAMES, load_params
-from sim._testkit import PARAMS
+from sim.params import load_params, param_names, parse_params
 
-TABLE1 = [0.08, 0.1, 0.25, 0.25, 0.25, 0.006, 0.028, 0.125, 0.125, 0.91, 0.28, 0.38, 0.38,
-          0.000847, 0.00063, 0.004002, 0.004002, 9.81]
-TABLE2 = [0.08, 0.11, 0.24, 0.26, 0.25, 0.006, 0.025, 0.12, 0.13, 0.90, 0.29, 0.39, 0.37,
-          0.0008, 0.0006, 0.004, 0.0035, 9.81]
+PARAMS = cbuild.REPO / "params"
 
-
-def test_table1_and_table2_load_in_library_order():
-    assert len(PARAM_NAMES) == 18
-    np.testing.assert_array_equal(load_params(PARAMS / "table1.toml"), TABLE1)
-    np.testing.assert_array_equal(load_params(PARAMS / "table2.toml"), TABLE2)
-
-
-def _edited(tmp_path, old: str, new: str, name="bad.toml"):
-    text = (PARAMS / "table1.toml").read_text()
-    assert old in text
-    p = tmp_path / name
-    p.write_text(text.replace(old, new, 1))
-    return p
+# The paper's Tables 1 and 2 as printed, in the order L1..L5, Lc1..Lc4,
+# m1..m4, I1..I4, g (typed from the paper, not from a parameter file).
+TABLE1 = {"L1": 0.08, "L2": 0.1, "L3": 0.25, "L4": 0.25, "L5": 0.25, "Lc1": 0.006, "Lc2": 0.028, "Lc3": 0.125,
+          "Lc4": 0.125, "m1": 0.91, "m2": 0.28, "m3": 0.38, "m4": 0.38, "I1": 0.000847, "I2": 0.00063,
+          "I3": 0.004002, "I4": 0.004002, "g": 9.81}
+TABLE2 = {"L1": 0.08, "L2": 0.11, "L3": 0.24, "L4": 0.26, "L5": 0.25, "Lc1": 0.006, "Lc2": 0.025, "Lc3": 0.12,
+          "Lc4": 0.13, "m1": 0.90, "m2": 0.29, "m3": 0.39, "m4": 0.37, "I1": 0.0008, "I2": 0.0006, "I3": 0.004,
+          "I4": 0.0035, "g": 9.81}
 
 
-def _raises(path, *words):
+def _meta(name):
+    path = cbuild.paths(name).meta
+    if not path.exists():
+        pytest.skip(f"{path} missing: run `make derive`")
+    return load_meta(path)
+
+
+@pytest.mark.parametrize("file, table", [("table1.toml", TABLE1), ("table2.toml", TABLE2)])
+def test_paper_tables_load_in_the_meta_storage_order(file, table):
+    meta = _meta("fivebar")
+    p = load_params(PARAMS / file, meta=meta)
+    assert p.shape == (len(meta["parameters"]),)
+    for spec, v in zip(meta["parameters"], p):
+        assert v == table[spec["name"]], spec["name"]
+
+
+@pytest.mark.parametrize("name", ["slidercrank", "fourbar"])
+def test_other_mechanisms_files_load_with_their_own_names(name):
+    meta = _meta(name)
+    p = load_params(PARAMS / f"{name}.toml", name, meta=meta, check_geometry=False)
+    assert p.shape == (meta["dimensions"]["np"],)
+    assert param_names(name) == tuple(s["name"] for s in meta["parameters"])
+
+
+def _doc(**change):
+    doc = dict(TABLE1, mechanism="fivebar")
+    for k, v in change.items():
+        if v is None:
+            doc.pop(k)
+        else:
+            doc[k] = v
+    return doc
+
+
+def _raises(doc, *words, mechanism=None, path="bad.toml"):
     with pytest.raises(InvalidParametersError) as ei:
-        load_params(path)
+        parse_params(doc, path, mechanism, meta=_meta(mechanism or "fivebar"), check_geometry=False)
     msg = str(ei.value)
-    assert str(path) in msg, msg
+    assert msg.startswith(f"{path}: "), msg
     for w in words:
         assert w in msg, msg
     return msg
 
 
-def test_missing_field_names_file_field_and_rule(tmp_path):
-    _raises(_edited(tmp_path, "m = 0.28      # kg\n", ""), "link.2.m", "missing")
+def test_missing_parameter_is_named_with_its_unit():
+    _raises(_doc(m2=None), "m2: missing", "kg")
 
 
-def test_missing_link_names_the_link(tmp_path):
-    _raises(_edited(tmp_path, "[link.5]\nL = 0.25      # m\n", ""), "link.5", "missing")
+def test_unknown_key_is_named_and_the_valid_names_listed():
+    msg = _raises(_doc(mass2=1.0), "mass2: unknown key")
+    for n in TABLE1:
+        assert n in msg
 
 
-def test_missing_g(tmp_path):
-    _raises(_edited(tmp_path, "g = 9.81 # m/s^2\n", ""), "g", "missing")
+def test_length_must_be_positive():
+    _raises(_doc(L3=0.0), "L3:", "0.0 m", "a length must be > 0")
+    _raises(_doc(L5=-0.1), "L5:", "a length must be > 0")
 
 
-def test_unknown_key_in_link(tmp_path):
-    _raises(_edited(tmp_path, "I = 0.00063   # kg m^2\n", "I = 0.00063\nmass = 1.0\n"), "link.2.mass", "unknown key")
+def test_mass_and_inertia_must_be_non_negative():
+    _raises(_doc(m1=-0.91), "m1:", "a mass must be >= 0")
+    _raises(_doc(I1=-0.000847), "I1:", "an inertia must be >= 0")
 
 
-def test_unknown_key_on_ground_link(tmp_path):
-    _raises(_edited(tmp_path, "[link.5]\nL = 0.25", "[link.5]\nm = 1.0\nL = 0.25"), "link.5.m", "unknown key")
+def test_zero_mass_and_negative_offset_are_legal():
+    # A counterweighted crank has its mass centre behind the pivot.
+    meta = _meta("fivebar")
+    p = parse_params(_doc(m3=0.0, Lc1=-0.01), "ok.toml", meta=meta, check_geometry=False)
+    names = [s["name"] for s in meta["parameters"]]
+    assert p[names.index("m3")] == 0.0 and p[names.index("Lc1")] == -0.01
 
 
-def test_unknown_top_level_key(tmp_path):
-    _raises(_edited(tmp_path, "g = 9.81", "gravity = 9.81\ng = 9.81"), "gravity", "unknown key")
+def test_non_finite_values_are_refused_for_every_role():
+    for key in ("L1", "Lc3", "m4", "I2", "g"):
+        _raises(_doc(**{key: float("nan")}), f"{key}:", "non-finite")
+    _raises(_doc(g=float("inf")), "g:", "non-finite")
 
 
-def test_non_finite_value(tmp_path):
-    _raises(_edited(tmp_path, "Lc = 0.125    # m", "Lc = nan"), "link.3.Lc", "non-finite")
+def test_wrong_type_is_named():
+    _raises(_doc(m1="0.91"), "m1:", "must be a number")
+    _raises(_doc(m1=True), "m1:", "must be a number")
 
 
-def test_non_positive_length(tmp_path):
-    _raises(_edited(tmp_path, "L = 0.25      # m\nLc = 0.125", "L = 0.0\nLc = 0.125"), "link.3.L", "non-positive length")
+def test_mechanism_key_must_match_the_mechanism_loaded_for():
+    doc = dict(TABLE1, mechanism="slidercrank")
+    with pytest.raises(InvalidParametersError, match="mechanism: the file is for 'slidercrank'"):
+        parse_params(doc, "bad.toml", "fivebar", check_geometry=False)
 
 
-def test_negative_mass(tmp_path):
-    _raises(_edited(tmp_path, "m = 0.91", "m = -0.91"), "link.1.m", "negative mass")
+def test_a_five_bar_file_is_refused_for_the_slider_crank():
+    meta = _meta("slidercrank")
+    with pytest.raises(InvalidParametersError, match="mechanism"):
+        load_params(PARAMS / "table1.toml", "slidercrank", meta=meta, check_geometry=False)
+    # Without the mechanism key the names themselves do not fit.
+    doc = dict(TABLE1)
+    with pytest.raises(InvalidParametersError, match="unknown key"):
+        parse_params(doc, "bad.toml", "slidercrank", meta=meta, check_geometry=False)
 
 
-def test_negative_inertia(tmp_path):
-    _raises(_edited(tmp_path, "I = 0.000847", "I = -0.000847"), "link.1.I", "negative inertia")
+def test_file_without_mechanism_key_defaults_to_the_registry_first(tmp_path):
+    path = tmp_path / "plain.toml"
+    path.write_text("".join(f"{k} = {v!r}\n" for k, v in TABLE1.items()))
+    p = load_params(path, check_geometry=False)
+    assert np.array_equal(p, load_params(PARAMS / "table1.toml", check_geometry=False))
 
 
-def test_wrong_type(tmp_path):
-    _raises(_edited(tmp_path, "m = 0.91", 'm = "0.91"'), "link.1.m", "must be a number")
+def test_unknown_mechanism_is_named():
+    with pytest.raises(InvalidParametersError, match="unknown mechanism 'sevenbar'"):
+        parse_params({"mechanism": "sevenbar"}, "x.toml", check_geometry=False)
 
 
-def test_unreadable_file_names_the_file(tmp_path):
-    _raises(tmp_path / "nope.toml", "cannot read")
+def test_unreadable_and_invalid_toml_name_the_file(tmp_path):
+    with pytest.raises(InvalidParametersError, match="cannot read"):
+        load_params(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("L1 = = 1\n")
+    with pytest.raises(InvalidParametersError, match=f"{bad}: not valid TOML"):
+        load_params(bad)
+
+
+def test_binding_names_the_broken_rule_from_the_meta_roles():
+    from sim.binding import Library
+
+    paths = cbuild.paths("slidercrank")
+    if not paths.lib.exists():
+        pytest.skip(f"{paths.lib} missing: run `make lib`")
+    lib = Library(paths.lib, paths.meta)
+    p = load_params(PARAMS / "slidercrank.toml", lib=lib, check_geometry=False)
+    bad = p.copy()
+    bad[lib.param_names.index("ms")] = -1.0
+    assert lib.parameter_problems(p) == []
+    assert any(x.startswith("ms = -1") and "a mass must be >= 0" in x for x in lib.parameter_problems(bad))

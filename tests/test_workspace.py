@@ -1,129 +1,171 @@
-"""sim.workspace: closed-form/grid workspace analysis, cross-checked against
-the compiled library's own verdicts (NOT_ASSEMBLED, SINGULAR, OK)."""
+"""Geometry warnings for any mechanism, checked against closed forms of the
+five-bar and the slider-crank that the library and sim/ do not use."""
 
 from __future__ import annotations
 
 import math
-import re
+import tomllib
+import warnings
 
 import numpy as np
 import pytest
 
-from pathlib import Path
+from codegen import cbuild
+from sim.binding import Library
+from sim.errors import InvalidParametersError
+from sim.geometry import Geometry, evaluate
+from sim.params import GeometryWarning, parse_params
+from sim.workspace import WARN_MARGIN, analyse, workspace_warnings
 
-from sim import errors
-from sim.workspace import analyse, assembles_everywhere, crank_distance_range, singularity_tol, workspace_warnings
-from tests.reference import numeric as R
-
-REPO = Path(__file__).resolve().parent.parent
-
-SHORT = R.TABLE1.copy()
-SHORT[2] = SHORT[3] = 0.2            # L3 + L4 = 0.4 < max|P1P2| = 0.43: outer boundary
-BOTH = R.TABLE1.copy()
-BOTH[2], BOTH[3] = 0.3, 0.12         # also |L3 - L4| = 0.18 > min|P1P2| = 0.07: inner boundary
+PARAMS = cbuild.REPO / "params"
 
 
-def _status(fb, p, mode, q):
-    try:
-        fb.dependent_angles(p, mode, q)
-        return 0
-    except errors.LibraryStatusError as exc:
-        return exc.status
+def current_library(name, scratch):
+    """build/lib<p>.so if it is newer than its generated sources, else the
+    double-precision translation unit compiled into ``scratch``."""
+    p = cbuild.paths(name)
+    if not p.meta.exists():
+        pytest.skip(f"{p.meta} missing: run `make derive`")
+    newest = max(f.stat().st_mtime for f in p.generated.iterdir() if f.is_file())
+    if p.lib.exists() and p.lib.stat().st_mtime >= newest:
+        return Library(p.lib, p.meta)
+    lib = cbuild.compile_shared([p.generated / f"{name}.c"], scratch / f"lib{name}.so")
+    return Library(lib, p.meta)
 
 
-def test_table1_assembles_everywhere_without_warnings():
-    assert assembles_everywhere(R.TABLE1)
-    assert workspace_warnings(R.TABLE1) == []
-    assert crank_distance_range(R.TABLE1) == pytest.approx((0.07, 0.43))
+@pytest.fixture(scope="module")
+def libs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("wslibs")
+    return {name: current_library(name, d) for name in ("fivebar", "slidercrank")}
 
 
-def test_short_couplers_warn_where_the_loop_cannot_close():
-    assert not assembles_everywhere(SHORT)
-    w = workspace_warnings(SHORT)
-    assert len(w) == 1, w
-    # P1P2 is longest at q1 = pi, q2 = 0: the region wraps through q1 = +-pi
-    m = re.search(r"q1 in \[(-?[\d.]+), (-?[\d.]+)\] rad \(through \+-pi\), q2 in \[(-?[\d.]+), (-?[\d.]+)\]", w[0])
-    assert m, w[0]
-    lo1, hi1, lo2, hi2 = map(float, m.groups())
-    assert lo1 < math.pi < hi1 and lo2 < 0.0 < hi2
-    assert "L3 + L4 = 0.4 m" in w[0] and "NOT_ASSEMBLED" in w[0] and "SINGULAR" in w[0]
+def _p(file, **change):
+    with open(PARAMS / file, "rb") as fh:
+        doc = tomllib.load(fh)
+    doc.update(change)
+    return doc
 
 
-def test_inner_and_outer_boundaries_are_separate_warnings():
-    w = workspace_warnings(BOTH)
-    assert len(w) == 2, w
-    assert any("L3 + L4" in x for x in w) and any("|L3 - L4|" in x for x in w)
+def _sin_gamma(L3, L4, r):
+    """|sin| of the angle between two links of lengths L3, L4 whose far ends are r apart."""
+    c = (L3 * L3 + L4 * L4 - r * r) / (2 * L3 * L4)
+    return math.sqrt(max(0.0, 1 - c * c))
 
 
-def test_grid_verdicts_match_the_library(fb):
-    """Every sampled grid point: not closing -> NOT_ASSEMBLED, closing and
-    clear of the threshold -> OK, on both branches."""
-    rng = np.random.default_rng(5)
-    for p in (SHORT, BOTH):
-        ws = analyse(p, n=90)
-        for _ in range(150):
-            i, j = rng.integers(0, 90, 2)
-            q = np.array([ws.q1[i], ws.q2[j]])
-            mode = int(rng.choice([1, -1]))
-            st = _status(fb, p, mode, q)
-            if not ws.assembled[i, j]:
-                assert st == fb.status_codes["ERR_NOT_ASSEMBLED"], (p[:5], q)
-            elif ws.sin34[i, j] > 10 * ws.tol:
-                assert st == 0, (p[:5], q, ws.sin34[i, j])
+def test_five_bar_measure_is_sin_of_the_coupler_angle(libs):
+    lib = libs["fivebar"]
+    p = parse_params(_p("table1.toml"), lib=lib, check_geometry=False)
+    geo = Geometry(lib.meta, p)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 2)
+        q34 = lib.dependent_angles(p, 1, q)
+        qa = np.concatenate([q, q34])
+        assert np.max(np.abs(geo.loop_residual(qa))) < 1e-15
+        assert geo.singularity_measure(qa) == pytest.approx(abs(math.sin(q34[1] - q34[0])), abs=1e-14)
 
 
-def test_sin34_matches_the_library_dependent_angles(fb):
-    ws = analyse(SHORT, n=36)
-    for i, j in [(3, 4), (10, 30), (20, 2), (33, 17)]:
-        if not ws.assembled[i, j]:
-            continue
-        q34 = fb.dependent_angles(SHORT, 1, [ws.q1[i], ws.q2[j]])
-        assert abs(math.sin(q34[1] - q34[0])) == pytest.approx(ws.sin34[i, j], rel=1e-9, abs=1e-12)
+def test_slider_crank_closes_on_the_closed_form_slider_position(libs):
+    lib = libs["slidercrank"]
+    p = parse_params(_p("slidercrank.toml"), lib=lib, check_geometry=False)
+    v = dict(zip(lib.param_names, p))
+    r, ell = v["r"], v["ell"]
+    geo = Geometry(lib.meta, p)
+    for u1 in np.linspace(-np.pi, np.pi, 13):
+        u2, xs = lib.dependent_angles(p, 1, [u1])
+        # In-line slider-crank: x = r cos u1 + sqrt(ell^2 - r^2 sin^2 u1) on the +x branch.
+        assert xs == pytest.approx(r * math.cos(u1) + math.sqrt(ell**2 - (r * math.sin(u1)) ** 2), abs=1e-15)
+        assert geo.singularity_measure(np.array([u1, u2, xs])) == pytest.approx(abs(math.cos(u2)), abs=1e-14)
 
 
-def test_tangent_geometry_warns_of_the_singularity(fb):
-    """L3 + L4 just above max|P1P2|: assembles everywhere, yet at q = (pi, 0)
-    links 3 and 4 are within the threshold and the library refuses."""
-    p = SHORT.copy()
-    r_max = crank_distance_range(p)[1]
-    p[2] = p[3] = 0.5 * r_max * (1 + 1e-14)
-    assert assembles_everywhere(p)
-    w = workspace_warnings(p)
-    assert len(w) == 1 and "singularity threshold" in w[0], w
-    assert _status(fb, p, 1, np.array([math.pi, 0.0])) == fb.status_codes["ERR_SINGULAR"]
+def test_table1_minimum_measure_is_at_the_shortest_crank_distance(libs):
+    lib = libs["fivebar"]
+    p = parse_params(_p("table1.toml"), lib=lib, check_geometry=False)
+    L1, L2, L3, L4, L5 = p[:5]
+    ws = analyse(lib, p)
+    assert ws.assembled.all()
+    m, where = ws.min_measure()
+    # |P1P2| is smallest at q1 = 0, q2 = pi: r = L5 - L2 - L1 (both on the grid).
+    assert m == pytest.approx(_sin_gamma(L3, L4, L5 - L1 - L2), abs=1e-12)
+    assert where[0] == 0.0 and abs(where[1]) == pytest.approx(math.pi)
+    assert workspace_warnings(lib, p) == []
 
 
-def test_threshold_comes_from_the_generated_metadata(fb):
-    assert singularity_tol() == fb.meta["singularity_tol"]
+def test_short_couplers_give_one_region_of_the_closed_form_size(libs):
+    lib = libs["fivebar"]
+    p = parse_params(_p("table1.toml", L3=0.2, L4=0.2), lib=lib, check_geometry=False)
+    L1, L2, L3, L4, L5 = p[:5]
+    ws = analyse(lib, p)
+    q = ws.grid
+    r = np.hypot(L1 * np.cos(q)[:, None] - L5 - L2 * np.cos(q)[None, :],
+                 L1 * np.sin(q)[:, None] - L2 * np.sin(q)[None, :])
+    too_far = r >= L3 + L4
+    # The library refuses the same points (plus a SINGULAR rim of a few points).
+    refused = ws.not_assembled | ws.singular
+    assert np.all(refused[too_far])
+    assert abs(refused.sum() - too_far.sum()) <= 0.02 * too_far.sum() + 4
+    (w,) = workspace_warnings(lib, p)
+    assert "cannot close" in w and f"{100 * refused.sum() / refused.size:.1f}% of the torus" in w
+    assert "\n" not in w
 
 
-@pytest.mark.parametrize("i,bad", [(2, 0.0), (0, -0.1), (4, float("nan"))])
-def test_invalid_lengths_raise_naming_the_length(i, bad):
-    p = R.TABLE1.copy()
-    p[i] = bad
-    with pytest.raises(errors.InvalidParametersError, match=f"L{i + 1}"):
-        workspace_warnings(p)
-    with pytest.raises(errors.InvalidParametersError, match=f"L{i + 1}"):
-        assembles_everywhere(p)
+def test_slider_crank_with_a_short_rod_names_the_closed_form_crank_ranges(libs):
+    lib = libs["slidercrank"]
+    p = parse_params(_p("slidercrank.toml", ell=0.04), lib=lib, check_geometry=False)
+    r, ell = 0.05, 0.04
+    ws = workspace_warnings(lib, p)
+    assert len(ws) == 2  # u1 around +pi/2 and around -pi/2
+    a = math.asin(ell / r)  # the rod reaches the line iff |sin u1| <= ell / r
+    step = 2 * math.pi / analyse(lib, p).grid.size
+    for w, (lo, hi) in zip(sorted(ws), sorted([(-math.pi + a, -a), (a, math.pi - a)])):
+        got = [float(x) for x in w.split("u1 in [")[1].split("]")[0].split(",")]
+        assert got[0] == pytest.approx(lo, abs=1.5 * step) and got[1] == pytest.approx(hi, abs=1.5 * step), w
 
 
-def test_parameter_file_with_partial_workspace_warns_where(tmp_path):
-    """Loading a legal geometry that cannot assemble everywhere warns, naming
-    the file and the region; Table 1 (assembles everywhere) stays silent."""
-    import warnings as _w
+@pytest.mark.parametrize("L34, warned", [(0.2151, True), (0.25, False)])
+def test_five_bar_near_full_stretch_is_warned_within_the_margin(libs, L34, warned):
+    lib = libs["fivebar"]
+    p = parse_params(_p("table1.toml", L3=L34, L4=L34), lib=lib, check_geometry=False)
+    L1, L2, L3, L4, L5 = p[:5]
+    # Smallest measure: full stretch r = L5 + L1 + L2, or shortest distance.
+    s_min = min(_sin_gamma(L3, L4, L5 + L1 + L2), _sin_gamma(L3, L4, L5 - L1 - L2))
+    assert (s_min < WARN_MARGIN) == warned
+    ws = workspace_warnings(lib, p)
+    assert bool(ws) == warned
+    if warned:
+        assert f"within {s_min:.3g} of singular" in ws[0]
+        assert workspace_warnings(lib, p, margin=s_min / 2) == []
 
-    from sim.params import GeometryWarning, load_params
 
-    src = (REPO / "params" / "table1.toml").read_text(encoding="utf-8")
-    with _w.catch_warnings():
-        _w.simplefilter("error", GeometryWarning)
-        load_params(REPO / "params" / "table1.toml")
-    short = tmp_path / "short.toml"
-    # Couplers of 0.2 m cannot reach when |P1P2| > 0.4 m (q1 near pi).
-    short.write_text(src.replace("L = 0.25", "L = 0.20", 2), encoding="utf-8")  # links 3 and 4
-    lines = short.read_text(encoding="utf-8")
-    with pytest.warns(GeometryWarning) as rec:
-        load_params(short)
-    msg = " ".join(str(r.message) for r in rec)
-    assert "short.toml" in msg and "q1" in msg, msg
-    assert "L = 0.20" in lines
+def test_slider_crank_near_perpendicular_rod_is_warned(libs):
+    lib = libs["slidercrank"]
+    p = parse_params(_p("slidercrank.toml", ell=0.0501), lib=lib, check_geometry=False)
+    (w,) = workspace_warnings(lib, p)
+    # Rod perpendicular to the line is singular; the closest is cos = sqrt(1 - (r/ell)^2).
+    assert f"within {math.sqrt(1 - (0.05 / 0.0501) ** 2):.3g} of singular" in w
+    assert "perpendicular" in w
+
+
+def test_parameter_file_warning_prints_as_one_line(libs, tmp_path):
+    lib = libs["fivebar"]
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        parse_params(_p("table1.toml", L3=0.2, L4=0.2), "short.toml", lib=lib)
+    (w,) = [x for x in got if issubclass(x.category, GeometryWarning)]
+    text = warnings.formatwarning(w.message, w.category, w.filename, w.lineno, None)
+    assert text.count("\n") == 1 and text.startswith("short.toml:0: GeometryWarning: the loop cannot close")
+
+
+def test_workspace_refuses_parameters_that_break_a_rule(libs):
+    lib = libs["fivebar"]
+    p = parse_params(_p("table1.toml"), lib=lib, check_geometry=False)
+    p[0] = -1.0
+    with pytest.raises(InvalidParametersError, match="L1"):
+        analyse(lib, p)
+
+
+def test_geometry_expressions_allow_only_arithmetic():
+    assert evaluate("(L1 + 2) * L2 / -4", {"L1": 1.0, "L2": 3.0}) == -2.25
+    for bad in ("__import__('os')", "L1 ** 2", "sin(L1)", "L1.real", "Lx"):
+        with pytest.raises(ValueError):
+            evaluate(bad, {"L1": 1.0})

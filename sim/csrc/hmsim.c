@@ -1,10 +1,12 @@
-/* hmsim: closed-loop simulation loop over the public fivebar_* API (see hmsim.h). */
+/* hmsim: closed-loop simulation loop over the public API of one generated
+ * library, named through its plant header (see hmsim.h). */
 #include "hmsim.h"
 
 #include <math.h>
 #include <stddef.h>
 
-#define NQ FIVEBAR_NQ
+#define NQ HMSIM_NQ
+#define NX HMSIM_NX
 
 int hmsim_desired(const hmsim_trajectory *traj, double time, double q[NQ], double dq[NQ], double ddq[NQ])
 {
@@ -36,24 +38,44 @@ int hmsim_desired(const hmsim_trajectory *traj, double time, double q[NQ], doubl
     return HMSIM_OK;
 }
 
-/* Torque of the control law at (time, x). */
+void hmsim_dimensions(int dims[4])
+{
+    if (dims == NULL) {
+        return;
+    }
+    dims[0] = HMPLANT_NQ;
+    dims[1] = HMPLANT_NDEP;
+    dims[2] = HMPLANT_NP;
+    dims[3] = HMSIM_MAX_SINES;
+}
+
+const char *hmsim_status_message(int status)
+{
+    return HMPLANT_STATUS_MESSAGE(status);
+}
+
+/* Torque of the control law at (time, x); des (if not NULL) receives
+ * [q_des, dq_des, ddq_des]. */
 static int control(const double p_model[], const hmsim_trajectory *traj, const hmsim_controller *ctrl, int mode,
-                   double time, const double x[4], double tau[NQ], double des[3 * NQ])
+                   double time, const double x[NX], double tau[NQ], double des[3 * NQ])
 {
     double qd[NQ], dqd[NQ], ddqd[NQ];
+    int i;
     int st = hmsim_desired(traj, time, qd, dqd, ddqd);
     if (st != HMSIM_OK) {
         return st;
     }
     if (des != NULL) {
-        des[0] = qd[0]; des[1] = qd[1];
-        des[2] = dqd[0]; des[3] = dqd[1];
-        des[4] = ddqd[0]; des[5] = ddqd[1];
+        for (i = 0; i < NQ; ++i) {
+            des[i] = qd[i];
+            des[NQ + i] = dqd[i];
+            des[2 * NQ + i] = ddqd[i];
+        }
     }
     if (ctrl->law == HMSIM_COMPUTED_TORQUE) {
-        return fivebar_computed_torque(p_model, mode, ctrl->Kp, ctrl->Kv, x, x + NQ, qd, dqd, ddqd, tau);
+        return HMPLANT_COMPUTED_TORQUE(p_model, mode, ctrl->Kp, ctrl->Kv, x, x + NQ, qd, dqd, ddqd, tau);
     }
-    return fivebar_sliding_mode(p_model, mode, ctrl->P, ctrl->Ks, ctrl->phi, x, x + NQ, qd, dqd, ddqd, tau);
+    return HMPLANT_SLIDING_MODE(p_model, mode, ctrl->P, ctrl->Ks, ctrl->phi, x, x + NQ, qd, dqd, ddqd, tau);
 }
 
 typedef struct {
@@ -66,11 +88,11 @@ typedef struct {
 } loop_ctx;
 
 /* dx/dt at (time, x); tau_hold is used unless the controller is continuous. */
-static int rhs(loop_ctx *c, double time, const double x[4], const double tau_hold[NQ], double dx[4])
+static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_hold[NQ], double dx[NX])
 {
     double tau[NQ];
     const double *u = tau_hold;
-    int st;
+    int i, st;
     if (c->ctrl->continuous) {
         st = control(c->p_model, c->traj, c->ctrl, c->mode, time, x, tau, NULL);
         if (st != HMSIM_OK) {
@@ -79,29 +101,28 @@ static int rhs(loop_ctx *c, double time, const double x[4], const double tau_hol
         }
         u = tau;
     }
-    st = fivebar_forward_dynamics(c->p_plant, c->mode, x, x + NQ, u, dx + NQ);
-    if (st != HMSIM_OK) {
+    st = HMPLANT_FORWARD_DYNAMICS(c->p_plant, c->mode, x, x + NQ, u, dx + NQ);
+    if (st != HMPLANT_OK) {
         c->source = HMSIM_SOURCE_PLANT;
         return st;
     }
-    dx[0] = x[2];
-    dx[1] = x[3];
+    for (i = 0; i < NQ; ++i) dx[i] = x[NQ + i];
     return HMSIM_OK;
 }
 
 /* One classical RK4 step of length h from (time, x) into xn. */
-static int rk4(loop_ctx *c, double time, double h, const double x[4], const double tau[NQ], double xn[4])
+static int rk4(loop_ctx *c, double time, double h, const double x[NX], const double tau[NQ], double xn[NX])
 {
-    double k1[4], k2[4], k3[4], k4[4], xs[4];
+    double k1[NX], k2[NX], k3[NX], k4[NX], xs[NX];
     int i, st;
     if ((st = rhs(c, time, x, tau, k1)) != HMSIM_OK) return st;
-    for (i = 0; i < 4; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
+    for (i = 0; i < NX; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
     if ((st = rhs(c, time + 0.5 * h, xs, tau, k2)) != HMSIM_OK) return st;
-    for (i = 0; i < 4; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
+    for (i = 0; i < NX; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
     if ((st = rhs(c, time + 0.5 * h, xs, tau, k3)) != HMSIM_OK) return st;
-    for (i = 0; i < 4; ++i) xs[i] = x[i] + h * k3[i];
+    for (i = 0; i < NX; ++i) xs[i] = x[i] + h * k3[i];
     if ((st = rhs(c, time + h, xs, tau, k4)) != HMSIM_OK) return st;
-    for (i = 0; i < 4; ++i) {
+    for (i = 0; i < NX; ++i) {
         xn[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         if (!isfinite(xn[i])) {
             c->source = HMSIM_SOURCE_INTEGRATOR;
@@ -111,7 +132,7 @@ static int rk4(loop_ctx *c, double time, double h, const double x[4], const doub
     return HMSIM_OK;
 }
 
-static int fail(hmsim_result *r, int status, int source, long step, long nrows, double time, const double x[4])
+static int fail(hmsim_result *r, int status, int source, long step, long nrows, double time, const double x[NX])
 {
     int i;
     r->status = status;
@@ -119,18 +140,18 @@ static int fail(hmsim_result *r, int status, int source, long step, long nrows, 
     r->step = step;
     r->nrows = nrows;
     r->time = time;
-    for (i = 0; i < 4; ++i) r->state[i] = x[i];
+    for (i = 0; i < NX; ++i) r->state[i] = x[i];
     return status;
 }
 
-int hmsim_run(const double p_plant[FIVEBAR_NP], const double p_model[FIVEBAR_NP],
+int hmsim_run(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
               const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
-              const double x0[4], double *t, double *x, double *xdes, double *tau, double *q34,
+              const double x0[NX], double *t, double *x, double *xdes, double *tau, double *qdep,
               hmsim_result *result)
 {
-    static const double zero[4] = {0.0, 0.0, 0.0, 0.0};
+    static const double zero[NX] = {0.0};
     loop_ctx c;
-    double xk[4], xn[4], h;
+    double xk[NX], xn[NX], h;
     long k;
     int i, j, st;
 
@@ -138,8 +159,8 @@ int hmsim_run(const double p_plant[FIVEBAR_NP], const double p_model[FIVEBAR_NP]
         return HMSIM_ERR_CONFIG;
     }
     if (p_plant == NULL || p_model == NULL || traj == NULL || ctrl == NULL || timing == NULL || x0 == NULL ||
-        t == NULL || x == NULL || xdes == NULL || tau == NULL || q34 == NULL || !(timing->dt > 0.0) ||
-        !isfinite(timing->dt) || timing->substeps < 1 || timing->nsteps < 1 ||
+        t == NULL || x == NULL || xdes == NULL || tau == NULL || qdep == NULL || !(timing->dt > 0.0) ||
+        !isfinite(timing->dt) || timing->substeps < 1 || timing->nsteps < 1 || timing->qdep_every < 1 ||
         (ctrl->law != HMSIM_COMPUTED_TORQUE && ctrl->law != HMSIM_SLIDING_MODE)) {
         return fail(result, HMSIM_ERR_CONFIG, HMSIM_SOURCE_CONFIG, 0, 0, 0.0, x0 != NULL ? x0 : zero);
     }
@@ -150,27 +171,31 @@ int hmsim_run(const double p_plant[FIVEBAR_NP], const double p_model[FIVEBAR_NP]
     c.mode = timing->mode;
     c.source = HMSIM_SOURCE_NONE;
     h = timing->dt / (double)timing->substeps;
-    for (i = 0; i < 4; ++i) xk[i] = x0[i];
+    for (i = 0; i < NX; ++i) xk[i] = x0[i];
 
     for (k = 0; k <= timing->nsteps; ++k) {
         /* Time from the index, not by accumulation, so long runs do not drift. */
         const double tk = (double)k * timing->dt;
-        double uk[NQ], dk[3 * NQ], ak[NQ];
+        double uk[NQ], dk[3 * NQ];
         st = control(p_model, traj, ctrl, c.mode, tk, xk, uk, dk);
         if (st != HMSIM_OK) {
             return fail(result, st, HMSIM_SOURCE_CONTROLLER, k, k, tk, xk);
         }
-        st = fivebar_dependent_angles(p_plant, c.mode, xk, ak);
-        if (st != HMSIM_OK) {
-            return fail(result, st, HMSIM_SOURCE_KINEMATICS, k, k, tk, xk);
+        /* The dependent coordinates feed no later step, only the output, so
+         * they are computed at the samples that are kept; the plant's
+         * forward dynamics checks the configuration at every step anyway. */
+        if (k % timing->qdep_every == 0 || k == timing->nsteps) {
+            double ak[HMPLANT_NDEP];
+            st = HMPLANT_DEPENDENT_ANGLES(p_plant, c.mode, xk, ak);
+            if (st != HMPLANT_OK) {
+                return fail(result, st, HMSIM_SOURCE_KINEMATICS, k, k, tk, xk);
+            }
+            for (i = 0; i < HMPLANT_NDEP; ++i) qdep[HMPLANT_NDEP * k + i] = ak[i];
         }
         t[k] = tk;
-        for (i = 0; i < 4; ++i) x[4 * k + i] = xk[i];
+        for (i = 0; i < NX; ++i) x[NX * k + i] = xk[i];
         for (i = 0; i < 3 * NQ; ++i) xdes[3 * NQ * k + i] = dk[i];
-        for (i = 0; i < NQ; ++i) {
-            tau[NQ * k + i] = uk[i];
-            q34[NQ * k + i] = ak[i];
-        }
+        for (i = 0; i < NQ; ++i) tau[NQ * k + i] = uk[i];
         if (k == timing->nsteps) {
             break;
         }
@@ -181,7 +206,7 @@ int hmsim_run(const double p_plant[FIVEBAR_NP], const double p_model[FIVEBAR_NP]
                 /* The sample k was recorded; the step from it failed. */
                 return fail(result, st, c.source, k, k + 1, ts, xk);
             }
-            for (i = 0; i < 4; ++i) xk[i] = xn[i];
+            for (i = 0; i < NX; ++i) xk[i] = xn[i];
         }
     }
     result->status = HMSIM_OK;
@@ -189,6 +214,6 @@ int hmsim_run(const double p_plant[FIVEBAR_NP], const double p_model[FIVEBAR_NP]
     result->step = timing->nsteps;
     result->nrows = timing->nsteps + 1;
     result->time = (double)timing->nsteps * timing->dt;
-    for (i = 0; i < 4; ++i) result->state[i] = xk[i];
+    for (i = 0; i < NX; ++i) result->state[i] = xk[i];
     return HMSIM_OK;
 }

@@ -1,9 +1,15 @@
 /*
- * hmsim: closed-loop simulation of the five-bar hybrid machine.
+ * hmsim: closed-loop simulation of any generated mechanism.
+ *
+ * The loop is compiled once per mechanism against its plant header, which
+ * maps the generic HMPLANT_* names to the library's <p>_* functions and sizes
+ * (docs/contract.md):
+ *
+ *     cc -DHM_PLANT_HEADER='"fivebar_plant.h"' -Igenerated -c sim/csrc/hmsim.c
  *
  * One call of hmsim_run simulates one case (one controller, one model) over
- * the whole horizon, calling only the public fivebar_* functions of the
- * verified library.  The caller preallocates every output array; nothing here
+ * the whole horizon, calling only the public functions of the verified
+ * library.  The caller preallocates every output array; nothing here
  * allocates memory.
  *
  * Time discretisation
@@ -21,8 +27,19 @@
 #ifndef HMSIM_H
 #define HMSIM_H
 
-#include "fivebar.h"
+#ifndef HM_PLANT_HEADER
+#error "compile with -DHM_PLANT_HEADER='\"<p>_plant.h\"' (the generated plant header, docs/contract.md)"
+#endif
+#include HM_PLANT_HEADER
 
+#if defined(__GNUC__)
+#define HMSIM_API __attribute__((visibility("default")))
+#else
+#define HMSIM_API
+#endif
+
+#define HMSIM_NQ HMPLANT_NQ         /* independent coordinates */
+#define HMSIM_NX (2 * HMPLANT_NQ)   /* state [q, dq] */
 #define HMSIM_MAX_SINES 8 /* sine terms per joint in the desired trajectory */
 
 /* Laws (hmsim_controller.law). */
@@ -36,63 +53,72 @@
 
 /* Which call stopped the run (hmsim_result.source). */
 #define HMSIM_SOURCE_NONE 0
-#define HMSIM_SOURCE_CONTROLLER 1 /* fivebar_computed_torque / fivebar_sliding_mode */
-#define HMSIM_SOURCE_PLANT 2      /* fivebar_forward_dynamics */
-#define HMSIM_SOURCE_KINEMATICS 3 /* fivebar_dependent_angles (q3, q4 output) */
+#define HMSIM_SOURCE_CONTROLLER 1 /* HMPLANT_COMPUTED_TORQUE / HMPLANT_SLIDING_MODE */
+#define HMSIM_SOURCE_PLANT 2      /* HMPLANT_FORWARD_DYNAMICS */
+#define HMSIM_SOURCE_KINEMATICS 3 /* HMPLANT_DEPENDENT_ANGLES (q_dep output) */
 #define HMSIM_SOURCE_INTEGRATOR 4 /* non-finite state after a step */
 #define HMSIM_SOURCE_CONFIG 5
 
-/* Desired joint i (0, 1):
+/* Desired coordinate i (0 .. HMSIM_NQ - 1):
  *   q_i(t) = offset[i] + rate[i] t + sum_k amplitude[i][k] sin(omega[i][k] t + phase[i][k])
  * differentiated analytically for dq_des and ddq_des. */
 typedef struct {
-    double offset[FIVEBAR_NQ];                     /* [rad] */
-    double rate[FIVEBAR_NQ];                       /* [rad/s] */
-    int nsines[FIVEBAR_NQ];                        /* terms used, 0..HMSIM_MAX_SINES */
-    double amplitude[FIVEBAR_NQ][HMSIM_MAX_SINES]; /* [rad] */
-    double omega[FIVEBAR_NQ][HMSIM_MAX_SINES];     /* [rad/s] */
-    double phase[FIVEBAR_NQ][HMSIM_MAX_SINES];     /* [rad] */
+    double offset[HMSIM_NQ];                     /* [rad] */
+    double rate[HMSIM_NQ];                       /* [rad/s] */
+    int nsines[HMSIM_NQ];                        /* terms used, 0..HMSIM_MAX_SINES */
+    double amplitude[HMSIM_NQ][HMSIM_MAX_SINES]; /* [rad] */
+    double omega[HMSIM_NQ][HMSIM_MAX_SINES];     /* [rad/s] */
+    double phase[HMSIM_NQ][HMSIM_MAX_SINES];     /* [rad] */
 } hmsim_trajectory;
 
 typedef struct {
-    int law;              /* HMSIM_COMPUTED_TORQUE or HMSIM_SLIDING_MODE */
-    int continuous;       /* 0: sampled + ZOH, 1: law at every RK4 stage */
-    double Kp[FIVEBAR_NQ]; /* computed torque, diagonal [1/s^2] */
-    double Kv[FIVEBAR_NQ]; /* computed torque, diagonal [1/s] */
-    double P[FIVEBAR_NQ];  /* sliding surface, diagonal [1/s] */
-    double Ks[FIVEBAR_NQ]; /* switching gain, diagonal [N m] */
-    double phi;           /* boundary layer [rad/s]; 0 -> sgn(s) */
+    int law;               /* HMSIM_COMPUTED_TORQUE or HMSIM_SLIDING_MODE */
+    int continuous;        /* 0: sampled + ZOH, 1: law at every RK4 stage */
+    double Kp[HMSIM_NQ];   /* computed torque, diagonal [1/s^2] */
+    double Kv[HMSIM_NQ];   /* computed torque, diagonal [1/s] */
+    double P[HMSIM_NQ];    /* sliding surface, diagonal [1/s] */
+    double Ks[HMSIM_NQ];   /* switching gain, diagonal [N m] */
+    double phi;            /* boundary layer [rad/s]; 0 -> sgn(s) */
 } hmsim_controller;
 
 typedef struct {
-    double dt;    /* control period [s], > 0 */
-    int substeps; /* RK4 steps per control period, >= 1 */
-    long nsteps;  /* control periods; outputs hold nsteps + 1 rows */
-    int mode;     /* assembly mode of the plant and the model (+1 / -1) */
+    double dt;         /* control period [s], > 0 */
+    int substeps;      /* RK4 steps per control period, >= 1 */
+    long nsteps;       /* control periods; outputs hold nsteps + 1 rows */
+    int mode;          /* assembly mode of the plant and the model (+1 / -1) */
+    long qdep_every;   /* q_dep is recorded at samples k = 0, e, 2e, ... and k = nsteps; >= 1 */
 } hmsim_timing;
 
 typedef struct {
-    int status;       /* HMSIM_OK, a FIVEBAR_ERR_* or HMSIM_ERR_* code */
-    int source;       /* HMSIM_SOURCE_* */
-    long step;        /* index k of the failing sample/step (nsteps on success) */
-    long nrows;       /* output rows written: 0..nrows-1 are valid (nsteps + 1 on success) */
-    double time;      /* time of the failing sample [s] */
-    double state[4];  /* [q1 q2 dq1 dq2] at the start of the failing step */
+    int status;               /* HMSIM_OK, a library HMPLANT_ERR_* or HMSIM_ERR_* code */
+    int source;               /* HMSIM_SOURCE_* */
+    long step;                /* index k of the failing sample/step (nsteps on success) */
+    long nrows;               /* output rows written: 0..nrows-1 are valid (nsteps + 1 on success) */
+    double time;              /* time of the failing sample [s] */
+    double state[HMSIM_NX];   /* [q, dq] at the start of the failing step */
 } hmsim_result;
 
 /*
- * Outputs (row-major, (nsteps + 1) rows): t[n], x[n][4] = q1 q2 dq1 dq2,
- * xdes[n][6] = q_des dq_des ddq_des, tau[n][2], q34[n][2] (plant's dependent
- * angles).  On a fault, rows 0..result->nrows-1 are valid and the rest are
- * untouched.  Returns result->status.
+ * Outputs (row-major, (nsteps + 1) rows): t[n], x[n][HMSIM_NX] = q dq,
+ * xdes[n][3 HMSIM_NQ] = q_des dq_des ddq_des, tau[n][HMSIM_NQ],
+ * qdep[n][HMPLANT_NDEP] (plant's dependent coordinates; rows not recorded,
+ * see qdep_every, are untouched).  On a fault, rows 0..result->nrows-1 are
+ * valid and the rest are untouched.  Returns result->status.
  */
-int hmsim_run(const double p_plant[FIVEBAR_NP], const double p_model[FIVEBAR_NP],
-              const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
-              const double x0[4], double *t, double *x, double *xdes, double *tau, double *q34,
-              hmsim_result *result);
+HMSIM_API int hmsim_run(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                        const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
+                        const double x0[HMSIM_NX], double *t, double *x, double *xdes, double *tau, double *qdep,
+                        hmsim_result *result);
 
 /* Desired trajectory at one instant (for tests and plotting). */
-int hmsim_desired(const hmsim_trajectory *traj, double time, double q[FIVEBAR_NQ], double dq[FIVEBAR_NQ],
-                  double ddq[FIVEBAR_NQ]);
+HMSIM_API int hmsim_desired(const hmsim_trajectory *traj, double time, double q[HMSIM_NQ], double dq[HMSIM_NQ],
+                            double ddq[HMSIM_NQ]);
+
+/* The sizes this loop was compiled with, so a caller can check them against
+ * the meta.json it sizes its arrays from: nq, ndep, np, max sines. */
+HMSIM_API void hmsim_dimensions(int dims[4]);
+
+/* The embedded library's status message (HMPLANT_STATUS_MESSAGE). */
+HMSIM_API const char *hmsim_status_message(int status);
 
 #endif /* HMSIM_H */

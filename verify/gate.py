@@ -1,0 +1,511 @@
+"""The verification gate: a compiled library against the independent reference.
+
+    python -m verify --mechanism NAME [--lib F] [--generated DIR] [--stamp F] [--params F ...]
+
+Paths default to ``codegen.cbuild.paths(NAME)``; parameter files to the
+``params/*.toml`` that declare ``mechanism = "NAME"``.  The gate compares
+every exported function with :mod:`verify.reference` at seeded random
+consistent states (both assembly modes; the given parameter files, sets
+drawn around the first, and sets whose loop does not close everywhere),
+checks the structural identities on the C alone and the status codes of
+the error paths, prints a table and, only if everything passes, writes the
+stamp.  Any existing stamp is removed first, so a failing or crashing gate
+never leaves one behind.  Exit status: 0 passed, 1 failed, 2 usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import parameters as P
+from .inertia_bounds import DEFAULT_GRID, inertia_bounds
+from .library import StatusError
+from .machine import geometric_parameters
+from .reference import RANK_GAP, NotAssembled, Reference, Singular
+from .sampling import MIN_MEASURE, TOLERANCE_REL, sample_states, wrap
+
+EPS = np.finfo(float).eps
+SEED = 20060601
+
+
+class Tally:
+    """Results, in three kinds kept apart in the table (issue #12):
+
+    * ``error``: normwise error of a C output against the reference or an
+      identity, worst absolute and relative over the states;
+    * ``check``: a pass/fail property or status code, counted;
+    * ``figure``: a number worth printing that is not an error (a singular
+      value, an eigenvalue bound, a residual in metres).
+    """
+
+    def __init__(self):
+        self.rows: dict[str, dict] = {}
+        self.failures: list[str] = []
+
+    def _row(self, name, kind):
+        return self.rows.setdefault(name, {"kind": kind, "states": 0, "failed": 0, "max_abs": 0.0, "max_rel": 0.0,
+                                           "worst_at": ""})
+
+    def add(self, name, actual, expected, scale, where, rtol=TOLERANCE_REL):
+        a, e = np.asarray(actual, float), np.asarray(expected, float)
+        err = float(np.max(np.abs(a - e))) if a.size and np.all(np.isfinite(a)) else (0.0 if not a.size else math.inf)
+        rel = err / scale if scale > 0 else (0.0 if err == 0 else math.inf)
+        r = self._row(name, "error")
+        r["states"] += 1
+        r["max_abs"] = max(r["max_abs"], err)
+        if rel >= r["max_rel"]:
+            r["max_rel"], r["worst_at"] = rel, where
+        if not rel <= rtol:
+            r["failed"] += 1
+            self.fail(f"{name} at {where}: rel error {rel:.3e} > {rtol:g}\n"
+                      f"    C   = {np.array2string(a.ravel(), precision=15)}\n"
+                      f"    ref = {np.array2string(e.ravel(), precision=15)}")
+
+    def ok(self, name, passed, where, message=""):
+        r = self._row(name, "check")
+        r["states"] += 1
+        if not passed:
+            r["failed"] += 1
+            r["worst_at"] = r["worst_at"] or where
+            self.fail(f"{name} at {where}: {message}")
+
+    def figure(self, name, value, note="", worst=max):
+        r = self.rows.get(name)
+        if r is None or worst(value, r["value"]) != r["value"]:
+            self.rows[name] = {"kind": "figure", "value": float(value), "note": note}
+
+    def fail(self, msg):
+        if len(self.failures) < 200:
+            self.failures.append(msg)
+
+    def table(self) -> str:
+        rows = self.rows.items()
+        L = [f"Errors of the C against the reference (normwise; relative = error / sum of term magnitudes; "
+             f"tolerance {TOLERANCE_REL:g})",
+             f"  {'check':40s} {'states':>7s} {'worst abs':>11s} {'worst rel':>11s}"]
+        L += [f"  {n:40s} {r['states']:7d} {r['max_abs']:11.3e} {r['max_rel']:11.3e}"
+              for n, r in rows if r["kind"] == "error"]
+        L += ["Properties and error paths (pass/fail)", f"  {'check':40s} {'passed':>15s}"]
+        L += [f"  {n:40s} {r['states'] - r['failed']:7d} of {r['states']:<5d}" + (f"  first failure: {r['worst_at']}"
+                                                                                   if r["failed"] else "")
+              for n, r in rows if r["kind"] == "check"]
+        L += ["Figures (not errors)"]
+        L += [f"  {n:40s} {r['value']:11.4e}  {r['note']}" for n, r in rows if r["kind"] == "figure"]
+        return "\n".join(L)
+
+
+def _where(s):
+    f = lambda v: ",".join(f"{x:.6f}" for x in v)  # noqa: E731
+    return f"{s.label} mode={s.mode:+d} q=({f(s.q)}) dq=({f(s.dq)})"
+
+
+def _l1(x):
+    return float(np.sum(np.abs(x)))
+
+
+def _inertial_mask(meta):
+    """True for parameters that only weight the dynamics (never positions)."""
+    geo = geometric_parameters(meta)
+    grav = meta["mechanism"]["gravity"]["parameter"]
+    return np.array([s["name"] not in geo and s["name"] != grav for s in meta["parameters"]])
+
+
+# ----------------------------------------------------------------------------- per-function checks
+def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
+    """Every exported model function vs the reference at every sample.
+    Returns the suffixes it checked."""
+    fns = set(lib.functions)
+    nq = ref.nq
+    inertial = _inertial_mask(ref.meta)
+    checked = set()
+    have = lambda *names: all(n in fns for n in names)  # noqa: E731
+    for s in samples:
+        S = ref.state(s.p, s.mode, s.q, s.dq)
+        w = _where(s)
+        kw = dict(p=s.p, p_hat=s.p, mode=s.mode, q=s.q, dq=s.dq, ddq=s.ddq, tau=s.tau)
+        ndq, nddq = _l1(s.dq), _l1(s.ddq)
+        cdq_scale = S.dD_scale * ndq ** 2
+        id_scale = S.D_scale * nddq + cdq_scale + S.G_scale
+        tau_ref = S.inverse_dynamics(s.ddq)
+        Lscale = S.M.length_scale
+
+        for dep in [f for f in fns if f.startswith("dependent_")]:
+            qd = lib.call(dep, **kw)
+            kinds = ref.dependent_kinds(s.p)
+            # angles are equal modulo 2 pi; displacements are compared in units of the length scale
+            diff = np.array([wrap(c - r) if k == "angle" else (c - r) / Lscale
+                             for c, r, k in zip(qd, S.q_dep, kinds)])
+            tally.add(dep, diff, np.zeros_like(diff), 1.0, w)
+            res = ref.closure_residual(s.p, s.q, qd)
+            # q_dep carries ~eps/measure relative error; the residual sums terms of size <= length scale
+            bound = 64 * EPS * Lscale / S.measure
+            tally.ok("prop: C's q_dep closes the loop", res <= bound, w, f"residual {res:.3e} m > {bound:.3e} m")
+            tally.figure("worst loop-closure residual [m]", res, "of the C's q_dep (bound 64 eps L / measure)")
+            checked.add(dep)
+
+        D = C = G = Dd = None
+        if have("mass_matrix"):
+            D = lib.call("mass_matrix", **kw)
+            tally.add("mass_matrix", D, S.D, S.D_scale, w)
+            tally.add("prop: D symmetric", D - D.T, np.zeros((nq, nq)), S.D_scale, w)
+            ev = np.linalg.eigvalsh(0.5 * (D + D.T))
+            tally.ok("prop: D positive definite", ev[0] > 0, w, f"eigenvalues {ev}")
+            checked.add("mass_matrix")
+        if have("coriolis_matrix"):
+            C = lib.call("coriolis_matrix", **kw)
+            tally.add("coriolis_matrix", C, S.C, S.dD_scale * ndq, w)
+            C0 = lib.call("coriolis_matrix", **{**kw, "dq": np.zeros(nq)})
+            tally.add("prop: C(q, 0) = 0", C0, np.zeros((nq, nq)), S.dD_scale, w)
+            checked.add("coriolis_matrix")
+        if have("gravity_vector"):
+            G = lib.call("gravity_vector", **kw)
+            tally.add("gravity_vector", G, S.G, S.G_scale, w)
+            checked.add("gravity_vector")
+        if have("mass_matrix_dot"):
+            Dd = lib.call("mass_matrix_dot", **kw)
+            tally.add("mass_matrix_dot", Dd, S.Ddot, S.dD_scale * ndq, w)
+            checked.add("mass_matrix_dot")
+        if Dd is not None and C is not None:
+            x = rng.normal(size=nq)
+            tally.add("prop: x'(Ddot - 2C)x = 0", float(x @ (Dd - 2 * C) @ x), 0.0,
+                      3 * S.dD_scale * ndq * _l1(x) ** 2, w)
+        if have("inverse_dynamics"):
+            tau = lib.call("inverse_dynamics", **kw)
+            tally.add("inverse_dynamics", tau, tau_ref, id_scale, w)
+            if C is not None and G is not None:
+                # the projected tree form at ddq = 0 against the Christoffel form
+                tau0 = lib.call("inverse_dynamics", **{**kw, "ddq": np.zeros(nq)})
+                tally.add("prop: C dq + G = ID(ddq = 0)", C @ s.dq + G, tau0, cdq_scale + S.G_scale, w)
+            checked.add("inverse_dynamics")
+        if have("forward_dynamics"):
+            Dinv = np.linalg.inv(S.D)
+            dinv = float(np.max(np.sum(np.abs(Dinv), axis=1)))
+            ddq = lib.call("forward_dynamics", **kw)
+            tally.add("forward_dynamics", ddq, S.forward_dynamics(s.tau), dinv * (_l1(s.tau) + cdq_scale + S.G_scale), w)
+            if have("inverse_dynamics"):
+                back = lib.call("forward_dynamics", **{**kw, "tau": tau})
+                tally.add("prop: FD(ID(ddq)) = ddq", back, s.ddq, dinv * id_scale, w)
+            checked.add("forward_dynamics")
+        if have("energy"):
+            E = lib.call("energy", **kw)
+            tally.add("energy", E, [S.K, S.V], S.D_scale * ndq ** 2 + S.V_scale, w)
+            checked.add("energy")
+        if have("base_parameters", "regressor"):
+            theta = lib.call("base_parameters", **kw)
+            Y = lib.call("regressor", **kw)
+            tally.add("regressor: Y theta = tau_ref", Y @ theta, tau_ref, id_scale, w)
+            # Y depends on geometry and g only, never on what only weights the dynamics
+            p2 = s.p.copy()
+            p2[inertial] *= rng.uniform(0.3, 2.0, int(inertial.sum()))
+            Y2 = lib.call("regressor", **{**kw, "p": p2})
+            tally.add("prop: Y independent of inertia", Y2, Y, float(np.max(np.abs(Y))) or 1.0, w)
+            checked |= {"base_parameters", "regressor"}
+        if have("computed_torque"):
+            Kp, Kv = rng.uniform(10, 400, nq), rng.uniform(2, 40, nq)
+            q_des = s.q + rng.normal(0, 0.05, nq)
+            dq_des, ddq_des = s.dq + rng.normal(0, 0.5, nq), rng.uniform(-40, 40, nq)
+            a = ddq_des - Kv * (s.dq - dq_des) - Kp * (s.q - q_des)
+            ct = lib.call("computed_torque", **kw, Kp=Kp, Kv=Kv, q_des=q_des, dq_des=dq_des, ddq_des=ddq_des)
+            tally.add("computed_torque", ct, S.computed_torque(Kp, Kv, q_des, dq_des, ddq_des),
+                      S.D_scale * _l1(a) + cdq_scale + S.G_scale, w)
+            checked.add("computed_torque")
+        if have("sliding_mode"):
+            Pg, Ks = rng.uniform(1, 30, nq), rng.uniform(0.01, 1.0, nq)
+            q_des = s.q + rng.normal(0, 0.05, nq)
+            dq_des, ddq_des = s.dq + rng.normal(0, 0.5, nq), rng.uniform(-40, 40, nq)
+            e, de = s.q - q_des, s.dq - dq_des
+            v, dv, sv = dq_des - Pg * e, ddq_des - Pg * de, de + Pg * e
+            sm_scale = S.D_scale * _l1(dv) + S.dD_scale * ndq * _l1(v) + S.G_scale + _l1(Ks)
+            if np.min(np.abs(sv)) > 1e-6:  # sgn(s) is discontinuous at s = 0
+                for phi in (0.0, 0.05):
+                    sm = lib.call("sliding_mode", **kw, P=Pg, Ks=Ks, phi=phi, q_des=q_des, dq_des=dq_des,
+                                  ddq_des=ddq_des)
+                    tally.add(f"sliding_mode(phi={phi:g})", sm, S.sliding_mode(Pg, Ks, phi, q_des, dq_des, ddq_des),
+                              sm_scale, w)
+            checked.add("sliding_mode")
+    return checked
+
+
+def check_regressor_rank(lib, ref: Reference, rng, tally: Tally, p, n=30):
+    """The library's regressor stacked over many states has full column
+    rank, and NTHETA equals the reference's count of identifiable
+    combinations of the standard parameters."""
+    samples = sample_states(ref, rng, p, (n + 1) // 2, "rank", min_measure=0.2)
+    Y = np.vstack([lib.call("regressor", p=s.p, mode=s.mode, q=s.q, dq=s.dq, ddq=s.ddq) for s in samples])
+    nrm = np.linalg.norm(Y, axis=0)
+    zero_cols = int(np.sum(nrm == 0))
+    sv = np.linalg.svd(Y / np.where(nrm > 0, nrm, 1.0), compute_uv=False)
+    sv = sv / sv[0]
+    rank = int(np.sum(sv > RANK_GAP))
+    ref_rank, ref_sv = ref.base_parameter_count(p, rng, nstates=n)
+    tally.ok("prop: regressor full column rank", rank == lib.ntheta and zero_cols == 0, f"{len(samples)} states",
+             f"rank {rank} of {lib.ntheta} columns ({zero_cols} zero), s/s0 = {sv}")
+    tally.ok("prop: NTHETA minimal (= reference rank)", lib.ntheta == ref_rank, "standard regressor",
+             f"NTHETA = {lib.ntheta} but the reference finds {ref_rank} identifiable combinations, s/s0 = {ref_sv}")
+    tally.figure("regressor smallest scaled singular value", float(sv[-1]),
+                 f"of the C's Y over {len(samples)} states (rank threshold {RANK_GAP:g})")
+    nphi = len(ref.standard_parameters(p))
+    gap = float(ref_sv[ref_rank]) if ref_rank < nphi else 0.0
+    tally.figure("reference rank gap s[NTHETA]/s0", gap,
+                 f"first dropped singular value of the standard regressor ({nphi} standard parameters)")
+    return rank, ref_rank, float(sv[-1])
+
+
+# ----------------------------------------------------------------------------- status codes
+def _not_assembled_q(ref, p, mode, n=73):
+    """A grid q where the loop cannot close, and a q on the assembled side
+    within round-off of the boundary (a singular configuration), or None."""
+    half = np.array([math.pi] * ref.nq)
+    rng = np.random.default_rng(1)
+    good = bad = None
+    for _ in range(4000):
+        q = rng.uniform(-half, half)
+        ok = ref.assembles(p, mode, q)
+        if ok and good is None:
+            good = q
+        if not ok and bad is None:
+            bad = q
+        if good is not None and bad is not None:
+            break
+    if bad is None or good is None:
+        return bad, None
+    a, b = good, bad  # bisect the segment to the assembly boundary
+    for _ in range(200):
+        m = 0.5 * (a + b)
+        if ref.assembles(p, mode, m):
+            a = m
+        else:
+            b = m
+        try:
+            meas = ref.singularity_measure(p, mode, a)
+        except (NotAssembled, Singular):
+            meas = 1.0
+        if meas < 1e-6 or np.max(np.abs(b - a)) < 4 * EPS:
+            break
+    try:
+        meas = ref.singularity_measure(p, mode, a)
+    except (NotAssembled, Singular):
+        return bad, None
+    return bad, (a if meas < 1e-2 * float(ref.meta.get("singularity_tol", 1e-4)) else None)
+
+
+def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p):
+    """Error paths return the documented status, never crash."""
+    codes = lib.status_codes
+    nq = lib.nq
+    meta = lib.meta
+    roles = P.roles(meta)
+    q_bad = q_sing = None
+    if boundary_p is not None:
+        q_bad, q_sing = _not_assembled_q(ref, boundary_p, 1)
+    first = lambda role: next((i for i, r in enumerate(roles) if r == role), None)  # noqa: E731
+    good = {"mode": 1, "phi": 0.1}
+    for suffix, fn in lib.functions.items():
+        args = {a["name"]: a for a in fn["args"]}
+        inputs = {}
+        for nm, a in args.items():
+            if a["role"] == "params":
+                inputs[nm] = p_ok
+            elif a["role"] == "mode":
+                inputs[nm] = 1
+            elif a["role"] == "phi":
+                inputs[nm] = good["phi"]
+            elif a["role"] == "gain":
+                inputs[nm] = np.full(int(a["length"]), 10.0)
+            elif nm in ("q", "q_des"):
+                inputs[nm] = q_ok
+            elif a["role"] != "out":
+                inputs[nm] = np.full(int(a["length"]), 0.3)
+        name = fn["name"]
+
+        def status(**over):
+            null = tuple(k for k, v in over.items() if v is None)
+            return lib.raw(suffix, {**inputs, **{k: v for k, v in over.items() if v is not None}}, null=null)[0]
+
+        def expect(check, want, where, **over):
+            st = status(**over)
+            tally.ok(check, st in want, where, f"got {st} ({lib.status_name(st)}), want "
+                     + " or ".join(lib.status_name(x) for x in want))
+
+        expect("status: OK at valid input", (codes["OK"],), name)
+        outs = [nm for nm, a in args.items() if a["role"] == "out"]
+        ins = [nm for nm, a in args.items() if a["ctype"] == "const double *"]
+        if "ERR_NULL_POINTER" in codes:
+            for nm in outs[:1] + ins[:1]:
+                expect("status: NULL pointer", (codes["ERR_NULL_POINTER"],), f"{name} {nm}", **{nm: None})
+        pn = next((nm for nm, a in args.items() if a["role"] == "params"), None)
+        if pn and "ERR_INVALID_PARAMETERS" in codes:
+            bad = p_ok.copy()
+            bad[0] = math.nan
+            expect("status: NaN parameter", tuple(codes[k] for k in ("ERR_NONFINITE_INPUT", "ERR_INVALID_PARAMETERS")
+                                                  if k in codes), name, **{pn: bad})
+            for role, sign in (("length", -1.0), ("mass", -1.0), ("inertia", -1.0)):
+                i = first(role)
+                if i is not None:
+                    bad = p_ok.copy()
+                    bad[i] = sign * (abs(bad[i]) or 1.0)
+                    expect(f"status: negative {role}", (codes["ERR_INVALID_PARAMETERS"],),
+                           f"{name} {meta['parameters'][i]['name']}", **{pn: bad})
+        if "mode" in args and "ERR_INVALID_MODE" in codes:
+            for m in (0, 2, -3):
+                expect("status: invalid mode", (codes["ERR_INVALID_MODE"],), f"{name} mode={m}", mode=m)
+        if "ERR_INVALID_GAIN" in codes:
+            for nm, a in args.items():
+                if a["role"] == "gain":
+                    g = np.full(int(a["length"]), 1.0)
+                    g[0] = -1.0
+                    expect("status: negative gain", (codes["ERR_INVALID_GAIN"],), f"{name} {nm}", **{nm: g})
+                elif a["role"] == "phi":
+                    expect("status: negative gain", (codes["ERR_INVALID_GAIN"],), f"{name} {nm}", **{nm: -0.1})
+        if "ERR_NONFINITE_INPUT" in codes:
+            for nm, a in args.items():
+                if a["role"] == "state":
+                    v = np.array(inputs[nm], float)
+                    v[-1] = math.inf if nm != "q" else math.nan
+                    expect("status: non-finite state", (codes["ERR_NONFINITE_INPUT"],), f"{name} {nm}", **{nm: v})
+        if "q" in args and pn:
+            if q_bad is not None and "ERR_NOT_ASSEMBLED" in codes:
+                expect("status: not assembled", (codes["ERR_NOT_ASSEMBLED"],), name, **{pn: boundary_p, "q": q_bad})
+            if q_sing is not None and "ERR_SINGULAR" in codes:
+                expect("status: singular configuration", (codes["ERR_SINGULAR"],), name,
+                       **{pn: boundary_p, "q": q_sing})
+    return q_bad is not None, q_sing is not None
+
+
+# ----------------------------------------------------------------------------- driver
+def parameter_sets(ref: Reference, rng, given, n_random=4, n_boundary=2):
+    """[(label, p)]: the given sets, sets drawn around the first, and sets
+    whose loop does not close everywhere."""
+    sets = list(given)
+    return sets + P.random_sets(ref, rng, sets[0][1], n_random, n_boundary)
+
+
+def run(lib, given, seed=SEED, n_per_mode=25, status=True, out=print, n_random=4, n_boundary=2,
+        inertia_grid=DEFAULT_GRID):
+    """Run every check on ``lib`` (a :class:`verify.library.Library` or a
+    stand-in with ``meta``, ``functions``, ``call``, ``nq``, ``ntheta``).
+
+    ``given`` is [(label, p)], at least one set.  Returns (passed, report, tally).
+    """
+    rng = np.random.default_rng(seed)
+    ref = Reference(lib.meta)
+    tally = Tally()
+    report_extra: dict = {}
+    sets = []
+    try:
+        sets = parameter_sets(ref, rng, given, n_random=n_random, n_boundary=n_boundary)
+        samples = []
+        for label, p in sets:
+            samples += sample_states(ref, rng, p, n_per_mode, label)
+        checked = compare_functions(lib, ref, samples, tally, rng)
+        for f in sorted(set(lib.functions) - checked):
+            tally.ok("every exported function checked", False, f, f"no reference check for {f}")
+        tally.ok("every exported function checked", not (set(lib.functions) - checked), "all",
+                 "see the failures above")
+        p0 = sets[0][1]
+        if "regressor" in lib.functions:
+            report_extra["regressor_rank"] = check_regressor_rank(lib, ref, rng, tally, p0)[0]
+        boundary = next((p for label, p in sets if label.startswith("boundary")), None)
+        if boundary is None:
+            report_extra["note"] = "no parameter set with an assembly boundary found: not-assembled status unchecked"
+        if status and hasattr(lib, "raw"):
+            s0 = sample_states(ref, rng, p0, 1, "status", min_measure=0.2)[0]
+            na, sg = check_status_codes(lib, ref, tally, p0, s0.q, boundary)
+            report_extra["status_not_assembled_checked"], report_extra["status_singular_checked"] = na, sg
+        if "mass_matrix" in lib.functions and inertia_grid:
+            kinds = {b["coordinate"]: b["type"] for b in lib.meta["mechanism"]["bodies"]}
+            if all(kinds[n] == "link" for n in lib.meta["q_ind"]):
+                grid = inertia_grid if lib.nq <= 2 else max(8, int(round(20000 ** (1 / lib.nq))))
+                mm = lambda mode, q: lib.call("mass_matrix", p=p0, mode=mode, q=q)  # noqa: E731
+                b = inertia_bounds(mm, lib.nq, grid=grid, skip=(StatusError, NotAssembled, Singular))
+                tally.figure("d_m (smallest eigenvalue of D)", b["d_m"], f"{sets[0][0]}; {b['sampling']}")
+                tally.figure("d_M (largest eigenvalue of D)", b["d_M"], f"{sets[0][0]}; same grid")
+                report_extra["inertia_bounds"] = {"parameters": sets[0][0], **b}
+    except Exception as exc:  # noqa: BLE001 - any library or reference error fails the gate, with its message
+        tally.fail(f"exception: {type(exc).__name__}: {exc}")
+    out(tally.table())
+    report = {
+        "gate": {
+            "mechanism": lib.meta.get("prefix"),
+            "seed": seed,
+            "tolerance_rel": TOLERANCE_REL,
+            "min_measure": MIN_MEASURE,
+            "states_per_mode_per_set": n_per_mode,
+            "parameter_sets": [label for label, _ in sets],
+            "checks": {k: dict(v) for k, v in tally.rows.items()},
+            "worst_rel": max((v["max_rel"] for v in tally.rows.values() if v["kind"] == "error"), default=0.0),
+            **report_extra,
+        }
+    }
+    return (not tally.failures), report, tally
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m verify", description=__doc__.splitlines()[0])
+    ap.add_argument("--mechanism", help="registered mechanism name (default: the registry's first)")
+    ap.add_argument("--lib", help="shared library (default: codegen.cbuild.paths(NAME).lib)")
+    ap.add_argument("--generated", help="folder with the generated sources and meta.json")
+    ap.add_argument("--stamp", help="stamp to write on success")
+    ap.add_argument("--params", nargs="+", metavar="FILE",
+                    help="parameter files (default: params/*.toml with mechanism = NAME)")
+    ap.add_argument("--seed", type=int, default=SEED)
+    ap.add_argument("--states", type=int, default=25, help="states per mode per parameter set (default %(default)s)")
+    args = ap.parse_args(argv)
+
+    from codegen import cbuild
+
+    from .library import Library, load_meta
+    from .stamp import write_stamp
+
+    try:
+        name = args.mechanism or cbuild.default_mechanism()
+        paths = cbuild.paths(name, generated=args.generated)
+    except KeyError as exc:
+        print(f"verify: {exc.args[0]}", file=sys.stderr)
+        return 2
+    lib_path = Path(args.lib) if args.lib else paths.lib
+    stamp = Path(args.stamp) if args.stamp else paths.stamp
+    if stamp.exists():
+        stamp.unlink()  # never leave a stale stamp behind, whatever happens next
+    try:
+        meta = load_meta(paths.meta)
+    except (OSError, ValueError) as exc:
+        print(f"verify: cannot read {paths.meta}: {exc}", file=sys.stderr)
+        return 2
+    files = [Path(f) for f in args.params] if args.params else P.files_for(cbuild.REPO / "params", name)
+    if not files:
+        print(f"verify: no parameter file for {name}: none of {cbuild.REPO / 'params'}/*.toml declares "
+              f'mechanism = "{name}"; give --params FILE', file=sys.stderr)
+        return 2
+    try:
+        given = [(f.stem, P.load(f, meta)) for f in files]
+    except P.ParameterFileError as exc:
+        print(f"verify: {exc}", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    try:
+        lib = Library(lib_path, meta)
+    except (OSError, AttributeError, ValueError) as exc:
+        print(f"verify: cannot load {lib_path}: {exc}", file=sys.stderr)
+        return 2
+    print(f"verify {name}: {lib_path} against the reference; parameter files {', '.join(map(str, files))}")
+    passed, report, tally = run(lib, given, seed=args.seed, n_per_mode=args.states)
+    dt = time.perf_counter() - t0
+    if not passed:
+        print(f"\nGATE FAILED for {name} ({len(tally.failures)} failing checks, {dt:.1f} s); first ones:",
+              file=sys.stderr)
+        for f in tally.failures[:15]:
+            print("  " + f, file=sys.stderr)
+        print(f"no stamp written; {stamp} removed if it existed", file=sys.stderr)
+        return 1
+    report["gate"]["seconds"] = round(dt, 2)
+    report["gate"]["parameter_files"] = [str(f) for f in files]
+    write_stamp(report, paths.generated, stamp)
+    print(f"\ngate passed for {name} in {dt:.1f} s; stamp written to {stamp}")
+    return 0
