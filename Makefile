@@ -21,7 +21,7 @@ STAMP       := build/fivebar.verified.json
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
-.PHONY: all derive check-generated lib verify test test-slow sim crosscheck bench fuzz clean venv
+.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv
 
 all: derive lib verify sim
 
@@ -64,8 +64,6 @@ build/lib$(1).so: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(c
 endef
 $(foreach m,$(MECHANISMS),$(eval $(call LIB_RULE,$(m))))
 
-verify: $(LIB) $(VENV_STAMP)
-	$(PY) -m tests.reference.gate --lib $(LIB) --generated generated --stamp $(STAMP)
 
 test: $(LIB) $(VENV_STAMP)
 	$(PY) -m pytest -q
@@ -77,6 +75,7 @@ clean:
 	rm -rf build out
 
 # Each later stage owns a fragment next to its code.
+-include verify/verify.mk
 -include sim/sim.mk
 -include crosscheck/crosscheck.mk
 -include bench/bench.mk

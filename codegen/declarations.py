@@ -27,6 +27,7 @@ class Arg:
     length: int      # 0 for scalars
     doc: str
     size: str = ""   # the length as the header spells it, in dimension macros
+    shape: tuple = ()  # (rows, cols) of a matrix argument, column-major
 
     @property
     def ctype(self) -> str:
@@ -96,13 +97,14 @@ def _declare(model: DerivedModel):
     n = len(mech.q_ind)
     np_ = len(mech.parameters)
     p = ca.SX.sym("p", np_)
-    sigma = ca.SX.sym("sigma")
+    # One sign per independent assembly mode (1, or one per dyad).
+    sigma = ca.SX.sym("sigma", len(mech.mode_symbols))
     sx_in = {
         "p": p, "sigma": sigma,
         "q": ca.SX.sym("q", n), "dq": ca.SX.sym("dq", n), "ddq": ca.SX.sym("ddq", n),
         "tau": ca.SX.sym("tau", n), "Kp": ca.SX.sym("Kp", n), "Kv": ca.SX.sym("Kv", n),
         "P": ca.SX.sym("P", n), "q_des": ca.SX.sym("q_des", n), "dq_des": ca.SX.sym("dq_des", n),
-        "ddq_des": ca.SX.sym("ddq_des", n),
+        "ddq_des": ca.SX.sym("ddq_des", n), "F": ca.SX.sym("F", 2),
     }
     return p, sigma, sx_in
 
@@ -117,7 +119,8 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
 
     def converter() -> Converter:
         cv = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})
-        cv.bind(mech.mode, sigma)
+        for j, m in enumerate(mech.mode_symbols):
+            cv.bind(m, sigma[j])
         for i, s in enumerate(mech.q_ind):
             cv.bind(s, X["q"][i])
         for i, s in enumerate(dyn.dq):
@@ -166,14 +169,16 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
 
     def arg(name, role, dim_names, doc):
         length, size = sized(*dim_names)
-        return Arg(name, role, length, doc, size)
+        shape = tuple(sized(d)[0] for d in dim_names) if len(dim_names) == 2 else ()
+        return Arg(name, role, length, doc, size, shape)
 
     def out(name, dim_names, doc):
         return arg(name, "out", dim_names, doc)
 
     P_ = arg("p", "params", ("NP",), f"parameters, see {P}_P_* for the order")
     PH = arg("p_hat", "params", ("NP",), "the controller's estimate of the parameters")
-    MODE = Arg("mode", "mode", 0, "assembly mode, +1 or -1")
+    MODE = Arg("mode", "mode", 0, "assembly mode, +1 or -1" if len(mech.mode_symbols) == 1
+               else f"assembly modes, a bit mask: bit j set puts dyad j on its -1 branch (see {P}_MODE)")
     Q = arg("q", "state", ("NQ",), "independent coordinates [rad]")
     DQ = arg("dq", "state", ("NQ",), "independent velocities [rad/s]")
     DDQ = arg("ddq", "state", ("NQ",), "independent accelerations [rad/s^2]")
@@ -260,7 +265,43 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                              ["o0", "guard", "s"]),
                  ("p", "sigma", "P", "q", "dq", "q_des", "dq_des", "ddq_des"), kind="sliding_mode"),
     ]
+    if mech.output is not None:
+        ex += _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X)
     return tuple(ex)
+
+
+def _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X) -> list:
+    """Kinematics of the output point, and the generalized force of a force
+    applied there (tau_ext = J^T F, to be added to the motor torques)."""
+    mech, kin = model.mechanism, model.kinematics
+    name = mech.output
+    pos = kin.points[name]
+    # J: d pos / d q_ind along the constraint manifold; Jdot dq from total
+    # derivatives, so the acceleration needs no differentiated closed form.
+    J = pos.jacobian(kin.q_all) * kin.velocity_map
+    dq, ddq = model.dynamics.dq, model.dynamics.ddq
+    vel = J * sp.Matrix(dq)
+    jdot_dq = sp.zeros(2, 1)
+    for k in range(len(mech.q_ind)):
+        jdot_dq += J.applyfunc(lambda e: kin.total_derivative(e, k)) * dq[k] * sp.Matrix(dq)
+    acc = J * sp.Matrix(ddq) + jdot_dq
+    Jc = cv(J)
+    return [
+        Exported(f"{prefix}_output_kinematics",
+                 f"position, velocity, acceleration [m, m/s, m/s^2] and Jacobian d{name}/dq of the output point {name}",
+                 (P_, MODE, Q, DQ, DDQ, out("x", (2,), f"position of {name} [m]"),
+                  out("v", (2,), f"velocity of {name} [m/s]"), out("a", (2,), f"acceleration of {name} [m/s^2]"),
+                  out("J", (2, "NQ"), f"Jacobian of {name} w.r.t. q, 2 x NQ column-major")),
+                 fn("output_kinematics", ("p", "sigma", "q", "dq", "ddq"), [cv(pos), cv(vel), cv(acc), Jc]),
+                 ("p", "sigma", "q", "dq", "ddq")),
+        Exported(f"{prefix}_output_force",
+                 f"generalized force tau_ext = J^T F [N m] of a force F [N] applied at {name}; "
+                 "add it to the motor torques in forward dynamics",
+                 (P_, MODE, Q, arg("F", "state", (2,), f"force on {name}, (Fx, Fy) [N]"),
+                  out("tau_ext", ("NQ",), "generalized force [N m]")),
+                 fn("output_force", ("p", "sigma", "q", "F"), [Jc.T @ X["F"]]),
+                 ("p", "sigma", "q", "F")),
+    ]
 
 
 def operation_counts(exported) -> dict:

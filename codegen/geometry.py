@@ -18,7 +18,10 @@ def _expr(e) -> str:
     e = sp.sympify(e)
     if e.atoms(sp.Function) or e.atoms(sp.Pow):
         raise ValueError(f"geometry expression {e} is outside the meta.json schema (+ - * / only)")
-    return sp.ccode(e)
+    # Constants such as pi/2 become numbers: C's M_PI_2 is not a parameter.
+    if not e.free_symbols:
+        return repr(float(e))
+    return sp.ccode(e.evalf(17) if e.atoms(sp.NumberSymbol) else e)
 
 
 def _link(ln) -> dict:
@@ -40,11 +43,11 @@ def _slider(sl: Slider) -> dict:
     }
 
 
-def _solver(s) -> dict:
+def _solver(s, mode_index: int) -> dict:
     if isinstance(s, RRRDyad):
-        return {"type": "RRR", "links": [s.link_a, s.link_b]}
+        return {"type": "RRR", "links": [s.link_a, s.link_b], "mode": mode_index}
     if isinstance(s, RRPDyad):
-        return {"type": "RRP", "link": s.link, "slider": s.slider}
+        return {"type": "RRP", "link": s.link, "slider": s.slider, "mode": mode_index}
     raise TypeError(f"no meta.json schema for solver {type(s).__name__}")
 
 
@@ -52,9 +55,10 @@ def geometry(mech: Mechanism) -> dict:
     return {
         "name": mech.name,
         "gravity": {"parameter": str(mech.gravity), "direction": [0, -1]},
-        "mode": {"symbol": str(mech.mode), "values": [1, -1]},
+        # Solver j takes its branch from sign mode_symbols[solvers[j].mode].
+        "mode": {"symbols": [str(m) for m in mech.mode_symbols]},
         "ground": [{"name": g.name, "x": _expr(g.x), "y": _expr(g.y)} for g in mech.ground],
         "bodies": [_slider(ln) if isinstance(ln, Slider) else _link(ln) for ln in mech.links],
         "loops": [{"a": lp.a, "b": lp.b} for lp in mech.loops],
-        "solvers": [_solver(s) for s in mech.solvers],
+        "solvers": [_solver(s, j if len(mech.mode_symbols) > 1 else 0) for j, s in enumerate(mech.solvers)],
     }

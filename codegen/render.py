@@ -27,7 +27,7 @@ STATUS = (
     ("ERR_NONFINITE_INPUT", -2, "an input (angle, velocity, torque, gain or phi) is NaN or infinite"),
     ("ERR_INVALID_PARAMETERS", -3,
      "invalid parameters: a value is not finite, a length is not positive, or a mass or inertia is negative"),
-    ("ERR_INVALID_MODE", -4, "assembly mode must be +1 or -1"),
+    ("ERR_INVALID_MODE", -4, "assembly mode must be {mode_rule}"),
     ("ERR_NOT_ASSEMBLED", -5, "the loop cannot close at this configuration"),
     ("ERR_SINGULAR", -6, "singular configuration: {singularity}"),
     ("ERR_SINGULAR_INERTIA", -7, "the mass matrix is not numerically positive definite"),
@@ -149,7 +149,7 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "gain_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "gain"],
         "phi_arg": "phi" if any(a.role == "phi" for a in e.args) else None,
         "outputs": [{"name": a.name, "length": a.length} for a in e.outputs],
-        "cg_args": [{"p": "p", "sigma": "&sigma"}.get(n, n) for n in e.casadi_inputs],
+        "cg_args": list(e.casadi_inputs),
         "work": work[e.name],
         "op_count": op_counts[e.name],
         "statuses": [f"{P}_{s}" for s in _statuses(e, model_form=False)],
@@ -158,8 +158,17 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
     }
 
 
-def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bodies: str) -> dict:
+def _mode_fill(nmodes: int, real: str, target: str) -> list[str]:
+    """C statements that turn the int ``mode`` into the sign vector."""
+    if nmodes == 1:
+        return [f"{target}[0] = ({real})mode;"]
+    return [f"{target}[{j}] = (mode >> {j}) & 1 ? ({real})-1 : ({real})1;" for j in range(nmodes)]
+
+
+def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bodies: str, nmodes: int) -> dict:
     return {
+        "mode_fill": _mode_fill(nmodes, pr.real, "sigma"),
+        "model_mode_fill": _mode_fill(nmodes, pr.real, "model->sigma"),
         "real": pr.real, "sfx": pr.suffix, "msfx": pr.macro_suffix, "lit": pr.literal, "fabs": pr.fabs,
         "uint": pr.uint, "mantissa_bits": pr.mantissa_bits, "exponent_mask": pr.exponent_mask,
         "exponent_bits": pr.exponent_bits,
@@ -186,7 +195,10 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
          "role": par.role, "unit": par.unit, "description": par.description}
         for i, par in enumerate(mech.parameters)
     ]
-    precisions = [_precision(pr, exported, prefix, P, op_counts, work, bodies[pr.suffix]) for pr in PRECISIONS]
+    nmodes = len(mech.mode_symbols)
+    mode_rule = "+1 or -1" if nmodes == 1 else f"a bit mask from 0 to {2 ** nmodes - 1} (one bit per dyad)"
+    precisions = [_precision(pr, exported, prefix, P, op_counts, work, bodies[pr.suffix], nmodes)
+                  for pr in PRECISIONS]
     n_guard = len(model.kinematics.closure_margins) + 1
     ctx = {
         "prefix": prefix,
@@ -204,6 +216,13 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
         "coordinates": [{"name": c.name, "kind": c.kind, "unit": c.unit, "independent": c.independent}
                         for c in dims.coordinates],
         "geometry": geometry(mech),
+        "output": {"point": mech.output} if mech.output else None,
+        "nmodes": nmodes,
+        # One dyad (or one shared sign): mode is +1 or -1.  k independent
+        # signs: mode is a k-bit mask, bit j set = dyad j on its -1 branch.
+        "mode_check": "mode == 1 || mode == -1" if nmodes == 1 else f"mode >= 0 && mode < {2 ** nmodes}",
+        "mode_values": [1, -1] if nmodes == 1 else list(range(2 ** nmodes)),
+        "mode_macro_args": [f"s{j}" for j in range(nmodes)] if nmodes > 1 else [],
         "n_guard": n_guard,
         "n_margins": n_guard - 1,
         "n_inertia_guard": dims.nq + 1,
@@ -213,7 +232,7 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
                   for r in ("length", "offset", "mass", "inertia", "gravity")},
         "theta": [{"name": nm, "expr": str(model.physical(expr))}
                   for nm, expr in zip(model.base.names, model.base.theta_std)],
-        "status": [{"name": n, "macro": f"{P}_{n}", "code": c, "message": m.format(singularity=mech.singularity)}
+        "status": [{"name": n, "macro": f"{P}_{n}", "code": c, "message": m.format(singularity=mech.singularity, mode_rule=mode_rule)}
                    for n, c, m in STATUS],
         "precisions": precisions,
         "double": precisions[0],
@@ -246,7 +265,8 @@ def _meta(ctx, exported) -> dict:
                                     "inertia_tol": float(pr["inertia_tol"])} for pr in ctx["precisions"]},
         "functions": [{"name": e.name, "model_name": f["model_name"], "op_count": f["op_count"],
                        "statuses": [s[len(ctx["P"]) + 1:] for s in f["statuses"]],
-                       "args": [{"name": a.name, "ctype": a.ctype, "role": a.role, "length": a.length}
+                       "args": [{"name": a.name, "ctype": a.ctype, "role": a.role, "length": a.length,
+                                 **({"shape": list(a.shape)} if a.shape else {})}
                                 for a in e.args]} for e, f in zip(exported, d["functions"])],
         "q_ind": ctx["q_ind"],
         "q_dep": ctx["q_dep"],
@@ -254,6 +274,9 @@ def _meta(ctx, exported) -> dict:
         "storage": "column-major, M[i + nrows*j]",
         "notes": ctx["notes"],
         "mechanism": ctx["geometry"],
+        "modes": {"count": ctx["nmodes"], "encoding": "sign" if ctx["nmodes"] == 1 else "bitmask",
+                  "values": ctx["mode_values"]},
+        "output": ctx["output"],
     }
 
 

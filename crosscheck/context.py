@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import sympy as sp
+from verify.inertia_bounds import DEFAULT_GRID
 
 from . import paper as P
 from .core import State
@@ -42,7 +43,8 @@ class Sizes:
 
     n_per_mode : random states per parameter set and assembly mode
     n_random : random parameter sets besides Tables 1 and 2
-    grid : points per independent angle of the property grids
+    grid : points per independent angle of the grid of properties (c), (d)
+    inertia_grid : points per independent angle for d_m, d_M (``verify.inertia_bounds``)
     sm : plant states for the sliding-mode claims
     symbolic : run the SymPy simplifications (slow; informative, they decide no verdict)
     """
@@ -50,12 +52,13 @@ class Sizes:
     n_per_mode: int
     n_random: int
     grid: int
+    inertia_grid: int
     sm: int
     symbolic: bool = True
 
 
-FULL = Sizes(n_per_mode=10, n_random=4, grid=24, sm=400)
-FAST = Sizes(n_per_mode=2, n_random=2, grid=10, sm=80, symbolic=False)
+FULL = Sizes(n_per_mode=10, n_random=4, grid=24, inertia_grid=DEFAULT_GRID, sm=400)
+FAST = Sizes(n_per_mode=2, n_random=2, grid=10, inertia_grid=10, sm=80, symbolic=False)
 
 
 class Context:

@@ -68,7 +68,8 @@ class Eq2(Check):
         I, mm = ctx.eq(self.id, "I"), ctx.eq(self.id, "m")
         dqa = (P.dq1, P.dq2, P.dq3, P.dq4)
         K = half * sum(I[i] * dqa[i] ** 2 + mm[i] * (v[i][0] ** 2 + v[i][1] ** 2) for i in range(4))
-        return simplify_zero(K - tree_kinetic_energy(ctx)) + " (against the open-tree kinetic energy, qdot3, qdot4 free)"
+        return (simplify_zero(K - tree_kinetic_energy(ctx))
+                + " (against the open-tree kinetic energy, qdot3, qdot4 free)")
 
 
 @register

@@ -14,7 +14,7 @@ from . import finite_diff as fd
 from . import verdict as V
 from .core import Check, Part, fmt, fmt_err, register
 from .dynamics import skew_defect
-from .inertia import grid_states, table_bounds
+from .inertia import grid_states, grid_words, table_bounds
 from .kinematics import singular_parameters, stretched_configuration
 
 
@@ -24,27 +24,28 @@ def grids(ctx) -> dict:
 
 
 class _Claim(Check):
-    """A property verified on sampled states and on the grid of Tables 1 and 2; it holds (with its condition)."""
+    """A property verified on sampled states and on grids of Tables 1 and 2; it holds (with its condition).
+
+    ``{grid}`` in :attr:`compared` is replaced by how the grid of :func:`grids` samples.
+    """
 
     def evaluate(self, ctx, states) -> dict:
         raise NotImplementedError
 
     def run(self, ctx, states):
-        res = {"status": V.AGREES, "compared": self.compared, "method": "numeric", "worst_discrepancy": None,
+        res = {"status": V.AGREES, "compared": self.compared.format(grid=grid_words(ctx)), "method": "numeric",
+               "worst_discrepancy": None,
                "states": len(states)}
         res.update(self.evaluate(ctx, states))
         return res
 
 
-def _grid_words(ctx):
-    n = ctx.sizes.grid
-    return (f"the cell-centred {n} x {n} grid q_i = -pi + 2 pi (k + 1/2)/{n}, k = 0..{n - 1}, both assembly "
-            f"modes, every point where the loop closes and |sin(q4 - q3)| >= {ctx.meta.singularity_tol:g}")
-
-
 @register
 class PropA(_Claim):
     id = "property-a"
+    compared = ("symmetry and eigenvalues of the model's D at the sampled states; its eigenvalue bounds d_m, d_M "
+                "for Tables 1 and 2 by the project's one definition, verify.inertia_bounds (bounds_on_grid says how "
+                "it sampled); D near the stretched singularity of a parameter set that reaches it")
     condition = ("bounded only where the workspace avoids the singularities of A34 (true for Tables 1 and 2, see "
                  "singularity-remark); the Appendix's reason is wrong: D contains A34^-1, i.e. 1/sin(q4 - q3), "
                  "not only sines and cosines, and grows without bound near a singular configuration")
@@ -59,17 +60,14 @@ class PropA(_Claim):
         bounds = {}
         for label in ctx.tables:
             b = table_bounds(ctx, label)
-            bounds[label] = {"d_m": fmt(b["d_m"], 4), "d_M": fmt(b["d_M"], 4), "states": b["states"]}
+            bounds[label] = {"d_m": fmt(b["d_m"], 4), "d_M": fmt(b["d_M"], 4), "sampling": b["sampling"]}
         p_sing = singular_parameters(ctx)
         q1s = stretched_configuration(ctx, p_sing)[0]
         near = {}
         for eps in (1e-2, 1e-4, 1e-6):
             st = ctx.state(p_sing, 1, (q1s - eps, 0.0))
             near[f"q1* - {eps:g}"] = fmt(float(np.linalg.eigvalsh(st.t["D"])[1]), 4)
-        compared = ("symmetry and eigenvalues of the model's D at the sampled states; its eigenvalue bounds d_m, d_M "
-                    f"(crosscheck.inertia.inertia_bounds) on {_grid_words(ctx)}, for Tables 1 and 2; D near the "
-                    "stretched singularity of a parameter set that reaches it")
-        return {"compared": compared, "max_asymmetry": fmt_err(asym), "min_eigenvalue_sampled": fmt(lam_min, 4),
+        return {"max_asymmetry": fmt_err(asym), "min_eigenvalue_sampled": fmt(lam_min, 4),
                 "bounds_on_grid": bounds, "largest_eigenvalue_near_singularity": near}
 
 
@@ -104,7 +102,7 @@ class PropB(_Claim):
 @register
 class PropC(_Claim):
     id = "property-c"
-    compared = "max ||C qdot|| / ||qdot||^2 over the grid of Tables 1 and 2 (unit qdot in 16 directions)"
+    compared = "max ||C qdot|| / ||qdot||^2 over {grid}, for Tables 1 and 2 (unit qdot in 16 directions)"
     condition = "same as property (a): finite where the workspace avoids the singularities of A34"
     finding_agree = "holds for the paper's machine (C qdot is quadratic in qdot with bounded coefficients)"
     DIRECTIONS = 16
@@ -127,7 +125,7 @@ class PropC(_Claim):
 @register
 class PropD(_Claim):
     id = "property-d"
-    compared = "max ||G|| over the grid of Tables 1 and 2"
+    compared = "max ||G|| over {grid}, for Tables 1 and 2"
     condition = "same as property (a): G contains A34^-1"
     finding_agree = "holds for the paper's machine"
 

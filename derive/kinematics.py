@@ -102,7 +102,7 @@ def _inverse(m: sp.Matrix) -> sp.Matrix:
     return m.adjugate() / det
 
 
-def _solve_rrr(mech: Mechanism, dyad: RRRDyad, points: dict, solved: dict) -> tuple[dict, sp.Expr]:
+def _solve_rrr(mech: Mechanism, dyad: RRRDyad, points: dict, solved: dict, s) -> tuple[dict, dict, sp.Expr]:
     """Closed form of an RRR dyad, valid for every input angle.
 
     With d = B - A (proximal points of links a and b, lengths la, lb),
@@ -129,7 +129,6 @@ def _solve_rrr(mech: Mechanism, dyad: RRRDyad, points: dict, solved: dict) -> tu
     u = (ka**2 + r2 - kb**2) / 2
     w2 = (1 - r2) * (r2 - (ka - kb) ** 2) / 4
     w = sp.sqrt(w2)
-    s = mech.mode
     ya, xa = u * dy + s * w * dx, u * dx - s * w * dy
     # Link b points from B to the joint: r2 (J - B) = (u - r2) d + sigma w perp(d).
     yb, xb = (u - r2) * dy + s * w * dx, (u - r2) * dx - s * w * dy
@@ -138,7 +137,7 @@ def _solve_rrr(mech: Mechanism, dyad: RRRDyad, points: dict, solved: dict) -> tu
     return {la.angle: sp.atan2(ya, xa), lb.angle: sp.atan2(yb, xb)}, trig, w2
 
 
-def _solve_rrp(mech: Mechanism, dyad: RRPDyad, points: dict, solved: dict) -> tuple[dict, dict, sp.Expr]:
+def _solve_rrp(mech: Mechanism, dyad: RRPDyad, points: dict, solved: dict, s) -> tuple[dict, dict, sp.Expr]:
     """Closed form of a link (length l, from known point A) whose distal
     point slides on the line O + s u(alpha).
 
@@ -156,7 +155,7 @@ def _solve_rrp(mech: Mechanism, dyad: RRPDyad, points: dict, solved: dict) -> tu
     dx, dy = a[0] - o[0], a[1] - o[1]
     h = -(-sa_ * dx + ca_ * dy) / ln.length
     margin = 1 - h**2
-    c = mech.mode * sp.sqrt(margin)
+    c = s * sp.sqrt(margin)
     cos_t, sin_t = ca_ * c - sa_ * h, sa_ * c + ca_ * h
     s_val = ca_ * dx + sa_ * dy + ln.length * c
     return ({ln.angle: sp.atan2(sin_t, cos_t), sl.displacement: s_val},
@@ -175,11 +174,11 @@ def derive_kinematics(mech: Mechanism) -> Kinematics:
     solved: dict = {}
     trig: dict = {}
     margins = []
-    for solver in mech.solvers:
+    for j, solver in enumerate(mech.solvers):
         if isinstance(solver, RRRDyad):
-            angles, angle_trig, margin = _solve_rrr(mech, solver, points, solved)
+            angles, angle_trig, margin = _solve_rrr(mech, solver, points, solved, mech.solver_mode(j))
         elif isinstance(solver, RRPDyad):
-            angles, angle_trig, margin = _solve_rrp(mech, solver, points, solved)
+            angles, angle_trig, margin = _solve_rrp(mech, solver, points, solved, mech.solver_mode(j))
         else:  # a new joint type needs a new closed-form solver here
             raise MechanismError(f"{mech.name}: no closed-form solver for {type(solver).__name__}")
         solved.update(angles)

@@ -166,8 +166,14 @@ class Mechanism:
         Closed-form solvers, in the order they must run.
     gravity : Symbol
         Gravitational acceleration; gravity acts along -y.
-    mode : Symbol
-        Assembly-mode sign (+1/-1) shared by the solvers.
+    mode : Symbol or tuple of Symbol
+        Assembly-mode sign(s), each +1 or -1: one symbol shared by every
+        solver, or one per solver (in solver order), so that each dyad's
+        branch is chosen independently (2^k branches for k dyads).
+    output : str, optional
+        The point whose motion is the machine's output (the tool, the
+        slider's pin): the library exports its kinematics and the
+        generalized force of a force applied there.
     notes : tuple of str
         Conventions a user of the generated library must know (frame, mode).
     singularity : str
@@ -183,11 +189,15 @@ class Mechanism:
     q_dep: tuple[sp.Symbol, ...]
     solvers: tuple[RRRDyad | RRPDyad, ...]
     gravity: sp.Symbol
-    mode: sp.Symbol
+    mode: sp.Symbol | tuple[sp.Symbol, ...]
     notes: tuple[str, ...] = field(default=())
     singularity: str = "the dependent-coordinate Jacobian is (nearly) singular"
+    output: str | None = None
 
     def __post_init__(self):
+        if isinstance(self.mode, tuple) and len(self.mode) != len(self.solvers):
+            raise MechanismError(f"{self.name}: {len(self.mode)} mode signs for {len(self.solvers)} solvers; "
+                                 "give one shared symbol or one per solver")
         names = [g.name for g in self.ground] + [ln.distal for ln in self.links]
         if len(set(names)) != len(names):
             raise MechanismError(f"{self.name}: point names are not unique: {names}")
@@ -212,6 +222,8 @@ class Mechanism:
             for pt in (lp.a, lp.b):
                 if pt not in known:
                     raise MechanismError(f"{self.name}: loop joint names unknown point {pt!r}")
+        if self.output is not None and self.output not in known:
+            raise MechanismError(f"{self.name}: output point {self.output!r} is not a point of the mechanism")
 
     # Convenience look-ups -------------------------------------------------
     def link(self, name: str) -> Link | Slider:
@@ -225,6 +237,16 @@ class Mechanism:
             if ln.distal == point:
                 return ln
         return None
+
+    @property
+    def mode_symbols(self) -> tuple[sp.Symbol, ...]:
+        """The independent assembly-mode signs (1, or one per solver)."""
+        return self.mode if isinstance(self.mode, tuple) else (self.mode,)
+
+    def solver_mode(self, index: int) -> sp.Symbol:
+        """The sign that selects solver ``index``'s branch."""
+        modes = self.mode_symbols
+        return modes[index] if len(modes) > 1 else modes[0]
 
     @property
     def parameter_symbols(self) -> tuple[sp.Symbol, ...]:

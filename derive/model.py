@@ -75,6 +75,10 @@ class DerivedModel:
     def mode(self):
         return self.mechanism.mode
 
+    @property
+    def modes(self):
+        return self.mechanism.mode_symbols
+
     def physical(self, expr):
         """Substitute the standard parameters by their physical expressions."""
         return expr.xreplace(self.standard_values)
@@ -103,15 +107,17 @@ class DerivedModel:
         if isinstance(full, sp.MatrixBase):
             full = full.tolist()  # the math module has no Matrix; nested lists it has
         dep = [self.kinematics.q_dep_solution[i] for i in range(len(self.q_dep))]
-        f_dep = sp.lambdify((*self.params, self.mode, *self.q_ind), dep, modules=modules, cse=True)
-        args = (*self.params, self.mode, *self.q_all, *self.dq, *self.ddq)
+        f_dep = sp.lambdify((*self.params, *self.modes, *self.q_ind), dep, modules=modules, cse=True)
+        args = (*self.params, *self.modes, *self.q_all, *self.dq, *self.ddq)
         f = sp.lambdify(args, full, modules=modules, cse=True)
 
         zeros = (0.0,) * len(self.q_ind)
 
         def call(p, mode, q, dq=None, ddq=None):
-            qd = f_dep(*p, mode, *q)
-            return f(*p, mode, *q, *qd, *(zeros if dq is None else dq), *(zeros if ddq is None else ddq))
+            # mode: one sign, or one per solver for a description with several
+            signs = tuple(mode) if isinstance(mode, (tuple, list)) else (mode,)
+            qd = f_dep(*p, *signs, *q)
+            return f(*p, *signs, *q, *qd, *(zeros if dq is None else dq), *(zeros if ddq is None else ddq))
 
         return call
 

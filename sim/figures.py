@@ -34,11 +34,22 @@ ERROR_FIGURES = {"computed_torque": "fig4_computed_torque.png", "sliding_mode": 
 TITLES = {"computed_torque": "Computed torque", "sliding_mode": "Computed torque + sliding mode"}
 
 
-def _save(fig, path: Path) -> None:
+def _save(fig, path: Path, tight: bool = False) -> None:
     # A fixed metadata dict keeps matplotlib's version/date out of the PNG.
+    # ``tight`` costs a second draw; the panel grids get fixed margins instead
+    # (:func:`_margins`), which with dozens of axes is most of the time saved.
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None}, bbox_inches="tight")
+        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None},
+                    **({"bbox_inches": "tight"} if tight else {}))
     plt.close(fig)
+
+
+def _margins(fig, left: float = 1.45, right: float = 0.4, top: float = 0.8, bottom: float = 0.55,
+             hspace: float = 0.35, wspace: float = 0.28) -> None:
+    """Fixed margins in inches (no layout pass: it redraws every axis)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h, hspace=hspace,
+                        wspace=wspace)
 
 
 # ------------------------------------------------------------------ helpers
@@ -105,7 +116,7 @@ def desired_joints(path: Path, desired, scenario) -> None:
     names = list(scenario.q_names) + list(scenario.q_dep_names)
     series = [desired.q[:, j] for j in range(scenario.nq)]
     series += [np.unwrap(desired.q_dep[:, j]) for j in range(desired.q_dep.shape[1])]
-    fig, axs = plt.subplots(len(series), 1, figsize=(7, 1.9 * len(series) + 0.6), sharex=True, squeeze=False)
+    fig, axs = plt.subplots(len(series), 1, figsize=(7, 1.9 * len(series) + 1.0), sharex=True, squeeze=False)
     axs = axs[:, 0]
     for ax, y, name in zip(axs, series, names):
         ax.plot(desired.t, y, lw=1.2)
@@ -120,14 +131,14 @@ def desired_joints(path: Path, desired, scenario) -> None:
     dep = ", ".join(scenario.q_dep_names)
     axs[0].set_title(f"Desired coordinates ({dep} from the loop closure, plant parameters)" if dep
                      else "Desired coordinates")
-    fig.tight_layout()
+    _margins(fig, left=0.9)
     _save(fig, path)
 
 
 def tracking_errors(path: Path, pairs, controller: str) -> None:
     """One row per case, one column per independent coordinate: ``e = q - q_des`` [mrad]."""
     nq = pairs[0][1].q.shape[1]
-    fig, axs = plt.subplots(len(pairs), nq, figsize=(5.2 * nq, 1.9 * len(pairs) + 0.9), sharex=True,
+    fig, axs = plt.subplots(len(pairs), nq, figsize=(5.2 * nq, 1.9 * len(pairs) + 1.2), sharex=True,
                             squeeze=False)
     colors = _colors(len(pairs))
     k = 1
@@ -144,7 +155,7 @@ def tracking_errors(path: Path, pairs, controller: str) -> None:
     for j in range(nq):
         axs[-1, j].set_xlabel(f"time [s] ({_bins_note(k)})")
     fig.suptitle(f"{TITLES.get(controller, controller)}: tracking errors, each case on its own scale", fontsize=10)
-    fig.tight_layout()
+    _margins(fig)
     _save(fig, path)
 
 
@@ -155,8 +166,8 @@ def torques(path: Path, pairs, zoom: tuple[float, float] | None = None) -> None:
     if zoom is None:
         z0 = min(1.0, 0.5 * horizon)
         zoom = (z0, z0 + min(0.005, 0.1 * horizon))
-    fig, axs = plt.subplots(len(pairs), 2 * nq, figsize=(3.6 * 2 * nq, 1.8 * len(pairs) + 0.9), squeeze=False,
-                            gridspec_kw={"width_ratios": [2] * nq + [1] * nq})
+    fig, axs = plt.subplots(len(pairs), 2 * nq, figsize=(3.6 * 2 * nq, 1.8 * len(pairs) + 1.2), squeeze=False,
+                            sharex="col", gridspec_kw={"width_ratios": [2] * nq + [1] * nq})
     colors = _colors(len(pairs))
     k = 1
     for row, ((case, r), color) in enumerate(zip(pairs, colors)):
@@ -181,7 +192,7 @@ def torques(path: Path, pairs, zoom: tuple[float, float] | None = None) -> None:
         axs[-1, j].set_xlabel(f"time [s] ({_bins_note(k)})")
         axs[-1, nq + j].set_xlabel("time [s] (every sample, ZOH)")
     fig.suptitle("Joint torques, each case on its own scale", fontsize=10)
-    fig.tight_layout()
+    _margins(fig, wspace=0.4)
     _save(fig, path)
 
 
@@ -350,6 +361,5 @@ def mechanism(path: Path, scenario, run, instants, meta: dict | None = None) -> 
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(f"{scenario.mechanism} at a few instants (squares: {', '.join(outputs) or 'none'})")
-    fig.tight_layout()
-    _save(fig, path)
+    _save(fig, path, tight=True)
     return True

@@ -49,8 +49,8 @@ def load(path) -> dict:
 
 def functions(meta: dict) -> list[dict]:
     """[{name, short, args, inputs: [(buffer, role, length)], has_mode,
-    has_phi, out: (name, length)}] in meta order; raises MetaError on a
-    function without exactly one output or with an unknown role."""
+    has_phi, outs: [(name, length)], n_out}] in meta order; raises
+    MetaError on a function without an output or with an unknown role."""
     prefix = meta["prefix"]
     out = []
     for fn in meta["functions"]:
@@ -68,13 +68,14 @@ def functions(meta: dict) -> list[dict]:
                 outs.append((a["name"], int(a["length"])))
             else:
                 raise MetaError(f"{name}: argument {a['name']!r} has unknown role {role!r}")
-        if len(outs) != 1:
-            raise MetaError(f"{name}: the harnesses need exactly one output argument, meta lists {len(outs)}")
-        if outs[0][1] < 1:
-            raise MetaError(f"{name}: output {outs[0][0]!r} has length {outs[0][1]}")
+        if not outs:
+            raise MetaError(f"{name}: meta lists no output argument")
+        for o, n in outs:
+            if n < 1:
+                raise MetaError(f"{name}: output {o!r} has length {n}")
         short = name[len(prefix) + 1:] if name.startswith(prefix + "_") else name
         out.append({"name": name, "short": short, "args": fn["args"], "inputs": inputs,
-                    "has_mode": has_mode, "has_phi": has_phi, "out": outs[0]})
+                    "has_mode": has_mode, "has_phi": has_phi, "outs": outs, "n_out": sum(n for _, n in outs)})
     return out
 
 
@@ -114,8 +115,8 @@ def parameter_sets(meta: dict, files=()) -> list[tuple[str, list[float]]]:
     sets = []
     for f in files:
         data = tomllib.loads(Path(f).read_text(encoding="utf-8"))
-        if data.get("mechanism", meta["prefix"]) != meta["prefix"]:
-            continue
+        if data.get("mechanism") != meta["prefix"]:
+            continue  # another machine's file (the key is required, as in verify.parameters)
         keys = {k for k in data if k != "mechanism"}
         missing, extra = [k for k in names if k not in keys], sorted(keys - set(names))
         if missing or extra:
@@ -141,8 +142,12 @@ def render(meta: dict, param_files=()) -> str:
                                       "ndep": len(meta["q_dep"])}
     np_ = int(dims["np"])
     sets = parameter_sets(meta, param_files)
+    # A meta from before the contract has no "coordinates": its machines had angles only.
+    kinds = {c["name"]: c["kind"] for c in meta.get("coordinates", [])}
+    q_kinds = [kinds.get(n, "angle") for n in meta["q_ind"]]
     max_in = max(len(f["inputs"]) for f in fns)
-    max_out = max(f["out"][1] for f in fns)
+    max_out = max(f["n_out"] for f in fns)
+    max_outs = max(len(f["outs"]) for f in fns)
     max_buf = max(n for _, _, n in bufs)
     status = meta["status"]
     if sorted(-int(c) for c in status.values()) != list(range(len(status))):
@@ -153,7 +158,7 @@ def render(meta: dict, param_files=()) -> str:
          f"#define DRV_NQ {int(dims['nq'])}", f"#define DRV_NDEP {int(dims['ndep'])}",
          f"#define DRV_NP {np_}", f"#define DRV_NTHETA {int(dims['ntheta'])}",
          f"#define DRV_N_FUNC {len(fns)}", f"#define DRV_N_BUF {len(bufs)}",
-         f"#define DRV_MAX_IN {max_in}", f"#define DRV_MAX_OUT {max_out}", f"#define DRV_MAX_BUF {max_buf}",
+         f"#define DRV_MAX_IN {max_in}", f"#define DRV_MAX_OUT {max_out}", f"#define DRV_MAX_OUTS {max_outs}", f"#define DRV_MAX_BUF {max_buf}",
          f"#define DRV_N_PARAM_SETS {len(sets)}", "",
          "/* The meta and the header must agree (a mismatch is a compile error). */"]
     for d in ("NQ", "NDEP", "NP", "NTHETA"):
@@ -172,6 +177,8 @@ def render(meta: dict, param_files=()) -> str:
           + _c_list([f"DRV_P_{prm['role'].upper()}" for prm in meta["parameters"]]) + ";",
           "static const char *const DRV_PARAM_NAME[DRV_NP] = "
           + _c_list([prm["name"] for prm in meta["parameters"]], '"{}"') + ";",
+          "/* 1 where an independent coordinate is an angle (enters only through sin, cos). */",
+          "static const int DRV_Q_IS_ANGLE[DRV_NQ] = " + _c_list([int(k == "angle") for k in q_kinds]) + ";",
           "static const char *const DRV_PARAM_SET_NAME[DRV_N_PARAM_SETS] = "
           + _c_list([label for label, _ in sets], '"{}"') + ";",
           "static const double DRV_PARAM_SETS[DRV_N_PARAM_SETS][DRV_NP] = {"]
@@ -182,7 +189,9 @@ def render(meta: dict, param_files=()) -> str:
           "static const int DRV_BUF_ROLE[DRV_N_BUF] = "
           + _c_list([f"DRV_ROLE_{r.upper()}" for _, r, _ in bufs]) + ";",
           "static const int DRV_BUF_LEN[DRV_N_BUF] = " + _c_list([n for _, _, n in bufs]) + ";", "",
-          "typedef int (*drv_call_fn)(const double *const in[], int mode, double phi, double *out);",
+          "/* out[o] receives output o; the harnesses treat the outputs, in order,",
+          " * as one vector of n_out values. */",
+          "typedef int (*drv_call_fn)(const double *const in[], int mode, double phi, double *const out[]);",
           "typedef struct {",
           "    const char *name;          /* exported symbol */",
           "    const char *short_name;    /* without the prefix */",
@@ -190,21 +199,27 @@ def render(meta: dict, param_files=()) -> str:
           "    int n_in;                  /* pointer inputs, in call order */",
           "    int in[DRV_MAX_IN];        /* their buffer ids */",
           "    const char *in_name[DRV_MAX_IN];",
-          "    const char *out_name;",
-          "    int n_out;                 /* output length */",
+          "    int n_outs;                /* output arguments */",
+          "    const char *out_name[DRV_MAX_OUTS];",
+          "    int out_len[DRV_MAX_OUTS];",
+          "    int n_out;                 /* total output length */",
           "    drv_call_fn call;",
+          "    const char *signature;     /* every argument name, in call order */",
           "} drv_func;", ""]
     for k, f in enumerate(fns):
-        args, i = [], 0
+        args, i, o = [], 0, 0
         for a in f["args"]:
             role = a["role"]
             if role in ROLES_IN:
                 args.append(f"in[{i}]")
                 i += 1
+            elif role == "out":
+                args.append(f"out[{o}]")
+                o += 1
             else:
-                args.append({"mode": "mode", "phi": "phi", "out": "out"}[role])
+                args.append(role)
         unused = [f"(void){v};" for v, used in (("mode", f["has_mode"]), ("phi", f["has_phi"])) if not used]
-        L.append(f"static int drv_call_{k}(const double *const in[], int mode, double phi, double *out) {{")
+        L.append(f"static int drv_call_{k}(const double *const in[], int mode, double phi, double *const out[]) {{")
         if unused:
             L.append("    " + " ".join(unused))
         L += [f"    return {f['name']}({', '.join(args)});", "}"]
@@ -214,7 +229,9 @@ def render(meta: dict, param_files=()) -> str:
         names = [a["name"] for a in f["args"] if a["role"] in ROLES_IN] or ["-"]
         L.append(f'    {{"{f["name"]}", "{f["short"]}", {int(f["has_mode"])}, {int(f["has_phi"])}, '
                  f'{len(f["inputs"])}, {_c_list(ins)}, {_c_list(names, chr(34) + "{}" + chr(34))}, '
-                 f'"{f["out"][0]}", {f["out"][1]}, drv_call_{k}}},')
+                 f'{len(f["outs"])}, {_c_list([o for o, _ in f["outs"]], chr(34) + "{}" + chr(34))}, '
+                 f'{_c_list([n for _, n in f["outs"]])}, {f["n_out"]}, drv_call_{k}, '
+                 f'"{" ".join(a["name"] for a in f["args"])}"}},')
     L += ["};", "",
           "/* Index of the function whose name without the prefix is short_name, or -1. */",
           "static inline int drv_find(const char *short_name) {",

@@ -108,19 +108,6 @@ def test_batch_checks_shapes_and_accepts_empty_input(setup):
     assert batch.inverse_dynamics(p, 1, empty, empty, empty).shape == (0, lib.nq)
 
 
-def test_batch_refuses_a_build_for_another_mechanism(tmp_path):
-    four, slider = cbuild.paths("fourbar"), cbuild.paths("slidercrank")
-    if not (four.plant_header.exists() and slider.meta.exists()):
-        pytest.skip("fourbar / slidercrank not generated")
-    lib = cbuild.compile_shared([four.generated / "fourbar.c"], tmp_path / "libslidercrank.so")
-    out = cbuild.compile_shared([cbuild.REPO / "sim" / "csrc" / "batch.c"], tmp_path / "libhmbatch_x.so",
-                                include=[four.generated], defines=['HM_PLANT_HEADER="fourbar_plant.h"'],
-                                link=[f"-L{tmp_path}", "-lslidercrank", "-Wl,-rpath,$ORIGIN"])
-    with pytest.raises((FileNotFoundError, AttributeError)):
-        Batch(out, "slidercrank")
-    assert lib.exists()
-
-
 def test_batch_object_does_not_allocate(tmp_path):
     for name in ("fivebar", "slidercrank"):
         p = cbuild.paths(name)

@@ -211,14 +211,16 @@ def test_lyapunov_verdicts():
     assert V.passivity_verdict(-1e-6) == V.DISAGREES and V.passivity_verdict(0.0) == V.AGREES
 
 
-def test_inertia_bounds_on_a_closed_form_mass_matrix():
-    from crosscheck.inertia import inertia_bounds
+def test_the_mass_matrix_given_to_inertia_bounds_is_the_models_and_refuses_open_loops(ctx):
+    from crosscheck.inertia import NotAssembled, mass_matrix_of
 
-    # cell-centred grid of 4: q = +-pi/4, +-3pi/4, where cos^2 = sin^2 = 1/2 exactly
-    def D(q, mode):
-        return None if mode == -1 else np.diag([1 + math.cos(q[0]) ** 2, 2 + math.sin(q[1]) ** 2])
-    b = inertia_bounds(D, 2, grid=4)
-    assert b["d_m"] == pytest.approx(1.5) and b["d_M"] == pytest.approx(2.5) and b["states"] == 16
+    p = ctx.tables["Table 1"]
+    D = mass_matrix_of(ctx, p)(1, np.array([0.4, 0.3]))
+    np.testing.assert_allclose(D, ctx.state(p, 1, (0.4, 0.3)).t["D"], rtol=1e-12, atol=0)
+    # L3 + L4 = 0.2 m cannot span |P1 P2| = L1 + L5 + L2 = 0.43 m at q1 = pi, q2 = 0
+    short = ctx.params_with(p, L3=0.1, L4=0.1)
+    with pytest.raises(NotAssembled):
+        mass_matrix_of(ctx, short)(1, np.array([math.pi, 0.0]))
 
 
 # ------------------------------------------------------------ the real checks can fail

@@ -73,14 +73,20 @@ def host_runs(precisions, tmp_path_factory) -> dict[str, str]:
     d = tmp_path_factory.mktemp("host_example")
     gen = REPO / "generated"
     ex = REPO / "examples"
+    strict = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{gen}", f"-I{ex}"]
+    # The library objects once, linked into both precisions' examples.
+    objs = []
+    for src in sorted(gen.glob("*.c")) + [ex / "example_io.c", ex / "example_io_host.c"]:
+        obj = d / (src.stem + ".o")
+        r = subprocess.run([HOST_CC, *strict, "-c", str(src), "-o", str(obj)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        objs.append(str(obj))
     out = {}
     for p in precisions:
         exe = d / f"smc_{p}"
         flags = ["-DEXAMPLE_CONTROLLER_F32"] if p == "f32" else []
-        cmd = [HOST_CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", *flags, f"-I{gen}", f"-I{ex}",
-               str(ex / "smc_1khz.c"), str(ex / "example_io.c"), str(ex / "example_io_host.c"),
-               *sorted(map(str, gen.glob("*.c"))), "-lm", "-o", str(exe)]
-        r = subprocess.run(cmd, capture_output=True, text=True)
+        r = subprocess.run([HOST_CC, *strict, *flags, str(ex / "smc_1khz.c"), *objs, "-lm", "-o", str(exe)],
+                           capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
         assert r.returncode == 0, r.stdout[-2000:] + r.stderr

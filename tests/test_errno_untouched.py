@@ -35,8 +35,10 @@ MUST_REACH = {"OK", "ERR_NULL_POINTER", "ERR_INVALID_MODE", "ERR_INVALID_PARAMET
               "ERR_INVALID_GAIN", "ERR_NOT_ASSEMBLED", "ERR_SINGULAR"}
 
 
-@pytest.fixture(scope="module", params=list(cbuild.mechanisms()))
+@pytest.fixture(scope="module", params=harness.mechanisms())
 def h(request):
+    if not harness.is_generated(request.param):
+        pytest.skip(f"{request.param} is registered but not generated: run `make derive`")
     return harness.Harness(request.param)
 
 
@@ -88,7 +90,7 @@ def _cases(h, entry, sweep, rng):
         p = base.p.copy()
         p[i] = v
         cases.append((label, p, base.mode, x0, -1))
-    for mode in (0, 2, -2, 2**31 - 1):
+    for mode in S.bad_modes(h.meta):
         cases.append((f"mode={mode}", base.p, mode, x0, -1))
     off = 0
     for a in entry.inputs:
@@ -136,6 +138,7 @@ def test_errno_unchanged_by_every_function_whatever_the_input(h, sweep_states):
 
 def test_status_message_and_model_init_leave_errno_unchanged(h, sweep_states):
     p = next(s for s in sweep_states if s.kind == "valid").p
+    mode = S.mode_values(h.meta)[0]
     for prec in h.meta["precisions"]:
         for code in [*range(-40, 10), -(2**31), 2**31 - 1]:
             ok, err = h.status_message(prec, code)
@@ -143,10 +146,10 @@ def test_status_message_and_model_init_leave_errno_unchanged(h, sweep_states):
         for label, i, v in _bad_parameter_vectors(h.meta, p):
             q = p.copy()
             q[i] = v
-            st, err = h.model_init(prec, q, 1)
+            st, err = h.model_init(prec, q, mode)
             assert err == 0, f"{h.prefix}_model_init ({prec}) with {label}: errno {err}"
         for null_arg in (0, 1):
-            st, err = h.model_init(prec, p, 1, null_arg)
+            st, err = h.model_init(prec, p, mode, null_arg)
             assert st == h.status["ERR_NULL_POINTER"] and err == 0, (prec, null_arg, st, err)
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from sim import errors
-from tests.reference import numeric as R
+from tests import fivebar_analytic as R
 
 P = R.TABLE1.copy()
 SHORT = R.TABLE1.copy()

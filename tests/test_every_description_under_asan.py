@@ -49,6 +49,7 @@ from tests import drivertable
 
 # The independent reference (product code since issue 10).
 from verify import parameters as vparams
+from verify import reference as vref
 from verify.reference import NotAssembled, Reference, Singular
 from verify.sampling import TOLERANCE_REL, sample_states, wrap
 
@@ -173,7 +174,8 @@ def _expected_out_length(short, d):
     nq, nt = d["nq"], d["ntheta"]
     table = {"dependent_angles": d["ndep"], "mass_matrix": nq * nq, "coriolis_matrix": nq * nq,
              "mass_matrix_dot": nq * nq, "gravity_vector": nq, "inverse_dynamics": nq, "forward_dynamics": nq,
-             "energy": 2, "base_parameters": nt, "regressor": nq * nt, "computed_torque": nq, "sliding_mode": nq}
+             "energy": 2, "base_parameters": nt, "regressor": nq * nt, "computed_torque": nq, "sliding_mode": nq,
+             "output_kinematics": 2 + 2 + 2 + 2 * nq, "output_force": nq}
     assert short in table, f"exported function {short!r} has no expected length here: add it"
     return table[short]
 
@@ -183,10 +185,11 @@ def test_meta_lengths_follow_from_the_dimensions(lib):
     bad = []
     for f in lib.fns:
         want = _expected_out_length(f["short"], d)
-        if f["out"][1] != want:
-            bad.append(f"{f['name']}: output {f['out'][0]} has length {f['out'][1]}, expected {want}")
+        if f["n_out"] != want:
+            bad.append(f"{f['name']}: outputs {f['outs']} hold {f['n_out']} values, expected {want}")
         for b, role, n in f["inputs"]:
-            want_in = d["np"] if role == "params" else d["nq"]
+            # F is a planar force on the output point; every other input is p or per coordinate.
+            want_in = d["np"] if role == "params" else 2 if b == "F" else d["nq"]
             if n != want_in:
                 bad.append(f"{f['name']}: input {b} has length {n}, expected {want_in}")
     assert not bad, "\n".join(bad)
@@ -208,7 +211,21 @@ def _inputs(sample, rng, nq):
     return {"p": sample.p, "q": q, "dq": dq, "ddq": sample.ddq, "tau": sample.tau,
             "q_des": q + rng.uniform(-0.2, 0.2, nq), "dq_des": dq + rng.uniform(-1, 1, nq),
             "ddq_des": rng.uniform(-20, 20, nq), "Kp": rng.uniform(1, 400, nq), "Kv": rng.uniform(1, 40, nq),
-            "P": rng.uniform(1, 40, nq), "Ks": rng.uniform(0.1, 5, nq)}
+            "P": rng.uniform(1, 40, nq), "Ks": rng.uniform(0.1, 5, nq), "F": rng.uniform(-5, 5, 2)}
+
+
+def _output_point(lib, p, mode, q, dq, ddq):
+    """(x, v, a, J) of the meta's output point, from the reference's
+    kinematics: J through the velocity map, a = J ddq + (dJ/dt) dq with
+    dJ/dt dq by the complex step along dq."""
+    point = lib.ref.meta["output"]["point"]
+    M = lib.ref.machine(p)
+    qf, _, qfc = vref.solve(M, mode, q, q + 1j * vref.CS_STEP * dq)
+    k, kc = vref.kinematics(M, qf), vref.kinematics(M, qfc)
+    x, Jp = k.points[point]
+    J = Jp @ vref.velocity_map(M, k)
+    Jc = kc.points[point][1] @ vref.velocity_map(M, kc)
+    return x, J @ dq, J @ ddq + (Jc @ dq).imag / vref.CS_STEP, J
 
 
 def _theta_from_meta(meta, p):
@@ -246,6 +263,14 @@ def _expected(lib, short, S, x, phi, theta_lib):
     if short == "sliding_mode":
         return (S.sliding_mode(x["P"], x["Ks"], phi, x["q_des"], x["dq_des"], x["ddq_des"]),
                 acc_scale * 50 + float(np.max(x["Ks"])))
+    if short in ("output_kinematics", "output_force"):
+        x_, v_, a_, J = _output_point(lib, S.p, S.mode, S.q, S.dq, x["ddq"])
+        L = S.M.length_scale
+        if short == "output_force":
+            return J.T @ x["F"], L * float(np.max(np.abs(x["F"]))) * 10
+        vs = float(np.max(np.abs(x["dq"])))
+        return (np.concatenate([x_, v_, a_, J.ravel(order="F")]),
+                L * (1 + vs + float(np.max(np.abs(x["ddq"]))) + vs * vs) * 10)
     raise AssertionError(f"exported function {short!r} has no reference here: add one ({nq} coordinates)")
 
 
@@ -270,7 +295,7 @@ def test_every_function_matches_the_reference_at_consistent_states(lib):
     for (f, s, x, phi), (st, inputs_ok, guards_ok, out, _) in zip(jobs, results):
         where = f"{f['name']} at {s.label} mode={s.mode:+d} q={s.q} phi={phi}"
         if not guards_ok:
-            failures.append(f"{where}: wrote outside its {f['out'][1]} output values (guard canary overwritten)")
+            failures.append(f"{where}: wrote outside its outputs {f['outs']} (guard canary overwritten)")
         if not inputs_ok:
             failures.append(f"{where}: modified an input")
         if st != 0:
@@ -315,7 +340,7 @@ def test_each_broken_rule_gives_its_status_and_leaves_the_output_alone(lib):
     cases = []  # (record, expected status, what)
     for f in lib.fns:
         base = (f["short"], s.mode, 0.05, -1, x)
-        for k in range(len(f["inputs"]) + 1):
+        for k in range(len(f["inputs"]) + len(f["outs"])):
             cases.append(((f["short"], s.mode, 0.05, k, x), St["ERR_NULL_POINTER"], f"NULL argument {k}"))
         if f["has_mode"]:
             for m in (0, 7, -2):
@@ -348,7 +373,7 @@ def test_each_broken_rule_gives_its_status_and_leaves_the_output_alone(lib):
         where = f"{lib.meta['prefix']}_{rec[0]} with {what}"
         if st != want:
             failures.append(f"{where}: status {st}, expected {want}")
-        if rec[3] != len(lib.fns[lib.index[rec[0]]]["inputs"]) and bits != sentinel[:len(bits)]:
+        if bits != sentinel[:len(bits)]:
             failures.append(f"{where}: wrote its output on failure")
         if not (inputs_ok and guards_ok):
             failures.append(f"{where}: touched an input or a guard")

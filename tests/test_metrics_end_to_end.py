@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sim import metrics as M
-from sim._testkit import SCENARIO, environment, paper_doc
+from tests.scenario_text import SCENARIO, paper_doc
 from sim.cloop import Loop
 from sim.scenario import parse_scenario
 
@@ -28,8 +28,7 @@ def scenario():
 
 
 @pytest.fixture(scope="module")
-def runs(scenario):
-    env = environment()
+def runs(scenario, env):
     loop = Loop(env.paths.hmsim, env.paths.generated)
     return {name: loop.run_case(scenario, scenario.case(name))
             for name in ("ct_estimated", "smc_estimated", "smc_estimated_boundary_layer")}

@@ -19,12 +19,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "float"))
 
 import harness  # noqa: E402
 import states as S  # noqa: E402
-from codegen import cbuild  # noqa: E402
 from verify.reference import Reference  # noqa: E402
 
 
-@pytest.fixture(scope="module", params=list(cbuild.mechanisms()))
+@pytest.fixture(scope="module", params=harness.mechanisms())
 def h(request):
+    if not harness.is_generated(request.param):
+        pytest.skip(f"{request.param} is registered but not generated: run `make derive`")
     return harness.Harness(request.param)
 
 
@@ -93,11 +94,11 @@ def _edited_parameters(h, p0):
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_model_init_rejects_bad_parameters_with_invalid_parameters(h, some_states, precision):
-    p0 = S.given_sets(h.meta)[0][1]
+    p0 = S.first_set(h.meta)
     wrong = []
     for label, p in _edited_parameters(h, p0):
         want = _expected_init_status(h, p)
-        for mode in (1, -1):
+        for mode in S.mode_values(h.meta):
             st, _ = h.model_init(precision, p, mode)
             if st != want:
                 wrong.append(f"{label}, mode {mode:+d}: model_init returned {h.status_name.get(st, st)}, "
@@ -109,7 +110,7 @@ def test_model_init_rejects_bad_parameters_with_invalid_parameters(h, some_state
 def test_flat_and_model_forms_refuse_the_same_parameters(h, some_states, precision):
     """A flat call with bad p fails exactly as model_init does, so the
     model form loses no check."""
-    p0 = S.given_sets(h.meta)[0][1]
+    p0 = S.first_set(h.meta)
     s = next(s for s in some_states if s.kind == "valid")
     rng = np.random.default_rng(4)
     for label, p in _edited_parameters(h, p0):
@@ -125,25 +126,25 @@ def test_flat_and_model_forms_refuse_the_same_parameters(h, some_states, precisi
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
-def test_model_init_rejects_a_mode_other_than_plus_or_minus_one(h, precision):
-    p0 = S.given_sets(h.meta)[0][1]
+def test_model_init_rejects_a_mode_the_mechanism_does_not_have(h, precision):
+    p0 = S.first_set(h.meta)
     bad_p = p0.copy()
     bad_p[0] = np.nan
-    for mode in (0, 2, -2, 3, 2**31 - 1, -(2**31)):
+    for mode in S.bad_modes(h.meta):
         st, _ = h.model_init(precision, p0, mode)
         assert st == h.status["ERR_INVALID_MODE"], (mode, st)
         # The header lists INVALID_MODE before INVALID_PARAMETERS.
         st, _ = h.model_init(precision, bad_p, mode)
         assert st == h.status["ERR_INVALID_MODE"], (mode, st)
-    for mode in (1, -1):
+    for mode in S.mode_values(h.meta):
         assert h.model_init(precision, p0, mode)[0] == h.status["OK"]
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_model_init_rejects_null_pointers(h, precision):
-    p0 = S.given_sets(h.meta)[0][1]
+    p0 = S.first_set(h.meta)
     for null_arg in (0, 1):  # the model, then p
-        assert h.model_init(precision, p0, 1, null_arg)[0] == h.status["ERR_NULL_POINTER"]
+        assert h.model_init(precision, p0, S.mode_values(h.meta)[0], null_arg)[0] == h.status["ERR_NULL_POINTER"]
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from sim._testkit import PARAMS, environment, paper_text
+from tests.scenario_text import PARAMS, paper_text
 from sim.cloop import REPO
 from sim.errors import UnverifiedLibraryError
 from sim.run import Paths, run
@@ -22,11 +22,6 @@ def _cli(env_paths, scenario, out, *extra, stamp=None):
     cmd = [sys.executable, "-m", "sim", "run", str(scenario), "--out", str(out), "--lib", str(p.lib),
            "--hmsim", str(p.hmsim), "--generated", str(p.generated), "--stamp", str(stamp or p.stamp), *extra]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
-
-
-@pytest.fixture(scope="module")
-def env():
-    return environment()
 
 
 @pytest.fixture(scope="module")

@@ -15,18 +15,13 @@ import numpy as np
 import pytest
 
 import sim.run as simrun
-from sim._testkit import environment, paper_text
+from tests.scenario_text import paper_text
 from sim.cloop import REPO
 from sim.errors import InsufficientMemoryError, OutputDirectoryError, OutputWriteError
 from sim.run import check_memory, memory_needed, run
 from sim.scenario import load_scenario
 
 QUIET = dict(log=lambda *a: None)
-
-
-@pytest.fixture(scope="module")
-def env():
-    return environment()
 
 
 def _scenario(tmp_path, horizon=0.05, **edits):

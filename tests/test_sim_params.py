@@ -129,8 +129,8 @@ def test_file_without_mechanism_key_defaults_to_the_registry_first(tmp_path):
 
 
 def test_unknown_mechanism_is_named():
-    with pytest.raises(InvalidParametersError, match="unknown mechanism 'sevenbar'"):
-        parse_params({"mechanism": "sevenbar"}, "x.toml", check_geometry=False)
+    with pytest.raises(InvalidParametersError, match="unknown mechanism 'no_such_machine'"):
+        parse_params({"mechanism": "no_such_machine"}, "x.toml", check_geometry=False)
 
 
 def test_unreadable_and_invalid_toml_name_the_file(tmp_path):

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from sim._testkit import SCENARIO, paper_doc
+from tests.scenario_text import SCENARIO, paper_doc
 from sim.errors import InvalidParametersError, InvalidScenarioError
 from sim.scenario import load_scenario, parse_scenario
 
@@ -166,3 +166,85 @@ def test_parameter_files_can_be_overridden_per_model_key():
     assert np.array_equal(swapped.p_plant, base.p_plant)
     with pytest.raises(InvalidScenarioError, match="models.estimatd"):
         load_scenario(paper, {"estimatd": repo / "params" / "table1.toml"})
+
+
+def test_mechanism_and_nq_come_from_the_generated_meta():
+    s = load_scenario(SCENARIO)
+    assert s.mechanism == "fivebar" and s.nq == 2 and s.q_names == ("q1", "q2") and s.ndep == 2
+    assert s.initial_state().shape == (2 * s.nq,)
+
+
+def _meta_with(nq_names):
+    import json
+
+    from codegen import cbuild
+
+    meta = json.loads(cbuild.paths("fivebar").meta.read_text())
+    meta["q_ind"] = list(nq_names)
+    meta.setdefault("dimensions", {})["nq"] = len(nq_names)
+    meta["nq"] = len(nq_names)
+    return meta
+
+
+def test_every_per_joint_vector_is_sized_by_the_meta_nq():
+    doc = paper_doc()
+    doc["trajectory"]["q5"] = {"offset": 0.0, "rate": 0.0}
+    meta = _meta_with(["q1", "q2", "q5"])
+    with pytest.raises(InvalidScenarioError, match=r"initial\.q_offset: wrong length: must have 3 elements, got 2"):
+        parse_scenario(doc, SCENARIO.parent, meta=meta)
+    doc["initial"] = {"q_offset": [0.0] * 3, "dq_offset": [0.0] * 3}
+    with pytest.raises(InvalidScenarioError, match=r"controller\.computed_torque\.Kp: wrong length: must have 3"):
+        parse_scenario(doc, SCENARIO.parent, meta=meta)
+
+
+def test_trajectory_tables_are_named_after_the_meta_coordinates():
+    with pytest.raises(InvalidScenarioError, match=r"trajectory\.q1: unknown key \(expected one of a, b\)"):
+        parse_scenario(paper_doc(), SCENARIO.parent, meta=_meta_with(["a", "b"]))
+
+
+def test_unknown_mechanism_is_refused_by_name():
+    _bad(lambda d: d.__setitem__("mechanism", "no_such_linkage"), "mechanism", "unknown mechanism 'no_such_linkage'",
+         "fivebar")
+
+
+def test_case_label_and_own_gains():
+    s = load_scenario(SCENARIO)
+    m = s.case("ct_estimated_matched")
+    P = s.case("smc_estimated").gains["P"]
+    assert m.gains == {"Kp": tuple(p * p for p in P), "Kv": tuple(2 * p for p in P)}
+    assert s.case("ct_estimated").gains == {"Kp": (50.0, 100.0), "Kv": (10.0, 40.0)}  # table unchanged
+    assert m.label == "CT, Table 2 model, gains matched to SMC"
+    assert s.eta == (0.4, 0.4)
+    assert s.reproduces_paper == "yu2006"
+
+
+def test_a_gain_of_the_other_controller_is_refused():
+    _bad(lambda d: d["case"][0].__setitem__("P", [1.0, 1.0]), "case[0].P", "only a sliding_mode case takes P")
+
+
+def test_default_label_is_the_name():
+    doc = paper_doc()
+    doc["case"][0].pop("label")
+    assert parse_scenario(doc, SCENARIO.parent).cases[0].label == doc["case"][0]["name"]
+
+
+def test_missing_parameter_file_names_its_key_and_the_folder_it_resolves_against(tmp_path):
+    moved = tmp_path / "copy.toml"
+    moved.write_text(SCENARIO.read_text())
+    with pytest.raises(InvalidScenarioError) as ei:
+        load_scenario(moved)
+    msg = str(ei.value)
+    assert "models.plant" in msg and "does not exist" in msg
+    assert f"relative paths resolve against the scenario's folder {tmp_path.resolve()}" in msg
+
+
+def test_a_replaced_parameter_file_drops_the_paper_claim_and_its_note():
+    from tests.scenario_text import PARAMS
+
+    s = load_scenario(SCENARIO, {"estimated": PARAMS / "table1.toml"})
+    assert s.reproduces_paper is None and s.paper == "yu2006"
+    assert "estimated" not in s.model_notes and s.model_notes["plant"] == "Table 1"
+    assert s.models["estimated"].overridden and not s.models["plant"].overridden
+    import hashlib
+
+    assert s.models["estimated"].sha256 == hashlib.sha256((PARAMS / "table1.toml").read_bytes()).hexdigest()

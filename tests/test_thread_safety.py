@@ -58,7 +58,7 @@ def test_pthreads_bit_identical_to_serial(tmp_path, variant):
 def _workload(fb, seed: int):
     """[(name, args)] over valid, non-assembling and invalid inputs."""
     rng = np.random.default_rng(seed)
-    from tests.reference import numeric as R
+    from tests import fivebar_analytic as R
 
     p_short = R.TABLE1.copy()
     p_short[2] = p_short[3] = 0.2  # loop does not close everywhere

@@ -229,6 +229,23 @@ def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
                     tally.add(f"sliding_mode(phi={phi:g})", sm, S.sliding_mode(Pg, Ks, phi, q_des, dq_des, ddq_des),
                               sm_scale, w)
             checked.add("sliding_mode")
+        if have("output_kinematics"):
+            x, v, a, J = lib.call("output_kinematics", **kw)
+            xr, vr, ar, Jr = ref.output(s.p, s.mode, s.q, s.dq, s.ddq)
+            L = ref.machine(s.p).length_scale
+            jscale = max(float(np.max(np.abs(Jr))), 1e-300)
+            tally.add("output_kinematics: position", x, xr, L, w)
+            tally.add("output_kinematics: velocity", v, vr, jscale * ndq, w)
+            tally.add("output_kinematics: acceleration", a, ar, jscale * nddq + L * ndq ** 2, w)
+            tally.add("output_kinematics: Jacobian", J, Jr, jscale, w)
+            checked.add("output_kinematics")
+            if have("output_force"):
+                F = rng.uniform(-100.0, 100.0, 2)
+                te = lib.call("output_force", **kw, F=F)
+                tally.add("output_force: J^T F", te, Jr.T @ F, jscale * _l1(F), w)
+                # power: the generalized force does the work of F on the output's velocity
+                tally.add("prop: tau_ext . dq = F . v", te @ s.dq, F @ vr, jscale * _l1(F) * ndq, w)
+                checked.add("output_force")
     return checked
 
 
@@ -303,9 +320,12 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
     roles = P.roles(meta)
     q_bad = q_sing = None
     if boundary_p is not None:
-        q_bad, q_sing = _not_assembled_q(ref, boundary_p, 1)
+        q_bad, q_sing = _not_assembled_q(ref, boundary_p, ref.mode_values[0])
     first = lambda role: next((i for i, r in enumerate(roles) if r == role), None)  # noqa: E731
-    good = {"mode": 1, "phi": 0.1}
+    good = {"mode": ref.mode_values[0], "phi": 0.1}
+    valid_modes = set(ref.mode_values)
+    # Values just outside the encoding (sign: +-1; bit mask: 0 .. 2^k - 1).
+    bad_modes = [m for m in (0, 2, -3, -1, max(valid_modes) + 1) if m not in valid_modes]
     for suffix, fn in lib.functions.items():
         args = {a["name"]: a for a in fn["args"]}
         inputs = {}
@@ -313,7 +333,7 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
             if a["role"] == "params":
                 inputs[nm] = p_ok
             elif a["role"] == "mode":
-                inputs[nm] = 1
+                inputs[nm] = good["mode"]
             elif a["role"] == "phi":
                 inputs[nm] = good["phi"]
             elif a["role"] == "gain":
@@ -353,7 +373,7 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
                     expect(f"status: negative {role}", (codes["ERR_INVALID_PARAMETERS"],),
                            f"{name} {meta['parameters'][i]['name']}", **{pn: bad})
         if "mode" in args and "ERR_INVALID_MODE" in codes:
-            for m in (0, 2, -3):
+            for m in bad_modes:
                 expect("status: invalid mode", (codes["ERR_INVALID_MODE"],), f"{name} mode={m}", mode=m)
         if "ERR_INVALID_GAIN" in codes:
             for nm, a in args.items():
@@ -423,7 +443,8 @@ def run(lib, given, seed=SEED, n_per_mode=25, status=True, out=print, n_random=4
             if all(kinds[n] == "link" for n in lib.meta["q_ind"]):
                 grid = inertia_grid if lib.nq <= 2 else max(8, int(round(20000 ** (1 / lib.nq))))
                 mm = lambda mode, q: lib.call("mass_matrix", p=p0, mode=mode, q=q)  # noqa: E731
-                b = inertia_bounds(mm, lib.nq, grid=grid, skip=(StatusError, NotAssembled, Singular))
+                b = inertia_bounds(mm, lib.nq, grid=grid, skip=(StatusError, NotAssembled, Singular),
+                                   modes=ref.mode_values)
                 tally.figure("d_m (smallest eigenvalue of D)", b["d_m"], f"{sets[0][0]}; {b['sampling']}")
                 tally.figure("d_M (largest eigenvalue of D)", b["d_M"], f"{sets[0][0]}; same grid")
                 report_extra["inertia_bounds"] = {"parameters": sets[0][0], **b}

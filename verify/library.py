@@ -6,7 +6,7 @@ as the meta declares it (every exported function, every argument, raw
 status codes, NULL pointers), and must keep working when the simulator's
 binding changes.  Signatures, sizes and the storage order come from the
 meta; the only knowledge added here is which outputs are matrices, and of
-which shape (see :data:`MATRIX_OUTPUTS`).
+which shape (meta.json's "shape" of each matrix output).
 """
 
 from __future__ import annotations
@@ -20,14 +20,6 @@ import numpy as np
 _DP = ctypes.POINTER(ctypes.c_double)
 _CTYPES = {"const double *": _DP, "double *": _DP, "int": ctypes.c_int, "double": ctypes.c_double}
 
-# Exported function (without the prefix) -> its output's shape, as a function
-# of (nq, ntheta).  Everything else returns a vector of the declared length.
-MATRIX_OUTPUTS = {
-    "mass_matrix": lambda nq, nt: (nq, nq),
-    "coriolis_matrix": lambda nq, nt: (nq, nq),
-    "mass_matrix_dot": lambda nq, nt: (nq, nq),
-    "regressor": lambda nq, nt: (nq, nt),
-}
 
 
 class StatusError(RuntimeError):
@@ -123,12 +115,13 @@ class Library:
         outs.pop("_keep", None)
         return st, outs
 
-    def call(self, suffix: str, **inputs) -> np.ndarray:
-        """The single output of ``suffix``, shaped (column-major); raises
+    def call(self, suffix: str, **inputs):
+        """The output of ``suffix`` (a tuple when it has several), each
+        shaped as meta.json's ``shape`` says (column-major); raises
         :class:`StatusError` on a non-OK status."""
         st, outs = self.raw(suffix, inputs)
         if st != self.status_codes["OK"]:
             raise StatusError(st, self.status_name(st), self.functions[suffix]["name"], self.status_message(st))
-        (out,) = outs.values()
-        shape = MATRIX_OUTPUTS.get(suffix)
-        return out.reshape(shape(self.nq, self.ntheta), order="F") if shape else out
+        shapes = {a["name"]: a.get("shape") for a in self.functions[suffix]["args"] if a["role"] == "out"}
+        res = tuple(out.reshape(shapes[nm], order="F") if shapes.get(nm) else out for nm, out in outs.items())
+        return res[0] if len(res) == 1 else res

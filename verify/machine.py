@@ -44,6 +44,7 @@ class Solver:
     kind: str            # "RRR" | "RRP"
     bodies: tuple        # body indices: (a, b) for RRR, (link, slider) for RRP
     points: tuple        # the two loop points the solver closes, on bodies[0] and bodies[1]
+    mode_index: int = 0  # which assembly-mode sign picks this solver's branch
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,16 @@ class Machine:
     gravity: float
     gravity_direction: np.ndarray
     length_scale: float  # sum of |ground coordinates| and |body point offsets| [m]
+    mode_encoding: str = "sign"  # "sign": mode is +-1; "bitmask": bit j = sign j is -1
+    mode_values: tuple = (1, -1)
+
+    def solver_sign(self, mode: int, solver: int) -> int:
+        """The +-1 branch sign of ``solver`` under the API's ``mode``."""
+        if mode not in self.mode_values:
+            raise ValueError(f"mode {mode} is not one of {self.mode_values}")
+        if self.mode_encoding == "sign":
+            return int(mode)
+        return -1 if (mode >> self.solvers[solver].mode_index) & 1 else 1
 
 
 def _need(d: dict, key: str, where: str):
@@ -200,13 +211,15 @@ def build(meta: dict, p) -> Machine:
         a, b = closing[0]
         if owner[a] != bi[0]:
             a, b = b, a
-        solvers.append(Solver(kind, bi, (a, b)))
+        solvers.append(Solver(kind, bi, (a, b), int(s.get("mode", 0))))
 
     gravity = _need(mech, "gravity", "")
     gname = _need(gravity, "parameter", "gravity")
     if gname not in vals:
         raise MechanismSchemaError(f"meta.json mechanism.gravity.parameter: {gname!r} is not a parameter")
     gdir = np.asarray(gravity.get("direction", [0, -1]), dtype=float)
-    return Machine(names=names, nq=len(meta["q_ind"]), ndep=ndep, ground=ground, bodies=tuple(bodies),
+    modes = meta.get("modes", {"encoding": "sign", "values": [1, -1]})
+    return Machine(mode_encoding=modes["encoding"], mode_values=tuple(int(m) for m in modes["values"]),
+                   names=names, nq=len(meta["q_ind"]), ndep=ndep, ground=ground, bodies=tuple(bodies),
                    owner=owner, loops=tuple(loops), solvers=tuple(solvers), gravity=vals[gname],
                    gravity_direction=gdir / np.linalg.norm(gdir), length_scale=scale)

@@ -78,7 +78,7 @@ def assembled_fraction(ref: Reference, p, n=9) -> float:
     half = coordinate_ranges(ref, p)
     axes = [np.linspace(-h / 2, h / 2, n, endpoint=False) for h in half]  # one turn per angle
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, ref.nq)
-    ok = sum(ref.assembles(p, mode, q) for mode in (1, -1) for q in grid)
+    ok = sum(ref.assembles(p, mode, q) for mode in ref.mode_values for q in grid)
     return ok / (2 * len(grid))
 
 

@@ -136,6 +136,7 @@ def _seed(M: Machine, mode: int, q_ind) -> tuple[np.ndarray, list]:
     solved = set(range(M.nq))
     measures = []
     for si, s in enumerate(M.solvers):
+        sign = M.solver_sign(mode, si)
         k = kinematics(M, q)
         ba, bb = (M.bodies[i] for i in s.bodies)
         for b in (ba, bb):
@@ -155,7 +156,7 @@ def _seed(M: Machine, mode: int, q_ind) -> tuple[np.ndarray, list]:
             u = d / r
             a = (ra * ra - rb * rb + r * r) / (2 * r)
             h = math.sqrt(max(ra * ra - a * a, 0.0))
-            P = A + a * u + mode * h * np.array([-u[1], u[0]])
+            P = A + a * u + sign * h * np.array([-u[1], u[0]])
             q[ba.coordinate] = math.atan2(P[1] - A[1], P[0] - A[0]) - pa
             q[bb.coordinate] = math.atan2(P[1] - B[1], P[0] - B[0]) - pb
             va, vb = P - A, P - B
@@ -172,7 +173,7 @@ def _seed(M: Machine, mode: int, q_ind) -> tuple[np.ndarray, list]:
             psi = math.asin(kk)
             cands = [bb.direction + ps - pa for ps in (psi, math.pi - psi)]
             # docs/contract.md: mode +1 is the branch with cos(q_link - direction) > 0
-            th = max(cands, key=lambda t: mode * math.cos(t - bb.direction))
+            th = max(cands, key=lambda t: sign * math.cos(t - bb.direction))
             q[ba.coordinate] = th
             q[bb.coordinate] = float(u @ (A + ra * np.array([math.cos(th + pa), math.sin(th + pa)]) - O))
             measures.append(abs(math.cos(th + pa - bb.direction)))
@@ -201,8 +202,8 @@ def solve(M: Machine, mode: int, q_ind, complex_q=None):
     """Full coordinates (real) and the dyad measures at ``q_ind``; with
     ``complex_q`` (the same q_ind plus an imaginary perturbation) also the
     complex full coordinates continued from the real root."""
-    if mode not in (1, -1):
-        raise ValueError(f"mode must be +1 or -1, got {mode}")
+    if mode not in M.mode_values:
+        raise ValueError(f"mode must be one of {M.mode_values}, got {mode}")
     q0, measures = _seed(M, mode, q_ind)
     q = _newton(M, q0)
     if complex_q is None:
@@ -248,6 +249,28 @@ class Reference:
         self.np = len(meta["parameters"])
         self._machines: dict = {}
         self.angle_dep = None  # filled on first build: which q_dep are angles
+
+    @property
+    def mode_values(self) -> tuple:
+        """The API's valid modes: +-1, or a bit mask over the dyads."""
+        return tuple(int(m) for m in self.meta.get("modes", {"values": [1, -1]})["values"])
+
+    def output(self, p, mode, q, dq, ddq):
+        """Position, velocity, acceleration (2,) and Jacobian (2, nq) of the
+        output point.  Velocity from the constraint Jacobian; the
+        acceleration's J-dot dq term by a complex step of the velocity along
+        dq (q + i h dq), so no derivative is written by hand."""
+        name = self.meta["output"]["point"]
+        M = self.machine(p)
+        q, dq, ddq = (np.asarray(x, float) for x in (q, dq, ddq))
+        qf, _, qfc = solve(M, int(mode), q, q + 1j * CS_STEP * dq)
+        k = kinematics(M, qf)
+        x, Jfull = k.points[name]
+        J = Jfull @ velocity_map(M, k)
+        kc = kinematics(M, qfc)
+        vc = kc.points[name][1] @ velocity_map(M, kc) @ dq
+        a = J @ ddq + vc.imag / CS_STEP
+        return np.real(x), J @ dq, a, J
 
     def machine(self, p) -> Machine:
         key = tuple(float(x) for x in np.asarray(p, float).ravel())

@@ -63,14 +63,15 @@ def sample_q(ref: Reference, rng, p, mode, min_measure=MIN_MEASURE, tries=20000)
 
 
 def sample_states(ref: Reference, rng, p, n, label="", min_measure=MIN_MEASURE, vel=8.0, acc=40.0, torque=2.0):
-    """n consistent samples per assembly mode (2n in total).
+    """n consistent samples per assembly mode (2n in total for one dyad,
+    n 2^k for k independently chosen dyads).
 
     Velocities up to ``vel`` (rad/s or m/s), accelerations and torques drawn
     at matching scales.
     """
     nq = ref.nq
     out = []
-    for mode in (1, -1):
+    for mode in ref.mode_values:
         for _ in range(n):
             q, s = sample_q(ref, rng, p, mode, min_measure)
             out.append(Sample(np.asarray(p, float), mode, q, rng.uniform(-vel, vel, nq), rng.uniform(-acc, acc, nq),

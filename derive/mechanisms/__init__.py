@@ -10,6 +10,7 @@ REGISTRY = {
     "fivebar": "derive.mechanisms.fivebar:FIVEBAR",
     "fourbar": "derive.mechanisms.fourbar:FOURBAR",
     "slidercrank": "derive.mechanisms.slidercrank:SLIDER_CRANK",
+    "sevenbar": "derive.mechanisms.sevenbar:SEVENBAR",
 }
 
 DEFAULT = next(iter(REGISTRY))

@@ -61,4 +61,5 @@ FIVEBAR = Mechanism(
         "The singularity measure is |det A34| / (L3 L4) = |sin(q4 - q3)|.",
     ),
     singularity="links 3 and 4 are (nearly) aligned",
+    output="P3",
 )

@@ -37,5 +37,6 @@ FOURBAR = Mechanism(
     gravity=grav,
     mode=mode,
     singularity="the coupler and the rocker are (nearly) aligned",
+    output="P3",
 )
 

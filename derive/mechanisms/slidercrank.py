@@ -37,4 +37,5 @@ SLIDER_CRANK = Mechanism(
     mode=mode,
     notes=("The slider moves on the x axis through the crank pivot; mode +1: the rod points towards +x.",),
     singularity="the connecting rod is perpendicular to the slider's line",
+    output="S",
 )

@@ -14,11 +14,12 @@
  *                          output's bit patterns, so the checks live in Python.
  *
  * A call record is: function index, mode, phi, the index of the argument to
- * pass as NULL (-1: none; n_in: the output), then the values of each pointer
- * input in call order (strtod syntax: hex floats, nan, inf).
+ * pass as NULL (-1: none; n_in + o: output o), then the values of each
+ * pointer input in call order (strtod syntax: hex floats, nan, inf).  The
+ * outputs are reported in order as one vector of n_out values.
  *
  * Every input is a heap array of exactly its documented length (reading one
- * past it is an ASan report); the output sits between two runs of guard
+ * past it is an ASan report); each output sits between two runs of guard
  * canaries and is prefilled with NaN sentinels, so writing too many values
  * breaks a guard and writing too few leaves a sentinel.
  */
@@ -51,42 +52,50 @@ typedef struct {
 } Result;
 
 /* One call of function f with the given input values (v[k] for its k-th
- * pointer input); null_arg as in the call record. */
+ * pointer input); null_arg as in the call record (n_in + o: output o). */
 static Result run(int f, const double *const v[], int mode, double phi, int null_arg) {
     const drv_func *fn = &DRV_FUNCS[f];
-    double *in[DRV_MAX_IN] = {0}, *buf;
+    double *in[DRV_MAX_IN] = {0}, *buf[DRV_MAX_OUTS] = {0}, *out[DRV_MAX_OUTS] = {0};
     const double *arg[DRV_MAX_IN] = {0};
     Result r;
-    int k, i;
-    buf = malloc((size_t)(fn->n_out + 2 * GUARD) * sizeof(double));
-    for (i = 0; i < GUARD; ++i) {
-        set_bits(&buf[i], guard_bits(i));
-        set_bits(&buf[GUARD + fn->n_out + i], guard_bits(GUARD + i));
+    int k, i, o, pos;
+    for (o = 0; o < fn->n_outs; ++o) {
+        const int n = fn->out_len[o];
+        buf[o] = malloc((size_t)(n + 2 * GUARD) * sizeof(double));
+        for (i = 0; i < GUARD; ++i) {
+            set_bits(&buf[o][i], guard_bits(i));
+            set_bits(&buf[o][GUARD + n + i], guard_bits(GUARD + i));
+        }
+        out[o] = null_arg == fn->n_in + o ? NULL : buf[o] + GUARD;
     }
-    for (i = 0; i < fn->n_out; ++i) set_bits(&buf[GUARD + i], sentinel_bits(i));
+    for (o = 0, pos = 0; o < fn->n_outs; ++o)
+        for (i = 0; i < fn->out_len[o]; ++i, ++pos) set_bits(&buf[o][GUARD + i], sentinel_bits(pos));
     for (k = 0; k < fn->n_in; ++k) {
         int n = DRV_BUF_LEN[fn->in[k]];
         in[k] = malloc((size_t)n * sizeof(double));
         memcpy(in[k], v[k], (size_t)n * sizeof(double));
         arg[k] = (k == null_arg) ? NULL : in[k];
     }
-    r.status = fn->call(arg, mode, phi, null_arg == fn->n_in ? NULL : buf + GUARD);
+    r.status = fn->call(arg, mode, phi, out);
     r.inputs_unchanged = 1;
     for (k = 0; k < fn->n_in; ++k) {
         if (memcmp(in[k], v[k], (size_t)DRV_BUF_LEN[fn->in[k]] * sizeof(double)) != 0) r.inputs_unchanged = 0;
         free(in[k]);
     }
     r.guards_intact = 1;
-    for (i = 0; i < GUARD; ++i)
-        if (get_bits(&buf[i]) != guard_bits(i) || get_bits(&buf[GUARD + fn->n_out + i]) != guard_bits(GUARD + i))
-            r.guards_intact = 0;
     r.out_is_sentinel = r.out_finite = 1;
-    for (i = 0; i < fn->n_out; ++i) {
-        r.out[i] = buf[GUARD + i];
-        if (get_bits(&r.out[i]) != sentinel_bits(i)) r.out_is_sentinel = 0;
-        if (!isfinite(r.out[i])) r.out_finite = 0;
+    for (o = 0, pos = 0; o < fn->n_outs; ++o) {
+        const int n = fn->out_len[o];
+        for (i = 0; i < GUARD; ++i)
+            if (get_bits(&buf[o][i]) != guard_bits(i) || get_bits(&buf[o][GUARD + n + i]) != guard_bits(GUARD + i))
+                r.guards_intact = 0;
+        for (i = 0; i < n; ++i, ++pos) {
+            r.out[pos] = buf[o][GUARD + i];
+            if (get_bits(&r.out[pos]) != sentinel_bits(pos)) r.out_is_sentinel = 0;
+            if (!isfinite(r.out[pos])) r.out_finite = 0;
+        }
+        free(buf[o]);
     }
-    free(buf);
     return r;
 }
 
@@ -222,7 +231,7 @@ static void expect_refused(int f, double bufs[DRV_N_BUF][DRV_MAX_BUF], int mode,
                            int want, const char *what) {
     Result r = call_with(f, bufs, mode, phi, null_arg);
     expect(r.status == want, DRV_FUNCS[f].name, what, r.status);
-    expect(null_arg == DRV_FUNCS[f].n_in || r.out_is_sentinel, DRV_FUNCS[f].name, "output untouched on failure",
+    expect(r.out_is_sentinel, DRV_FUNCS[f].name, "output untouched on failure",
            r.status);
     expect(r.guards_intact && r.inputs_unchanged, DRV_FUNCS[f].name, "guards and inputs on failure", r.status);
 }
@@ -233,7 +242,7 @@ static void error_paths(double bufs[DRV_N_BUF][DRV_MAX_BUF], int mode) {
     int f, k, j, t;
     for (f = 0; f < DRV_N_FUNC; ++f) {
         const drv_func *fn = &DRV_FUNCS[f];
-        for (k = 0; k <= fn->n_in; ++k) expect_refused(f, bufs, mode, 0.05, k, DRV_ERR_NULL_POINTER, "NULL argument");
+        for (k = 0; k < fn->n_in + fn->n_outs; ++k) expect_refused(f, bufs, mode, 0.05, k, DRV_ERR_NULL_POINTER, "NULL argument");
         if (fn->has_mode) {
             expect_refused(f, bufs, 0, 0.05, -1, DRV_ERR_INVALID_MODE, "mode 0");
             expect_refused(f, bufs, 7, 0.05, -1, DRV_ERR_INVALID_MODE, "mode 7");

@@ -98,6 +98,15 @@ class Entry:
         return (self.short, self.precision, self.form)
 
 
+def mechanisms() -> list[str]:
+    """The registered mechanisms (codegen.cbuild), generated or not."""
+    return list(cbuild.mechanisms())
+
+
+def is_generated(prefix: str) -> bool:
+    return cbuild.paths(prefix).meta.exists()
+
+
 def load_meta(prefix: str) -> dict:
     return json.loads(cbuild.paths(prefix).meta.read_text(encoding="utf-8"))
 
@@ -209,12 +218,27 @@ def _extras(meta: dict) -> str:
     return "\n".join(out)
 
 
+_BATCH = """
+/* n calls of one thunk over rows of P, IN and OUT (central differences need
+ * thousands of calls per state; one ctypes call each would dominate). */
+typedef int (*hm_thunk)(const double *, int, const double *, double *, int, int *);
+{P}_API void hm_batch(hm_thunk f, long n, int np, int nin, int nout, const double *P, const int *modes,
+                       const double *IN, double *OUT, int null_arg, int *ST, int *ERR)
+{{
+    long k;
+    for (k = 0; k < n; ++k)
+        ST[k] = f(P + k * np, modes[k], IN + k * nin, OUT + k * nout, null_arg, ERR + k);
+}}
+"""
+
+
 def thunk_source(meta: dict) -> str:
     headers = sorted(info["header"] for info in meta["precisions"].values())
     head = ["/* Call table written by tests/float/harness.py from "
             f"{meta['prefix']}_meta.json; do not edit. */",
             "#include <errno.h>", "#include <stddef.h>"] + [f'#include "{h}"' for h in headers] + [""]
-    return "\n".join(head) + "\n".join(_thunk(meta, e) for e in entries(meta)) + _extras(meta)
+    return ("\n".join(head) + "\n".join(_thunk(meta, e) for e in entries(meta)) + _extras(meta)
+            + _BATCH.format(P=meta["prefix"].upper()))
 
 
 def exported_symbols(so: Path) -> set[str]:
@@ -228,34 +252,46 @@ def cache_dir() -> Path:
     return Path(tempfile.gettempdir()) / f"hmgen-float-harness-{os.getuid()}"
 
 
-def build(prefix: str, meta: dict, gdir: Path, workdir: Path | str | None = None) -> Path:
-    """Compile the call table with the generated sources of ``gdir``.
+def cached_shared(tag: str, sources, include: Path, text: dict | None = None,
+                  workdir: Path | str | None = None) -> Path:
+    """Compile ``sources`` (plus files written from ``text``: {name: C
+    source}) into a shared library, once per content.
 
     A full -O2 build of both precisions takes ~15 s on a busy machine, so the
-    library is cached under a hash of everything that goes into it (sources,
-    the .inc bodies and headers they include, the thunks, flags, compiler);
-    any change to generated/ rebuilds."""
-    thunks = thunk_source(meta)
-    sources = [gdir / f"{prefix}{info['suffix']}.c" for _, info in sorted(meta["precisions"].items())]
+    library is cached under a hash of everything that goes into it (the
+    sources, every .c/.h/.inc of ``include``, the written text, the flags
+    and the compiler); any change to generated/ rebuilds."""
+    text = text or {}
     h = hashlib.sha256()
-    for f in sorted(gdir.glob(f"{prefix}*")):
-        if f.suffix in (".c", ".h", ".inc"):
+    for f in [*map(Path, sources), *sorted(Path(include).glob("*"))]:
+        if f.is_file() and f.suffix in (".c", ".h", ".inc"):
             h.update(f.name.encode() + b"\0" + f.read_bytes())
-    h.update(thunks.encode())
+    for name, body in sorted(text.items()):
+        h.update(name.encode() + b"\0" + body.encode())
     h.update(repr((cbuild.cc(), cbuild.FLAGS["strict"], cbuild.FLAGS["shared"])).encode())
+    digest = h.hexdigest()[:16]
     where = Path(workdir) if workdir is not None else cache_dir()
-    so = where / f"libhm_calls_{prefix}-{h.hexdigest()[:16]}.so"
+    so = where / f"lib{tag}-{digest}.so"
     if so.exists():
         return so
-    where.mkdir(parents=True, exist_ok=True)
-    src = where / f"hm_calls_{prefix}-{h.hexdigest()[:16]}.c"
-    src.write_text(thunks, encoding="utf-8")
+    src_dir = where / f"{tag}-{digest}"
+    src_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, body in text.items():
+        (src_dir / name).write_text(body, encoding="utf-8")
+        written.append(src_dir / name)
     # Build under a private name and rename, so concurrent runs never load a
     # half-written library.
     tmp = so.with_name(f"{so.name}.{os.getpid()}.tmp")
-    cbuild.compile_shared([*sources, src], tmp, include=[gdir])
+    cbuild.compile_shared([*sources, *written], tmp, include=[include])
     os.replace(tmp, so)
     return so
+
+
+def library_sources(meta: dict, gdir: Path) -> list[Path]:
+    """The generated translation units of both precisions (each includes
+    its .inc bodies)."""
+    return [gdir / f"{meta['prefix']}{info['suffix']}.c" for _, info in sorted(meta["precisions"].items())]
 
 
 class Harness:
@@ -270,13 +306,18 @@ class Harness:
         self.status = {k: int(v) for k, v in self.meta["status"].items()}
         self.status_name = {v: k for k, v in self.status.items()}
         gdir = Path(generated) if generated is not None else cbuild.paths(prefix).generated
-        self.so = build(prefix, self.meta, gdir, workdir)
+        self.so = cached_shared(f"hm_calls_{prefix}", library_sources(self.meta, gdir), gdir,
+                                {f"hm_calls_{prefix}.c": thunk_source(self.meta)}, workdir)
         self.lib = ctypes.CDLL(str(self.so))
         self.entries = {e.key: e for e in entries(self.meta)}
         for e in self.entries.values():
             f = getattr(self.lib, e.thunk)
             f.restype = ctypes.c_int
             f.argtypes = [_DP, ctypes.c_int, _DP, _DP, ctypes.c_int, ctypes.POINTER(ctypes.c_int)]
+        self.lib.hm_batch.restype = None
+        self.lib.hm_batch.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_int, ctypes.c_int,
+                                      _DP, ctypes.POINTER(ctypes.c_int), _DP, _DP, ctypes.c_int,
+                                      ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
         for prec in self.meta["precisions"]:
             f = getattr(self.lib, f"hm_status_message_{prec}")
             f.restype, f.argtypes = ctypes.c_int, [ctypes.c_int, ctypes.POINTER(ctypes.c_int)]
@@ -302,6 +343,26 @@ class Harness:
         st = getattr(self.lib, e.thunk)(p.ctypes.data_as(_DP), int(mode), x.ctypes.data_as(_DP),
                                         out.ctypes.data_as(_DP), int(null_arg), ctypes.byref(err))
         return int(st), out[:e.n_out], err.value
+
+    def call_batch(self, key, P, modes, X, null_arg=-1):
+        """Row-wise :meth:`call`: P (n, np), modes (n,), X (n, n_in) ->
+        (statuses (n,), outputs (n, n_out), errno (n,))."""
+        e = self.entries[key]
+        P = np.ascontiguousarray(np.atleast_2d(P), dtype=np.float64)
+        n = P.shape[0]
+        X = np.ascontiguousarray(np.reshape(X, (n, e.n_in)), dtype=np.float64)
+        if P.shape[1] != self.np:
+            raise ValueError(f"{e.symbol}: needs {self.np} parameters per row, got {P.shape[1]}")
+        Xc = X if e.n_in else np.zeros((n, 1))
+        modes = np.ascontiguousarray(np.broadcast_to(modes, (n,)), dtype=np.intc)
+        out = np.full((n, max(e.n_out, 1)), SENTINEL)
+        st = np.zeros(n, dtype=np.intc)
+        err = np.zeros(n, dtype=np.intc)
+        ip = ctypes.POINTER(ctypes.c_int)
+        self.lib.hm_batch(ctypes.cast(getattr(self.lib, e.thunk), ctypes.c_void_p), n, self.np, Xc.shape[1],
+                          out.shape[1], P.ctypes.data_as(_DP), modes.ctypes.data_as(ip), Xc.ctypes.data_as(_DP),
+                          out.ctypes.data_as(_DP), int(null_arg), st.ctypes.data_as(ip), err.ctypes.data_as(ip))
+        return st.astype(int), out[:, :e.n_out], err.astype(int)
 
     def status_message(self, precision, code):
         err = ctypes.c_int(-1)

@@ -8,7 +8,6 @@ assembles it, and its singularity measure is the reference's.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,19 +39,39 @@ def classify(ref: Reference, p, mode, q) -> tuple[str, float]:
         return "not_assembled", 0.0
 
 
+def mode_values(meta: dict) -> tuple:
+    """The assembly modes the API accepts (+1, -1 for one dyad; a bit mask
+    over the dyads when the meta says so)."""
+    return tuple(int(m) for m in meta.get("modes", {"values": [1, -1]})["values"])
+
+
+def bad_modes(meta: dict) -> tuple:
+    """Integers the API must refuse as a mode."""
+    valid = set(mode_values(meta))
+    cands = (0, 1, -1, 2, -2, 3, 4, -3, 7, 2**31 - 1, -(2**31))
+    return tuple(m for m in cands if m not in valid)
+
+
 def given_sets(meta: dict) -> list[tuple[str, np.ndarray]]:
     """The committed parameter files of the mechanism (Table 1, Table 2 for
     the five-bar), by file stem."""
     return [(f.stem, P.load(f, meta)) for f in P.files_for(PARAMS_DIR, meta["prefix"])]
 
 
+def first_set(meta: dict) -> np.ndarray:
+    """The first committed parameter file's vector (Table 1 for the five-bar)."""
+    sets = given_sets(meta)
+    if not sets:
+        raise FileNotFoundError(f"no parameter file with mechanism = {meta['prefix']!r} in {PARAMS_DIR}")
+    return sets[0][1]
+
+
 def parameter_sets(meta: dict, rng, n_random=2, n_boundary=2) -> list[tuple[str, np.ndarray]]:
     """The given sets, sets scaled around the first, and sets whose loop does
     not close everywhere (verify.parameters.random_sets)."""
     ref = Reference(meta)
+    first_set(meta)
     sets = given_sets(meta)
-    if not sets:
-        raise FileNotFoundError(f"no parameter file for {meta['prefix']!r} in {PARAMS_DIR}")
     return sets + P.random_sets(ref, rng, sets[0][1], n_random, n_boundary)
 
 
@@ -64,7 +83,7 @@ def random_q(ref: Reference, rng, p) -> np.ndarray:
 def valid_states(ref, rng, p, label, n, min_measure=0.0, tries=20000) -> list[State]:
     """n states per mode with measure >= min_measure (and > 0)."""
     out = []
-    for mode in (1, -1):
+    for mode in ref.mode_values:
         got = 0
         for _ in range(tries):
             q = random_q(ref, rng, p)
@@ -84,7 +103,7 @@ def boundary_states(ref, rng, p, label, n, targets=(3e-2, 1.5e-2, 5e-3, 1e-3, 5e
     target and the first outside point (where the closed form's square-root
     argument is slightly negative: the case that used to set errno)."""
     out = []
-    for mode in (1, -1):
+    for mode in ref.mode_values:
         for _ in range(n):
             qa = qb = None
             for _ in range(2000):
@@ -120,7 +139,7 @@ def boundary_states(ref, rng, p, label, n, targets=(3e-2, 1.5e-2, 5e-3, 1e-3, 5e
 
 def not_assembled_states(ref, rng, p, label, n) -> list[State]:
     out = []
-    for mode in (1, -1):
+    for mode in ref.mode_values:
         for _ in range(50 * n):
             q = random_q(ref, rng, p)
             if classify(ref, p, mode, q)[0] == "not_assembled":
@@ -136,6 +155,7 @@ _SCALES = {
     "dq": 8.0, "dq_des": 8.0,  # rad/s (m/s for a slider)
     "ddq": 40.0, "ddq_des": 40.0,  # rad/s^2
     "tau": 2.0,  # N m
+    "F": 10.0,  # N, force at the output point
 }
 _GAINS = {"Kp": (10.0, 200.0), "Kv": (5.0, 50.0), "P": (20.0, 300.0), "Ks": (0.5, 10.0)}
 
@@ -162,10 +182,3 @@ def input_values(entry, state: State, rng, phi: float | None = None) -> dict:
                            "add one to tests/float/states.py")
     return vals
 
-
-def measure_of(state: State) -> float:
-    return state.measure if state.kind in ("valid", "near_singular") else 0.0
-
-
-def log10_or(x: float) -> float:
-    return math.log10(x) if x > 0 else -math.inf

@@ -1,5 +1,8 @@
 /*
- * Fuzz harness for the public fivebar API (generated/fivebar.h).
+ * Fuzz harness for the public API of any generated library.  The function
+ * table, the buffers, the parameter roles, the parameter sets and the status
+ * codes come from the header tests/drivertable.py writes from the library's
+ * meta.json (compiled with -DDRV_TABLE_HEADER='"<p>_drivertable.h"').
  *
  * usage: fuzz_api SEED NCALLS [-v]     run NCALLS checked calls, print a table
  *        fuzz_api --list               print the functions this harness covers
@@ -9,7 +12,7 @@
  * negative gains, extreme magnitudes, raw random bit patterns, ...).  For
  * each call the harness checks, independently of the library:
  *
- *   1. the status is one of the fivebar_status values;
+ *   1. the status is one of the status enum's values;
  *   2. the status is allowed by the documented rules: if the inputs break a
  *      rule (NULL, mode, parameters, non-finite input, negative gain/phi) the
  *      status is one of the broken rules' statuses; otherwise it is OK or a
@@ -20,14 +23,17 @@
  *   4. on failure every output still holds its sentinel, bit for bit;
  *   5. no input buffer was modified;
  *   6. (near-)singular and non-assembled verdicts agree across functions:
- *      a geometry status from any function equals fivebar_dependent_angles'
+ *      a geometry status from any function equals dependent_angles'
  *      verdict on the same (p, mode, q).
  *
  * Buffers are heap arrays of exactly the documented length, so a read or
  * write one element past the end is an AddressSanitizer finding.  The PRNG is
  * splitmix64 seeded from the command line: a run is reproducible bit for bit.
  */
-#include "fivebar.h"
+#ifndef DRV_TABLE_HEADER
+#define DRV_TABLE_HEADER "drivertable.h"
+#endif
+#include DRV_TABLE_HEADER
 
 #include <float.h>
 #include <limits.h>
@@ -59,64 +65,23 @@ static double bits_to_double(uint64_t u) {
 static int is_finite(double x) { return x - x == 0.0; }
 
 /* ------------------------------------------------------------------ API table */
-enum { B_P, B_Q, B_DQ, B_DDQ, B_TAU, B_KP, B_KV, B_PS, B_KS, B_QDES, B_DQDES, B_DDQDES, N_BUF };
-static const char *const BUF_NAME[N_BUF] = {"p", "q", "dq", "ddq", "tau", "Kp", "Kv", "P", "Ks",
-                                            "q_des", "dq_des", "ddq_des"};
-static const int BUF_LEN[N_BUF] = {FIVEBAR_NP, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2};
-static int buf_is_gain(int b) { return b == B_KP || b == B_KV || b == B_PS || b == B_KS; }
+/* Buffers and functions are the table's; these are the few the rules below
+ * single out, looked up by name at start-up. */
+static int B_P, B_Q;              /* the parameter vector, the independent coordinates */
+static int F_DEP, F_FD;           /* dependent_angles, forward_dynamics (-1 if absent) */
+static int buf_is_gain(int b) { return DRV_BUF_ROLE[b] == DRV_ROLE_GAIN; }
+static int has_gain[DRV_N_FUNC];  /* a controller: q also enters through e = q - q_des */
 
-enum {
-    F_DEP, F_MM, F_COR, F_GRAV, F_MMDOT, F_ID, F_FD, F_EN, F_BASE, F_REG, F_CT, F_SMC, N_FUNC,
-    F_MSG = N_FUNC /* fivebar_status_message, fuzzed separately */
-};
-typedef struct {
-    const char *name;
-    int has_mode, has_phi;
-    int n_in;           /* pointer inputs, in call order */
-    int in[9];          /* buffer ids */
-    const char *out_name;
-    int n_out;          /* output length */
-} FuncDesc;
-
-static const FuncDesc FN[N_FUNC] = {
-    {"fivebar_dependent_angles", 1, 0, 2, {B_P, B_Q}, "q34", 2},
-    {"fivebar_mass_matrix", 1, 0, 2, {B_P, B_Q}, "D", 4},
-    {"fivebar_coriolis_matrix", 1, 0, 3, {B_P, B_Q, B_DQ}, "C", 4},
-    {"fivebar_gravity_vector", 1, 0, 2, {B_P, B_Q}, "G", 2},
-    {"fivebar_mass_matrix_dot", 1, 0, 3, {B_P, B_Q, B_DQ}, "Ddot", 4},
-    {"fivebar_inverse_dynamics", 1, 0, 4, {B_P, B_Q, B_DQ, B_DDQ}, "tau", 2},
-    {"fivebar_forward_dynamics", 1, 0, 4, {B_P, B_Q, B_DQ, B_TAU}, "ddq", 2},
-    {"fivebar_energy", 1, 0, 3, {B_P, B_Q, B_DQ}, "kinetic_potential", 2},
-    {"fivebar_base_parameters", 0, 0, 1, {B_P}, "theta", FIVEBAR_NTHETA},
-    {"fivebar_regressor", 1, 0, 4, {B_P, B_Q, B_DQ, B_DDQ}, "Y", 2 * FIVEBAR_NTHETA},
-    {"fivebar_computed_torque", 1, 0, 8, {B_P, B_KP, B_KV, B_Q, B_DQ, B_QDES, B_DQDES, B_DDQDES}, "tau", 2},
-    {"fivebar_sliding_mode", 1, 1, 8, {B_P, B_PS, B_KS, B_Q, B_DQ, B_QDES, B_DQDES, B_DDQDES}, "tau", 2},
-};
-
-/* One call with the given argument pointers (any may be NULL). */
-static int call(int f, const double *const a[9], int mode, double phi, double *out) {
-    switch (f) {
-    case F_DEP: return fivebar_dependent_angles(a[0], mode, a[1], out);
-    case F_MM: return fivebar_mass_matrix(a[0], mode, a[1], out);
-    case F_COR: return fivebar_coriolis_matrix(a[0], mode, a[1], a[2], out);
-    case F_GRAV: return fivebar_gravity_vector(a[0], mode, a[1], out);
-    case F_MMDOT: return fivebar_mass_matrix_dot(a[0], mode, a[1], a[2], out);
-    case F_ID: return fivebar_inverse_dynamics(a[0], mode, a[1], a[2], a[3], out);
-    case F_FD: return fivebar_forward_dynamics(a[0], mode, a[1], a[2], a[3], out);
-    case F_EN: return fivebar_energy(a[0], mode, a[1], a[2], out);
-    case F_BASE: return fivebar_base_parameters(a[0], out);
-    case F_REG: return fivebar_regressor(a[0], mode, a[1], a[2], a[3], out);
-    case F_CT: return fivebar_computed_torque(a[0], mode, a[1], a[2], a[3], a[4], a[5], a[6], a[7], out);
-    case F_SMC: return fivebar_sliding_mode(a[0], mode, a[1], a[2], phi, a[3], a[4], a[5], a[6], a[7], out);
-    default: abort();
-    }
+static int buf_named(const char *name) {
+    int b;
+    for (b = 0; b < DRV_N_BUF; ++b)
+        if (strcmp(DRV_BUF_NAME[b], name) == 0) return b;
+    return -1;
 }
 
 /* ------------------------------------------------------------------ statuses */
-#define N_STATUS 10 /* 0 .. -9 */
-static const char *const ST_NAME[N_STATUS] = {"OK", "NULL_POINTER", "NONFINITE_INPUT", "INVALID_PARAMETERS",
-                                              "INVALID_MODE", "NOT_ASSEMBLED", "SINGULAR", "SINGULAR_INERTIA",
-                                              "NONFINITE_OUTPUT", "INVALID_GAIN"};
+#define N_STATUS DRV_N_STATUS
+#define ST_NAME(s) (DRV_STATUS_NAME[s] + ((s) ? 4 : 0)) /* without "ERR_" */
 #define BIT(st) (1u << (unsigned)(-(st)))
 
 /* ------------------------------------------------------------------ input classes */
@@ -125,7 +90,7 @@ enum {
     C_EXTREME_PARAM, C_DENORMAL, C_ZERO_INERTIA, C_RANDOM_BITS, C_SEARCH, N_CLASS
 };
 static const char *const CLASS_NAME[N_CLASS] = {
-    "valid random state", "near-singular (|P1P2| ~ L3+L4 or |L3-L4|)", "NULL pointer (one argument)",
+    "valid random state", "near-singular (just inside the assembly boundary)", "NULL pointer (one argument)",
     "invalid mode (0, 7, +-2, INT_MIN/MAX, random)", "invalid parameter (one rule broken)",
     "NaN/+-Inf in one input element or phi", "negative gain or phi", "huge angles/velocities (1e17..1e300)",
     "extreme but legal parameters (1e150..1e300, 1e-300)", "denormal inputs/parameters",
@@ -134,32 +99,24 @@ static const char *const CLASS_NAME[N_CLASS] = {
 /* class weights (per mille); the start-up search is not drawn */
 static const int CLASS_W[N_CLASS] = {250, 100, 70, 50, 110, 110, 60, 70, 40, 40, 30, 70, 0};
 
-/* Base parameter sets: Table 1, Table 2, and two geometries whose loop does
- * not close everywhere (outer boundary L3 + L4 < max|P1P2|; inner boundary
- * |L3 - L4| > min|P1P2| as well). */
-#define N_BASE 4
-static const double BASE_P[N_BASE][FIVEBAR_NP] = {
-    {0.08, 0.1, 0.25, 0.25, 0.25, 0.006, 0.028, 0.125, 0.125, 0.91, 0.28, 0.38, 0.38, 0.000847, 0.00063,
-     0.004002, 0.004002, 9.81},
-    {0.08, 0.11, 0.24, 0.26, 0.25, 0.007, 0.03, 0.12, 0.13, 1.0, 0.3, 0.4, 0.42, 0.0009, 0.0007, 0.0038, 0.0043,
-     9.81},
-    {0.08, 0.1, 0.2, 0.2, 0.25, 0.006, 0.028, 0.1, 0.1, 0.91, 0.28, 0.3, 0.3, 0.000847, 0.00063, 0.002, 0.002,
-     9.81},
-    {0.08, 0.1, 0.3, 0.12, 0.25, 0.006, 0.028, 0.15, 0.06, 0.91, 0.28, 0.45, 0.18, 0.000847, 0.00063, 0.0068,
-     0.0004, 9.81},
-};
+/* Base parameter sets: the table's, and variants whose lengths are scaled
+ * until the loop does not close everywhere (found at start-up), so that
+ * assembly boundaries exist to search. */
+#define MAX_BASE (3 * DRV_N_PARAM_SETS)
+static double BASE_P[MAX_BASE][DRV_NP];
+static int n_base, n_base_valid; /* [0, n_base_valid): the table's sets */
 
 typedef struct {
-    double v[N_BUF][FIVEBAR_NP];
+    double v[DRV_N_BUF][DRV_MAX_BUF];
     int mode;
     double phi;
-    int null_arg; /* -1: none; 0..n_in-1: input; n_in: the output */
+    int null_arg; /* -1: none; 0..n_in-1: input; n_in + o: output o */
     int extreme;  /* magnitudes that may legitimately overflow */
 } Inputs;
 
-/* near-boundary configurations found at start-up: (base set, mode, q1, q2) */
+/* near-boundary configurations found at start-up: (base set, mode, q) */
 #define MAX_NB 512
-static struct { int base, mode; double q[2]; } nb[MAX_NB];
+static struct { int base, mode; double q[DRV_NQ]; } nb[MAX_NB];
 static int n_nb;
 
 static double special_nonfinite(void) {
@@ -179,59 +136,68 @@ static double denormal(void) {
                                1e-310, -1e-310, 0.0, -0.0};
     return D[irand((int)(sizeof D / sizeof D[0]))];
 }
+static int role_nonnegative(int j) { return DRV_PARAM_ROLE[j] == DRV_P_MASS || DRV_PARAM_ROLE[j] == DRV_P_INERTIA; }
+static int role_signed(int j) { return DRV_PARAM_ROLE[j] == DRV_P_OFFSET || DRV_PARAM_ROLE[j] == DRV_P_GRAVITY; }
 
 static void valid_inputs(Inputs *in, int f, int base) {
-    int i;
+    int b, i;
+    double *p;
     memset(in, 0, sizeof *in);
-    memcpy(in->v[B_P], BASE_P[base], sizeof BASE_P[base]);
-    if (irand(4) == 0) { /* random physically valid variation */
-        for (i = 0; i < 5; ++i) in->v[B_P][i] *= uni(0.8, 1.25);
-        for (i = 9; i < 17; ++i) in->v[B_P][i] *= uni(0.5, 2.0);
-        for (i = 5; i < 9; ++i) in->v[B_P][i] *= uni(-1.0, 2.0); /* Lc may be negative */
-        in->v[B_P][17] = uni(-20.0, 20.0);
-    }
+    p = in->v[B_P];
+    memcpy(p, BASE_P[base], sizeof BASE_P[base]);
+    if (irand(4) == 0) /* random physically valid variation */
+        for (i = 0; i < DRV_NP; ++i) switch (DRV_PARAM_ROLE[i]) {
+            case DRV_P_LENGTH: p[i] *= uni(0.8, 1.25); break;
+            case DRV_P_OFFSET: p[i] *= uni(-1.0, 2.0); break; /* an offset may be negative */
+            case DRV_P_GRAVITY: p[i] = uni(-20.0, 20.0); break;
+            default: p[i] *= uni(0.5, 2.0); break;
+            }
     in->mode = irand(2) ? 1 : -1;
-    in->v[B_Q][0] = uni(-7.0, 7.0);
-    in->v[B_Q][1] = uni(-7.0, 7.0);
-    for (i = 0; i < 2; ++i) {
-        in->v[B_DQ][i] = uni(-10.0, 10.0);
-        in->v[B_DDQ][i] = uni(-50.0, 50.0);
-        in->v[B_TAU][i] = uni(-5.0, 5.0);
-        in->v[B_KP][i] = uni(0.0, 400.0);
-        in->v[B_KV][i] = uni(0.0, 40.0);
-        in->v[B_PS][i] = uni(0.0, 40.0);
-        in->v[B_KS][i] = uni(0.0, 5.0);
-        in->v[B_QDES][i] = in->v[B_Q][i] + uni(-0.5, 0.5);
-        in->v[B_DQDES][i] = uni(-10.0, 10.0);
-        in->v[B_DDQDES][i] = uni(-50.0, 50.0);
+    for (b = 0; b < DRV_N_BUF; ++b) {
+        if (b == B_P) continue;
+        for (i = 0; i < DRV_BUF_LEN[b]; ++i)
+            in->v[b][i] = b == B_Q ? uni(-7.0, 7.0) : buf_is_gain(b) ? uni(0.0, 40.0) : uni(-10.0, 10.0);
+    }
+    {   /* desired coordinates near the state, as a controller sees them */
+        int bd = buf_named("q_des");
+        if (bd >= 0)
+            for (i = 0; i < DRV_BUF_LEN[bd]; ++i) in->v[bd][i] = in->v[B_Q][i] + uni(-0.5, 0.5);
     }
     in->phi = irand(5) == 0 ? 0.0 : uni(0.0, 1.0);
-    if (irand(50) == 0) in->v[B_KP][irand(2)] = -0.0; /* -0.0 is not negative */
-    if (f == F_SMC && irand(50) == 0) in->phi = -0.0;
+    if (irand(50) == 0) { /* -0.0 is not negative */
+        for (b = 0; b < DRV_N_BUF; ++b)
+            if (buf_is_gain(b)) {
+                in->v[b][irand(DRV_BUF_LEN[b])] = -0.0;
+                break;
+            }
+    }
+    if (DRV_FUNCS[f].has_phi && irand(50) == 0) in->phi = -0.0;
     in->null_arg = -1;
 }
 
 /* Buffer id of a random non-parameter input of f (gain or state), or -1. */
 static int random_vector_input(int f) {
-    if (FN[f].n_in <= 1) return -1;
-    return FN[f].in[1 + irand(FN[f].n_in - 1)];
+    int k, g[DRV_MAX_IN], n = 0;
+    for (k = 0; k < DRV_FUNCS[f].n_in; ++k)
+        if (DRV_FUNCS[f].in[k] != B_P) g[n++] = DRV_FUNCS[f].in[k];
+    return n ? g[irand(n)] : -1;
 }
 static int random_gain_input(int f) {
-    int k, g[8], n = 0;
-    for (k = 0; k < FN[f].n_in; ++k)
-        if (buf_is_gain(FN[f].in[k])) g[n++] = FN[f].in[k];
+    int k, g[DRV_MAX_IN], n = 0;
+    for (k = 0; k < DRV_FUNCS[f].n_in; ++k)
+        if (buf_is_gain(DRV_FUNCS[f].in[k])) g[n++] = DRV_FUNCS[f].in[k];
     return n ? g[irand(n)] : -1;
 }
 
 static void break_one_parameter(double p[]) {
-    int i = irand(FIVEBAR_NP);
-    if (i < 5) { /* lengths: must be > 0 */
+    int i = irand(DRV_NP);
+    if (DRV_PARAM_ROLE[i] == DRV_P_LENGTH) { /* must be > 0 */
         static const double BAD[] = {0.0, -0.0, -1.0, -1e-300, -4.9406564584124654e-324, -1e300};
         p[i] = irand(3) == 0 ? special_nonfinite() : BAD[irand(6)];
-    } else if (i >= 9 && i < 17) { /* masses, inertias: must be >= 0 */
+    } else if (role_nonnegative(i)) { /* must be >= 0 */
         static const double BAD[] = {-1.0, -1e-300, -4.9406564584124654e-324, -1e300, -0.5};
         p[i] = irand(3) == 0 ? special_nonfinite() : BAD[irand(5)];
-    } else { /* Lc, g: only finiteness is required */
+    } else { /* offsets, gravity: only finiteness is required */
         p[i] = special_nonfinite();
     }
 }
@@ -246,8 +212,9 @@ static int draw_class(void) {
 }
 
 static int make_inputs(Inputs *in, int f, int cls) {
+    const drv_func *fn = &DRV_FUNCS[f];
     int b, i, k;
-    valid_inputs(in, f, irand(N_BASE));
+    valid_inputs(in, f, irand(n_base));
     switch (cls) {
     case C_VALID: break;
     case C_NEAR_SINGULAR: {
@@ -256,21 +223,20 @@ static int make_inputs(Inputs *in, int f, int cls) {
         valid_inputs(in, f, nb[k].base);
         memcpy(in->v[B_P], BASE_P[nb[k].base], sizeof BASE_P[0]);
         in->mode = nb[k].mode;
-        in->v[B_Q][0] = nb[k].q[0];
-        in->v[B_Q][1] = nb[k].q[1];
+        memcpy(in->v[B_Q], nb[k].q, sizeof nb[k].q);
         /* step a log-uniform number of ulps (up to 2^16) either way */
         {
             int steps = (int)ldexp(1.0, irand(17)) + irand(8);
             double dir = irand(2) ? INFINITY : -INFINITY;
-            int j = irand(2);
+            int j = irand(DRV_NQ);
             for (i = 0; i < steps; ++i) in->v[B_Q][j] = nextafter(in->v[B_Q][j], dir);
         }
         break;
     }
-    case C_NULL: in->null_arg = irand(FN[f].n_in + 1); break;
+    case C_NULL: in->null_arg = irand(fn->n_in + fn->n_outs); break;
     case C_MODE: {
         static const int M[] = {0, 7, 2, -2, INT_MIN, INT_MAX, -7};
-        if (!FN[f].has_mode) return C_VALID;
+        if (!fn->has_mode) return C_VALID;
         in->mode = irand(4) == 0 ? (int)(uint32_t)next_u64() : M[irand(7)];
         break;
     }
@@ -278,64 +244,70 @@ static int make_inputs(Inputs *in, int f, int cls) {
     case C_NONFINITE:
         b = random_vector_input(f);
         if (b < 0) return C_VALID;
-        if (FN[f].has_phi && irand(8) == 0) in->phi = special_nonfinite();
-        else in->v[b][irand(2)] = special_nonfinite();
+        if (fn->has_phi && irand(8) == 0) in->phi = special_nonfinite();
+        else in->v[b][irand(DRV_BUF_LEN[b])] = special_nonfinite();
         break;
     case C_BAD_GAIN: {
         static const double NEG[] = {-1.0, -1e-300, -4.9406564584124654e-324, -1e300, -DBL_MAX};
         b = random_gain_input(f);
         if (b < 0) return C_VALID;
-        if (FN[f].has_phi && irand(3) == 0) in->phi = NEG[irand(5)];
-        else in->v[b][irand(2)] = NEG[irand(5)];
+        if (fn->has_phi && irand(3) == 0) in->phi = NEG[irand(5)];
+        else in->v[b][irand(DRV_BUF_LEN[b])] = NEG[irand(5)];
         break;
     }
     case C_EXTREME_STATE:
         for (k = 0, i = 1 + irand(3); k < i; ++k) {
+            int j;
             b = random_vector_input(f);
             if (b < 0) return C_VALID;
-            in->v[b][irand(2)] = buf_is_gain(b) ? fabs(huge_value()) : huge_value();
+            j = irand(DRV_BUF_LEN[b]);
+            in->v[b][j] = buf_is_gain(b) ? fabs(huge_value()) : huge_value();
             /* A huge angle enters only through sin/cos, so it must never
-             * overflow - except through e = q - q_des in the controllers. */
-            if (b != B_Q || f == F_CT || f == F_SMC) in->extreme = 1;
+             * overflow - except through e = q - q_des in the controllers,
+             * or when the coordinate is a displacement. */
+            if (b != B_Q || has_gain[f] || !DRV_Q_IS_ANGLE[j]) in->extreme = 1;
         }
-        if (FN[f].has_phi && irand(4) == 0) in->phi = irand(2) ? DBL_MAX : 1e300;
+        if (fn->has_phi && irand(4) == 0) in->phi = irand(2) ? DBL_MAX : 1e300;
         break;
     case C_EXTREME_PARAM:
         in->extreme = 1;
         for (k = 0, i = 1 + irand(3); k < i; ++k) {
-            int j = irand(FIVEBAR_NP);
+            int j = irand(DRV_NP);
             double h = irand(2) ? fabs(huge_value()) : 1e-300;
-            in->v[B_P][j] = (j >= 5 && j < 9) || j == 17 ? (irand(2) ? h : -h) : h;
+            in->v[B_P][j] = role_signed(j) ? (irand(2) ? h : -h) : h;
         }
         if (irand(3) == 0) /* scale the whole mechanism: it still closes */
-            for (i = 0; i < 9; ++i) in->v[B_P][i] *= irand(2) ? 1e150 : 1e-150;
+            for (i = 0; i < DRV_NP; ++i)
+                if (DRV_PARAM_ROLE[i] == DRV_P_LENGTH || DRV_PARAM_ROLE[i] == DRV_P_OFFSET)
+                    in->v[B_P][i] *= irand(2) ? 1e150 : 1e-150;
         break;
     case C_DENORMAL:
         in->extreme = 1;
         for (k = 0, i = 1 + irand(4); k < i; ++k) {
             if (irand(2)) {
-                int j = irand(FIVEBAR_NP);
+                int j = irand(DRV_NP);
                 double d = denormal();
-                if (j < 5 || (j >= 9 && j < 17)) d = fabs(d);
+                if (!role_signed(j)) d = fabs(d);
                 in->v[B_P][j] = d;
             } else {
                 b = random_vector_input(f);
-                if (b >= 0) in->v[b][irand(2)] = buf_is_gain(b) ? fabs(denormal()) : denormal();
+                if (b >= 0) in->v[b][irand(DRV_BUF_LEN[b])] = buf_is_gain(b) ? fabs(denormal()) : denormal();
             }
         }
-        if (FN[f].has_phi && irand(4) == 0) in->phi = fabs(denormal());
+        if (fn->has_phi && irand(4) == 0) in->phi = fabs(denormal());
         break;
     case C_ZERO_INERTIA:
-        for (i = 9; i < 17; ++i) in->v[B_P][i] = 0.0;
+        for (i = 0; i < DRV_NP; ++i)
+            if (role_nonnegative(i)) in->v[B_P][i] = 0.0;
         break;
     case C_RANDOM_BITS:
         in->extreme = 1;
-        for (b = 0; b < N_BUF; ++b)
-            for (i = 0; i < BUF_LEN[b]; ++i)
+        for (b = 0; b < DRV_N_BUF; ++b)
+            for (i = 0; i < DRV_BUF_LEN[b]; ++i)
                 if (irand(3) == 0) in->v[b][i] = bits_to_double(next_u64());
         if (irand(3) == 0) in->phi = bits_to_double(next_u64());
         if (irand(4) == 0) in->mode = (int)(uint32_t)next_u64();
-        if (irand(10) == 0) in->null_arg = irand(FN[f].n_in + 1);
+        if (irand(10) == 0) in->null_arg = irand(fn->n_in + fn->n_outs);
         break;
     default: break;
     }
@@ -344,56 +316,57 @@ static int make_inputs(Inputs *in, int f, int cls) {
 
 /* The statuses the documented rules allow for these inputs. */
 static unsigned allowed_statuses(const Inputs *in, int f) {
+    const drv_func *fn = &DRV_FUNCS[f];
     unsigned broken = 0;
     int k, i;
     const double *p = in->v[B_P];
-    if (in->null_arg >= 0) broken |= BIT(FIVEBAR_ERR_NULL_POINTER);
-    if (FN[f].has_mode && in->mode != 1 && in->mode != -1) broken |= BIT(FIVEBAR_ERR_INVALID_MODE);
-    for (i = 0; i < FIVEBAR_NP; ++i)
-        if (!is_finite(p[i])) broken |= BIT(FIVEBAR_ERR_INVALID_PARAMETERS);
-    for (i = 0; i < 5; ++i)
-        if (!(p[i] > 0.0)) broken |= BIT(FIVEBAR_ERR_INVALID_PARAMETERS);
-    for (i = 9; i < 17; ++i)
-        if (!(p[i] >= 0.0)) broken |= BIT(FIVEBAR_ERR_INVALID_PARAMETERS);
-    for (k = 1; k < FN[f].n_in; ++k) {
-        int b = FN[f].in[k];
-        for (i = 0; i < BUF_LEN[b]; ++i) {
-            if (!is_finite(in->v[b][i])) broken |= BIT(FIVEBAR_ERR_NONFINITE_INPUT);
-            else if (buf_is_gain(b) && in->v[b][i] < 0.0) broken |= BIT(FIVEBAR_ERR_INVALID_GAIN);
+    if (in->null_arg >= 0) broken |= BIT(DRV_ERR_NULL_POINTER);
+    if (fn->has_mode && in->mode != 1 && in->mode != -1) broken |= BIT(DRV_ERR_INVALID_MODE);
+    for (i = 0; i < DRV_NP; ++i) {
+        if (!is_finite(p[i])) broken |= BIT(DRV_ERR_INVALID_PARAMETERS);
+        else if (DRV_PARAM_ROLE[i] == DRV_P_LENGTH && !(p[i] > 0.0)) broken |= BIT(DRV_ERR_INVALID_PARAMETERS);
+        else if (role_nonnegative(i) && !(p[i] >= 0.0)) broken |= BIT(DRV_ERR_INVALID_PARAMETERS);
+    }
+    for (k = 0; k < fn->n_in; ++k) {
+        int b = fn->in[k];
+        if (b == B_P) continue;
+        for (i = 0; i < DRV_BUF_LEN[b]; ++i) {
+            if (!is_finite(in->v[b][i])) broken |= BIT(DRV_ERR_NONFINITE_INPUT);
+            else if (buf_is_gain(b) && in->v[b][i] < 0.0) broken |= BIT(DRV_ERR_INVALID_GAIN);
         }
     }
-    if (FN[f].has_phi) {
-        if (!is_finite(in->phi)) broken |= BIT(FIVEBAR_ERR_NONFINITE_INPUT);
-        else if (in->phi < 0.0) broken |= BIT(FIVEBAR_ERR_INVALID_GAIN);
+    if (fn->has_phi) {
+        if (!is_finite(in->phi)) broken |= BIT(DRV_ERR_NONFINITE_INPUT);
+        else if (in->phi < 0.0) broken |= BIT(DRV_ERR_INVALID_GAIN);
     }
     if (broken) return broken;
     {
-        unsigned ok = BIT(FIVEBAR_OK);
-        if (f != F_BASE) ok |= BIT(FIVEBAR_ERR_NOT_ASSEMBLED) | BIT(FIVEBAR_ERR_SINGULAR);
-        if (f == F_FD) ok |= BIT(FIVEBAR_ERR_SINGULAR_INERTIA);
-        if (in->extreme) ok |= BIT(FIVEBAR_ERR_NONFINITE_OUTPUT);
+        unsigned ok = BIT(DRV_OK);
+        if (fn->has_mode) ok |= BIT(DRV_ERR_NOT_ASSEMBLED) | BIT(DRV_ERR_SINGULAR);
+        if (f == F_FD) ok |= BIT(DRV_ERR_SINGULAR_INERTIA);
+        if (in->extreme) ok |= BIT(DRV_ERR_NONFINITE_OUTPUT);
         return ok;
     }
 }
 
 /* ------------------------------------------------------------------ buffers */
-static double *buf[N_BUF];  /* exact-length heap inputs */
-static double *outbuf[N_FUNC]; /* exact-length heap outputs */
+static double *buf[DRV_N_BUF];     /* exact-length heap inputs */
+static double *outbuf[DRV_N_FUNC][DRV_MAX_OUTS]; /* exact-length heap outputs */
 static uint64_t sentinel(int i) { return 0x7FF4DEAD00000000ULL + (uint64_t)i; } /* NaN payloads */
 
 static long n_calls, n_fail;
 static long cnt[N_CLASS][N_STATUS];
-static long cnt_fn[N_FUNC + 1];
+static long cnt_fn[DRV_N_FUNC + 1];
 static long n_disagree_geom;
 static int verbose;
 
 static void dump_inputs(const Inputs *in, int f) {
     int k, i;
-    fprintf(stderr, "  %s(mode=%d, phi=%a, null_arg=%d)\n", FN[f].name, in->mode, in->phi, in->null_arg);
-    for (k = 0; k < FN[f].n_in; ++k) {
-        int b = FN[f].in[k];
-        fprintf(stderr, "    %s =", BUF_NAME[b]);
-        for (i = 0; i < BUF_LEN[b]; ++i) fprintf(stderr, " %a", in->v[b][i]);
+    fprintf(stderr, "  %s(mode=%d, phi=%a, null_arg=%d)\n", DRV_FUNCS[f].name, in->mode, in->phi, in->null_arg);
+    for (k = 0; k < DRV_FUNCS[f].n_in; ++k) {
+        int b = DRV_FUNCS[f].in[k];
+        fprintf(stderr, "    %s =", DRV_FUNCS[f].in_name[k]);
+        for (i = 0; i < DRV_BUF_LEN[b]; ++i) fprintf(stderr, " %a", in->v[b][i]);
         fprintf(stderr, "\n");
     }
 }
@@ -402,29 +375,33 @@ static void fail(const char *what, const Inputs *in, int f, int cls, int st) {
     ++n_fail;
     if (n_fail <= 20) {
         fprintf(stderr, "FAIL [%s] %s: status %d (%s)\n", CLASS_NAME[cls], what, st,
-                st <= 0 && st > -N_STATUS ? ST_NAME[-st] : "?");
+                st <= 0 && st > -N_STATUS ? ST_NAME(-st) : "?");
         dump_inputs(in, f);
     }
 }
 
 /* Run one checked call; returns the status. */
 static int checked_call(const Inputs *in, int f, int cls) {
-    const double *a[9];
-    double saved[N_BUF][FIVEBAR_NP];
-    double *out = outbuf[f];
-    int k, i, st;
+    const drv_func *fn = &DRV_FUNCS[f];
+    const double *a[DRV_MAX_IN];
+    static double saved[DRV_N_BUF][DRV_MAX_BUF];
+    double *outp[DRV_MAX_OUTS];
+    int k, i, o, st;
     unsigned allowed;
 
-    for (k = 0; k < N_BUF; ++k) {
-        memcpy(buf[k], in->v[k], (size_t)BUF_LEN[k] * sizeof(double));
-        memcpy(saved[k], in->v[k], (size_t)BUF_LEN[k] * sizeof(double));
+    for (k = 0; k < DRV_N_BUF; ++k) {
+        memcpy(buf[k], in->v[k], (size_t)DRV_BUF_LEN[k] * sizeof(double));
+        memcpy(saved[k], in->v[k], (size_t)DRV_BUF_LEN[k] * sizeof(double));
     }
-    for (k = 0; k < FN[f].n_in; ++k) a[k] = (k == in->null_arg) ? NULL : buf[FN[f].in[k]];
-    for (i = 0; i < FN[f].n_out; ++i) {
-        uint64_t s = sentinel(i);
-        memcpy(&out[i], &s, sizeof s);
+    for (k = 0; k < fn->n_in; ++k) a[k] = (k == in->null_arg) ? NULL : buf[fn->in[k]];
+    for (o = 0; o < fn->n_outs; ++o) {
+        for (i = 0; i < fn->out_len[o]; ++i) {
+            uint64_t s = sentinel(i);
+            memcpy(&outbuf[f][o][i], &s, sizeof s);
+        }
+        outp[o] = in->null_arg == fn->n_in + o ? NULL : outbuf[f][o];
     }
-    st = call(f, a, in->mode, in->phi, in->null_arg == FN[f].n_in ? NULL : out);
+    st = fn->call(a, in->mode, in->phi, outp);
     ++n_calls;
     ++cnt_fn[f];
 
@@ -435,25 +412,26 @@ static int checked_call(const Inputs *in, int f, int cls) {
     ++cnt[cls][-st];
     allowed = allowed_statuses(in, f);
     if (!(allowed & BIT(st))) fail("status not allowed by the documented rules", in, f, cls, st);
-    if (cls == C_ZERO_INERTIA && f == F_FD && st == FIVEBAR_OK)
+    if (cls == C_ZERO_INERTIA && f == F_FD && st == DRV_OK)
         fail("forward dynamics OK with all masses and inertias zero", in, f, cls, st);
-    for (k = 0; k < N_BUF; ++k)
-        if (memcmp(buf[k], saved[k], (size_t)BUF_LEN[k] * sizeof(double)) != 0)
+    for (k = 0; k < DRV_N_BUF; ++k)
+        if (memcmp(buf[k], saved[k], (size_t)DRV_BUF_LEN[k] * sizeof(double)) != 0)
             fail("an input buffer was modified", in, f, cls, st);
-    if (in->null_arg == FN[f].n_in) return st;
-    if (st == FIVEBAR_OK) {
-        for (i = 0; i < FN[f].n_out; ++i)
-            if (!is_finite(out[i])) {
-                fail("OK with a non-finite (or unwritten) output", in, f, cls, st);
-                break;
-            }
-    } else {
-        for (i = 0; i < FN[f].n_out; ++i) {
-            uint64_t s = sentinel(i), o;
-            memcpy(&o, &out[i], sizeof o);
-            if (o != s) {
-                fail("output written on failure", in, f, cls, st);
-                break;
+    for (o = 0; o < fn->n_outs; ++o) {
+        if (st == DRV_OK) {
+            for (i = 0; i < fn->out_len[o]; ++i)
+                if (!is_finite(outbuf[f][o][i])) {
+                    fail("OK with a non-finite (or unwritten) output", in, f, cls, st);
+                    break;
+                }
+        } else { /* also a NULL output's buffer: it was never passed */
+            for (i = 0; i < fn->out_len[o]; ++i) {
+                uint64_t s = sentinel(i), b;
+                memcpy(&b, &outbuf[f][o][i], sizeof b);
+                if (b != s) {
+                    fail("output written on failure", in, f, cls, st);
+                    break;
+                }
             }
         }
     }
@@ -464,21 +442,21 @@ static int checked_call(const Inputs *in, int f, int cls) {
 static void check_geometry_agrees(const Inputs *in, int f, int cls, int st) {
     Inputs d;
     int sd;
-    if (f == F_DEP || f == F_BASE || in->null_arg >= 0) return;
-    if (!(allowed_statuses(in, f) & BIT(FIVEBAR_OK))) return;
+    if (F_DEP < 0 || f == F_DEP || !DRV_FUNCS[f].has_mode || in->null_arg >= 0) return;
+    if (!(allowed_statuses(in, f) & BIT(DRV_OK))) return;
     d = *in;
     sd = checked_call(&d, F_DEP, cls);
-    if (st == FIVEBAR_ERR_NOT_ASSEMBLED || st == FIVEBAR_ERR_SINGULAR || sd == FIVEBAR_ERR_NOT_ASSEMBLED
-        || sd == FIVEBAR_ERR_SINGULAR) {
+    if (st == DRV_ERR_NOT_ASSEMBLED || st == DRV_ERR_SINGULAR || sd == DRV_ERR_NOT_ASSEMBLED
+        || sd == DRV_ERR_SINGULAR) {
         if (st != sd) {
             ++n_disagree_geom;
             if (verbose || n_disagree_geom <= 5) {
                 fprintf(stderr, "NOTE [%s] geometry verdict differs: %s -> %d, dependent_angles -> %d\n",
-                        CLASS_NAME[cls], FN[f].name, st, sd);
+                        CLASS_NAME[cls], DRV_FUNCS[f].name, st, sd);
                 dump_inputs(in, f);
             }
             if (cls != C_NEAR_SINGULAR && cls != C_EXTREME_PARAM && cls != C_DENORMAL && cls != C_RANDOM_BITS)
-                fail("geometry verdict differs from fivebar_dependent_angles", in, f, cls, st);
+                fail("geometry verdict differs from dependent_angles", in, f, cls, st);
         }
     }
 }
@@ -492,52 +470,82 @@ static void fuzz_status_message(void) {
     case 2: s = -irand(40) + 20; break;
     default: s = (int)(uint32_t)next_u64(); break;
     }
-    m = fivebar_status_message(s);
+    m = DRV_STATUS_MESSAGE(s);
     ++n_calls;
-    ++cnt_fn[N_FUNC];
+    ++cnt_fn[DRV_N_FUNC];
     if (!m || strlen(m) == 0) {
         ++n_fail;
-        fprintf(stderr, "FAIL fivebar_status_message(%d) returned NULL or empty\n", s);
+        fprintf(stderr, "FAIL %s_status_message(%d) returned NULL or empty\n", DRV_PREFIX, s);
         return;
     }
     if ((s <= 0 && s > -N_STATUS) != (strcmp(m, "unknown status") != 0)) {
         ++n_fail;
-        fprintf(stderr, "FAIL fivebar_status_message(%d) = \"%s\"\n", s, m);
+        fprintf(stderr, "FAIL %s_status_message(%d) = \"%s\"\n", DRV_PREFIX, s, m);
     }
+}
+
+/* Status of dependent_angles for (base, mode, q), through the checked path. */
+static int geometry_status(int base, int mode, const double q[DRV_NQ]) {
+    Inputs in;
+    valid_inputs(&in, F_DEP, base);
+    memcpy(in.v[B_P], BASE_P[base], sizeof BASE_P[0]);
+    in.mode = mode;
+    memcpy(in.v[B_Q], q, DRV_NQ * sizeof(double));
+    return checked_call(&in, F_DEP, C_SEARCH);
+}
+
+/* Parameter sets whose loop does not close everywhere: each table set with
+ * its lengths scaled at random until a sweep of q1 sees both verdicts. */
+static void add_boundary_sets(void) {
+    int s, t, j, i;
+    n_base = n_base_valid = DRV_N_PARAM_SETS;
+    memcpy(BASE_P, DRV_PARAM_SETS, sizeof DRV_PARAM_SETS);
+    if (F_DEP < 0) return;
+    for (s = 0; s < DRV_N_PARAM_SETS; ++s)
+        for (t = 0; t < 40 && n_base < MAX_BASE; ++t) {
+            int ok = 0, bad = 0;
+            double q[DRV_NQ];
+            memcpy(BASE_P[n_base], DRV_PARAM_SETS[s], sizeof BASE_P[0]);
+            for (i = 0; i < DRV_NP; ++i)
+                if (DRV_PARAM_ROLE[i] == DRV_P_LENGTH) BASE_P[n_base][i] *= exp(uni(-1.4, 1.4));
+            for (j = 0; j < 48; ++j) {
+                for (i = 0; i < DRV_NQ; ++i) q[i] = uni(-FZ_PI, FZ_PI);
+                if (geometry_status(n_base, j & 1 ? 1 : -1, q) == DRV_OK) ++ok;
+                else ++bad;
+            }
+            if (ok >= 8 && bad >= 8) ++n_base; /* keep it; else draw again */
+        }
 }
 
 /* Find configurations just inside the assembly boundary by bisection on q1. */
 static void find_near_boundary(void) {
-    int base, mode, t, j;
-    for (base = 2; base < N_BASE; ++base)
+    int base, mode, t, j, i;
+    if (F_DEP < 0) return;
+    for (base = n_base_valid; base < n_base; ++base)
         for (mode = -1; mode <= 1; mode += 2)
             for (t = 0; t < 24 && n_nb < MAX_NB; ++t) {
-                Inputs in;
-                double q2 = uni(-FZ_PI, FZ_PI), prev_q1 = -FZ_PI;
+                double q[DRV_NQ], prev_q1 = -FZ_PI;
                 int prev_st = 99;
+                for (i = 1; i < DRV_NQ; ++i) q[i] = uni(-FZ_PI, FZ_PI);
                 for (j = 0; j <= 32 && n_nb < MAX_NB; ++j) {
                     double q1 = -FZ_PI + 2.0 * FZ_PI * j / 32;
                     int st;
-                    valid_inputs(&in, F_DEP, base);
-                    memcpy(in.v[B_P], BASE_P[base], sizeof BASE_P[0]);
-                    in.mode = mode;
-                    in.v[B_Q][0] = q1;
-                    in.v[B_Q][1] = q2;
-                    st = checked_call(&in, F_DEP, C_SEARCH);
-                    if (prev_st != 99 && (st == FIVEBAR_OK) != (prev_st == FIVEBAR_OK)) {
-                        double lo = st == FIVEBAR_OK ? q1 : prev_q1, hi = st == FIVEBAR_OK ? prev_q1 : q1;
+                    q[0] = q1;
+                    st = geometry_status(base, mode, q);
+                    if (prev_st != 99 && (st == DRV_OK) != (prev_st == DRV_OK)) {
+                        double lo = st == DRV_OK ? q1 : prev_q1, hi = st == DRV_OK ? prev_q1 : q1;
                         int it;
                         for (it = 0; it < 80; ++it) { /* lo: OK, hi: not OK */
                             double mid = 0.5 * (lo + hi);
                             if (mid == lo || mid == hi) break;
-                            in.v[B_Q][0] = mid;
-                            if (checked_call(&in, F_DEP, C_SEARCH) == FIVEBAR_OK) lo = mid;
+                            q[0] = mid;
+                            if (geometry_status(base, mode, q) == DRV_OK) lo = mid;
                             else hi = mid;
                         }
                         nb[n_nb].base = base;
                         nb[n_nb].mode = mode;
+                        memcpy(nb[n_nb].q, q, sizeof q);
                         nb[n_nb].q[0] = lo;
-                        nb[n_nb].q[1] = q2;
                         ++n_nb;
                     }
                     prev_st = st;
@@ -548,19 +556,10 @@ static void find_near_boundary(void) {
 
 int main(int argc, char **argv) {
     long ncalls, i;
-    int f, c, s;
+    int f, c, s, k;
     if (argc >= 2 && strcmp(argv[1], "--list") == 0) {
-        for (f = 0; f < N_FUNC; ++f) {
-            int k;
-            printf("%s", FN[f].name);
-            for (k = 0; k < FN[f].n_in; ++k) {
-                printf(" %s", BUF_NAME[FN[f].in[k]]);
-                if (k == 0 && FN[f].has_mode) printf(" mode");
-                if (k == 2 && FN[f].has_phi) printf(" phi");
-            }
-            printf(" %s\n", FN[f].out_name);
-        }
-        printf("fivebar_status_message\n");
+        for (f = 0; f < DRV_N_FUNC; ++f) printf("%s %s\n", DRV_FUNCS[f].name, DRV_FUNCS[f].signature);
+        printf("%s_status_message\n", DRV_PREFIX);
         return 0;
     }
     if (argc < 3) {
@@ -570,9 +569,22 @@ int main(int argc, char **argv) {
     rng_s = strtoull(argv[1], NULL, 0);
     ncalls = strtol(argv[2], NULL, 0);
     verbose = argc > 3 && strcmp(argv[3], "-v") == 0;
-    for (i = 0; i < N_BUF; ++i) buf[i] = malloc((size_t)BUF_LEN[i] * sizeof(double));
-    for (f = 0; f < N_FUNC; ++f) outbuf[f] = malloc((size_t)FN[f].n_out * sizeof(double));
+    B_P = buf_named("p");
+    B_Q = buf_named("q");
+    F_DEP = drv_find("dependent_angles");
+    F_FD = drv_find("forward_dynamics");
+    if (B_P < 0 || B_Q < 0 || DRV_BUF_LEN[B_Q] != DRV_NQ) {
+        fprintf(stderr, "%s: the table has no parameter vector p or no q[%d]\n", argv[0], DRV_NQ);
+        return 2;
+    }
+    for (f = 0; f < DRV_N_FUNC; ++f)
+        for (k = 0; k < DRV_FUNCS[f].n_in; ++k) has_gain[f] |= buf_is_gain(DRV_FUNCS[f].in[k]);
+    for (i = 0; i < DRV_N_BUF; ++i) buf[i] = malloc((size_t)DRV_BUF_LEN[i] * sizeof(double));
+    for (f = 0; f < DRV_N_FUNC; ++f)
+        for (k = 0; k < DRV_FUNCS[f].n_outs; ++k)
+            outbuf[f][k] = malloc((size_t)DRV_FUNCS[f].out_len[k] * sizeof(double));
 
+    add_boundary_sets();
     find_near_boundary();
     while (n_calls < ncalls) {
         Inputs in;
@@ -581,27 +593,30 @@ int main(int argc, char **argv) {
             fuzz_status_message();
             continue;
         }
-        f = irand(N_FUNC);
+        f = irand(DRV_N_FUNC);
         cls = make_inputs(&in, f, draw_class());
         st = checked_call(&in, f, cls);
         if (cls == C_VALID || cls == C_NEAR_SINGULAR || (irand(8) == 0)) check_geometry_agrees(&in, f, cls, st);
     }
 
-    printf("fuzz_api seed=%s calls=%ld near-boundary seeds=%d\n", argv[1], n_calls, n_nb);
+    printf("fuzz_api %s seed=%s calls=%ld boundary sets=%d near-boundary seeds=%d\n", DRV_PREFIX, argv[1], n_calls,
+           n_base - n_base_valid, n_nb);
     printf("%-52s %9s  %s\n", "input class", "calls", "statuses returned");
     for (c = 0; c < N_CLASS; ++c) {
         long tot = 0;
         for (s = 0; s < N_STATUS; ++s) tot += cnt[c][s];
         printf("%-52s %9ld ", CLASS_NAME[c], tot);
         for (s = 0; s < N_STATUS; ++s)
-            if (cnt[c][s]) printf(" %s=%ld", ST_NAME[s], cnt[c][s]);
+            if (cnt[c][s]) printf(" %s=%ld", ST_NAME(s), cnt[c][s]);
         printf("\n");
     }
     printf("calls per function:");
-    for (f = 0; f <= N_FUNC; ++f) printf(" %s=%ld", f < N_FUNC ? FN[f].name + 8 : "status_message", cnt_fn[f]);
+    for (f = 0; f <= DRV_N_FUNC; ++f) printf(" %s=%ld", f < DRV_N_FUNC ? DRV_FUNCS[f].short_name : "status_message",
+                                             cnt_fn[f]);
     printf("\ngeometry verdict disagreements: %ld\n", n_disagree_geom);
     printf("violations: %ld\n", n_fail);
-    for (i = 0; i < N_BUF; ++i) free(buf[i]);
-    for (f = 0; f < N_FUNC; ++f) free(outbuf[f]);
+    for (i = 0; i < DRV_N_BUF; ++i) free(buf[i]);
+    for (f = 0; f < DRV_N_FUNC; ++f)
+        for (k = 0; k < DRV_FUNCS[f].n_outs; ++k) free(outbuf[f][k]);
     return n_fail ? 1 : 0;
 }
