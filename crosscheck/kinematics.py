@@ -29,6 +29,11 @@ def lengths(ctx, st):
     return [ctx.param(st, n) for n in ctx.meta.with_role("length")]
 
 
+def link_lengths(ctx, p):
+    """(L1, L2, L3, L4, L5): the lengths the paper's loop equations (5), (6) use, by their symbols' names."""
+    return tuple(ctx.param(p, str(s)) for s in (P.L1, P.L2, P.L3, P.L4, P.L5))
+
+
 # ================================================================ loop closure
 class _Residual(Check):
     """A printed equation 'lhs = 0' evaluated at consistent states."""
@@ -205,7 +210,7 @@ SINGULAR_SET_LABEL = "Table 1 with L3 = L4 = 0.2 (and Lc3 = Lc4 = 0.1)"
 
 def stretched_configuration(ctx, p):
     """(q1, q2, q3, q4) with q2 = 0 and links 3, 4 stretched (q4 = q3 + pi)."""
-    L1, L2, L3, L4, L5 = (ctx.param(p, n) for n in ("L1", "L2", "L3", "L4", "L5"))
+    L1, L2, L3, L4, L5 = link_lengths(ctx, p)
     # q2 = 0: |P2 - P1|^2 = (L5 + L2)^2 + L1^2 - 2 (L5 + L2) L1 cos q1 = (L3 + L4)^2
     c = ((L5 + L2) ** 2 + L1 ** 2 - (L3 + L4) ** 2) / (2 * (L5 + L2) * L1)
     q1 = math.acos(c)
@@ -230,7 +235,7 @@ class Singularity(Check):
     def eval_state(self, ctx, q):
         """(det A34 by the printed formula, loop-closure residual) at (q1, q2, q3, q4) of the singular set."""
         p = singular_parameters(ctx)
-        L1, L2, L3, L4, L5 = (ctx.param(p, n) for n in ("L1", "L2", "L3", "L4", "L5"))
+        L1, L2, L3, L4, L5 = link_lengths(ctx, p)
         q1, q2, q3, q4 = q
         det = float(sp.lambdify((P.L3, P.L4, P.q3, P.q4), ctx.eq(self.id, "det"))(L3, L4, q3, q4))
         resid = max(abs(L1 * math.cos(q1) + L3 * math.cos(q3) - L2 * math.cos(q2) - L4 * math.cos(q4) - L5),
@@ -244,7 +249,7 @@ class Singularity(Check):
         det, resid = self.eval_state(ctx, q)
         rng = {}
         for label, p in ctx.tables.items():
-            L1, L2, L3, L4, L5 = (ctx.param(p, n) for n in ("L1", "L2", "L3", "L4", "L5"))
+            L1, L2, L3, L4, L5 = link_lengths(ctx, p)
             rng[label] = {"|P1P2| range": [fmt(L5 - L1 - L2), fmt(L5 + L1 + L2)],
                           "singular at |P1P2|": [fmt(abs(L3 - L4)), fmt(L3 + L4)]}
         return {"status": V.DISAGREES, "compared": self.compared, "method": self.method,

@@ -43,10 +43,6 @@ STATUS_CLASSES = {
     "ERR_INVALID_GAIN": errors.InvalidGainError,
 }
 
-# Outputs that are matrices, by argument name, for a meta.json whose
-# arguments carry no "shape" (the contract lists name, ctype, role, length).
-# Each entry gives (rows, cols) as dimension names; the rest are vectors.
-_MATRIX_OUTPUTS = {"D": ("nq", "nq"), "C": ("nq", "nq"), "Ddot": ("nq", "nq"), "Y": ("nq", "ntheta")}
 
 
 def load_meta(path: Path | str | None = None, name: str | None = None) -> dict:
@@ -181,8 +177,6 @@ class Library:
         """numpy shape of output ``arg`` (a meta argument record)."""
         if "shape" in arg:
             shape = tuple(int(n) for n in arg["shape"])
-        elif arg["name"] in _MATRIX_OUTPUTS:
-            shape = tuple(self.dims[d] for d in _MATRIX_OUTPUTS[arg["name"]])
         else:
             shape = (int(arg["length"]),)
         if int(np.prod(shape)) != int(arg["length"]):

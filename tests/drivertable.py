@@ -165,6 +165,17 @@ def render(meta: dict, param_files=()) -> str:
         L += [f"#ifdef {P}_{d}", f"typedef char drv_meta_{d.lower()}_matches_header[DRV_{d} == {P}_{d} ? 1 : -1];",
               "#endif"]
     L += [""]
+    # Valid modes: +-1 for one dyad, a bit mask over several ("modes" in the
+    # meta; a meta from before it had one dyad).  The invalid ones the
+    # harnesses try are the usual suspects minus the valid ones.
+    modes = [int(m) for m in meta.get("modes", {"values": [1, -1]})["values"]]
+    bad_modes = [m for m in (0, 7, -2, 2, -7, 9, 1 << 20, -(1 << 31), (1 << 31) - 1) if m not in modes]
+    L += [f"#define DRV_N_MODES {len(modes)}", "static const int DRV_MODES[DRV_N_MODES] = " + _c_list(modes) + ";",
+          f"#define DRV_N_BAD_MODES {len(bad_modes)}",
+          "static const int DRV_BAD_MODES[DRV_N_BAD_MODES] = "
+          + _c_list([f"({m + 1} - 1)" if m == -(1 << 31) else m for m in bad_modes]) + ";",
+          "static inline int drv_mode_valid(int mode) {", "    int i;",
+          "    for (i = 0; i < DRV_N_MODES; ++i)", "        if (DRV_MODES[i] == mode) return 1;", "    return 0;", "}", ""]
     L.append(f"#define DRV_STATUS_MESSAGE {prefix}_status_message")
     for key, code in sorted(status.items(), key=lambda kv: -kv[1]):
         L.append(f"#define DRV_{key} {int(code)}")

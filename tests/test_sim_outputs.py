@@ -34,6 +34,17 @@ def _scenario(tmp_path, horizon=0.05, **edits):
     return p
 
 
+def _one_case(tmp_path):
+    """The paper scenario cut to its first case (figures for one case are quick)."""
+    p = _scenario(tmp_path)
+    text = p.read_text()
+    first = text.index("[[case]]")
+    second = text.index("[[case]]", first + 1)
+    report = text.index("\n[report]")
+    p.write_text(text[:second] + text[report:])
+    return p
+
+
 def _cli(env, scenario, out, *extra):
     p = env.paths
     cmd = [sys.executable, "-m", "sim", "run", str(scenario), "--out", str(out), "--lib", str(p.lib),
@@ -155,7 +166,7 @@ def test_memory_estimate_covers_what_the_loop_allocates(env, tmp_path):
 
 def test_no_figures_into_a_previous_run_leaves_no_stale_figure(env, tmp_path):
     out = tmp_path / "out"
-    scn = _scenario(tmp_path)
+    scn = _one_case(tmp_path)
     run(scn, out, env.paths, figs=True, **QUIET)
     assert list(out.glob("*.png"))
     run(scn, out, env.paths, figs=False, **QUIET)
@@ -227,7 +238,7 @@ def test_unreachable_desired_path_is_reported_before_the_first_case(env, tmp_pat
     plant = next(line for line in text.splitlines() if line.startswith("plant = "))
     scn.write_text(text.replace(plant, f'plant = "{pf}"'))
     events = []
-    res = run(scn, tmp_path / "out", env.paths, figs=True, log=lambda s: events.append(("log", s)),
+    res = run(scn, tmp_path / "out", env.paths, figs=False, log=lambda s: events.append(("log", s)),
               warn=lambda s: events.append(("warn", s)))
     first_case = next(i for i, (kind, s) in enumerate(events) if kind == "log" and "ms " in s)
     warns = [i for i, (kind, s) in enumerate(events) if kind == "warn" and "leaves the plant's workspace" in s]

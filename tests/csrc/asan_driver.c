@@ -5,8 +5,8 @@
  * here names a mechanism, a function's arity or a size.
  *
  *   asan_driver            sweep: every exported function at a spread of
- *                          states of every parameter set of the table, both
- *                          modes, plus the documented error paths; prints
+ *                          states of every parameter set of the table, every
+ *                          assembly mode, plus the documented error paths; prints
  *                          "asan driver: N calls OK" and returns 0 on success.
  *   asan_driver --calls    executor for tests/test_every_description_under_asan.py:
  *                          reads call records from stdin and prints, per call,
@@ -244,8 +244,8 @@ static void error_paths(double bufs[DRV_N_BUF][DRV_MAX_BUF], int mode) {
         const drv_func *fn = &DRV_FUNCS[f];
         for (k = 0; k < fn->n_in + fn->n_outs; ++k) expect_refused(f, bufs, mode, 0.05, k, DRV_ERR_NULL_POINTER, "NULL argument");
         if (fn->has_mode) {
-            expect_refused(f, bufs, 0, 0.05, -1, DRV_ERR_INVALID_MODE, "mode 0");
-            expect_refused(f, bufs, 7, 0.05, -1, DRV_ERR_INVALID_MODE, "mode 7");
+            for (t = 0; t < DRV_N_BAD_MODES; ++t)
+                expect_refused(f, bufs, DRV_BAD_MODES[t], 0.05, -1, DRV_ERR_INVALID_MODE, "invalid mode");
         }
         if (fn->has_phi) {
             expect_refused(f, bufs, mode, NAN, -1, DRV_ERR_NONFINITE_INPUT, "phi NaN");
@@ -286,16 +286,16 @@ static void error_paths(double bufs[DRV_N_BUF][DRV_MAX_BUF], int mode) {
 static int sweep(void) {
     static double bufs[DRV_N_BUF][DRV_MAX_BUF];
     const int n_state = DRV_NQ == 1 ? 96 : 288;
-    int s, mode, errors_done = 0;
+    int s, m, errors_done = 0;
     long i, assembled = 0;
     for (s = 0; s < DRV_N_PARAM_SETS; ++s)
-        for (mode = -1; mode <= 1; mode += 2)
+        for (m = 0; m < DRV_N_MODES; ++m)
             for (i = 0; i < n_state; ++i) {
                 fill_state(bufs, DRV_PARAM_SETS[s], i);
-                if (at_state(bufs, mode)) {
+                if (at_state(bufs, DRV_MODES[m])) {
                     ++assembled;
                     if (!errors_done) {
-                        error_paths(bufs, mode);
+                        error_paths(bufs, DRV_MODES[m]);
                         errors_done = 1;
                     }
                 }

@@ -91,7 +91,7 @@ enum {
 };
 static const char *const CLASS_NAME[N_CLASS] = {
     "valid random state", "near-singular (just inside the assembly boundary)", "NULL pointer (one argument)",
-    "invalid mode (0, 7, +-2, INT_MIN/MAX, random)", "invalid parameter (one rule broken)",
+    "invalid mode (not in the meta's modes, random)", "invalid parameter (one rule broken)",
     "NaN/+-Inf in one input element or phi", "negative gain or phi", "huge angles/velocities (1e17..1e300)",
     "extreme but legal parameters (1e150..1e300, 1e-300)", "denormal inputs/parameters",
     "all masses and inertias zero", "random 64-bit patterns everywhere",
@@ -152,7 +152,7 @@ static void valid_inputs(Inputs *in, int f, int base) {
             case DRV_P_GRAVITY: p[i] = uni(-20.0, 20.0); break;
             default: p[i] *= uni(0.5, 2.0); break;
             }
-    in->mode = irand(2) ? 1 : -1;
+    in->mode = DRV_MODES[irand(DRV_N_MODES)];
     for (b = 0; b < DRV_N_BUF; ++b) {
         if (b == B_P) continue;
         for (i = 0; i < DRV_BUF_LEN[b]; ++i)
@@ -234,12 +234,10 @@ static int make_inputs(Inputs *in, int f, int cls) {
         break;
     }
     case C_NULL: in->null_arg = irand(fn->n_in + fn->n_outs); break;
-    case C_MODE: {
-        static const int M[] = {0, 7, 2, -2, INT_MIN, INT_MAX, -7};
+    case C_MODE:
         if (!fn->has_mode) return C_VALID;
-        in->mode = irand(4) == 0 ? (int)(uint32_t)next_u64() : M[irand(7)];
+        in->mode = irand(4) == 0 ? (int)(uint32_t)next_u64() : DRV_BAD_MODES[irand(DRV_N_BAD_MODES)];
         break;
-    }
     case C_BAD_PARAM: break_one_parameter(in->v[B_P]); break;
     case C_NONFINITE:
         b = random_vector_input(f);
@@ -321,7 +319,7 @@ static unsigned allowed_statuses(const Inputs *in, int f) {
     int k, i;
     const double *p = in->v[B_P];
     if (in->null_arg >= 0) broken |= BIT(DRV_ERR_NULL_POINTER);
-    if (fn->has_mode && in->mode != 1 && in->mode != -1) broken |= BIT(DRV_ERR_INVALID_MODE);
+    if (fn->has_mode && !drv_mode_valid(in->mode)) broken |= BIT(DRV_ERR_INVALID_MODE);
     for (i = 0; i < DRV_NP; ++i) {
         if (!is_finite(p[i])) broken |= BIT(DRV_ERR_INVALID_PARAMETERS);
         else if (DRV_PARAM_ROLE[i] == DRV_P_LENGTH && !(p[i] > 0.0)) broken |= BIT(DRV_ERR_INVALID_PARAMETERS);
@@ -510,7 +508,7 @@ static void add_boundary_sets(void) {
                 if (DRV_PARAM_ROLE[i] == DRV_P_LENGTH) BASE_P[n_base][i] *= exp(uni(-1.4, 1.4));
             for (j = 0; j < 48; ++j) {
                 for (i = 0; i < DRV_NQ; ++i) q[i] = uni(-FZ_PI, FZ_PI);
-                if (geometry_status(n_base, j & 1 ? 1 : -1, q) == DRV_OK) ++ok;
+                if (geometry_status(n_base, DRV_MODES[j % DRV_N_MODES], q) == DRV_OK) ++ok;
                 else ++bad;
             }
             if (ok >= 8 && bad >= 8) ++n_base; /* keep it; else draw again */
@@ -519,11 +517,12 @@ static void add_boundary_sets(void) {
 
 /* Find configurations just inside the assembly boundary by bisection on q1. */
 static void find_near_boundary(void) {
-    int base, mode, t, j, i;
+    int base, m, t, j, i;
     if (F_DEP < 0) return;
     for (base = n_base_valid; base < n_base; ++base)
-        for (mode = -1; mode <= 1; mode += 2)
+        for (m = 0; m < DRV_N_MODES; ++m)
             for (t = 0; t < 24 && n_nb < MAX_NB; ++t) {
+                const int mode = DRV_MODES[m];
                 double q[DRV_NQ], prev_q1 = -FZ_PI;
                 int prev_st = 99;
                 for (i = 1; i < DRV_NQ; ++i) q[i] = uni(-FZ_PI, FZ_PI);

@@ -103,8 +103,8 @@ int main(int argc, char **argv) {
                     s->v[b][j] = uni(-3.2, 3.2) * (strcmp(DRV_BUF_NAME[b], "q") == 0 ? 1.0 : 5.0);
                 }
             }
-        s->mode = (i & 1) ? 1 : -1;
-        if (i % 24 == 7) s->mode = 0; /* an error path too */
+        s->mode = DRV_MODES[i % DRV_N_MODES];
+        if (i % 24 == 7) s->mode = DRV_BAD_MODES[0]; /* an error path too */
         s->phi = (i % 4 == 0) ? 0.0 : uni(0.0, 0.5);
     }
     for (f = 0; f < DRV_N_FUNC; ++f)
