@@ -81,3 +81,5 @@ clean:
 -include bench/bench.mk
 -include tests/tests.mk
 -include tests/fuzz/fuzz.mk
+-include mutation/mutate.mk
+-include embedded/embedded.mk

@@ -105,6 +105,9 @@ def _declare(model: DerivedModel):
         "tau": ca.SX.sym("tau", n), "Kp": ca.SX.sym("Kp", n), "Kv": ca.SX.sym("Kv", n),
         "P": ca.SX.sym("P", n), "q_des": ca.SX.sym("q_des", n), "dq_des": ca.SX.sym("dq_des", n),
         "ddq_des": ca.SX.sym("ddq_des", n), "F": ca.SX.sym("F", 2),
+        "v": ca.SX.sym("v", n), "dv": ca.SX.sym("dv", n), "KD": ca.SX.sym("KD", n),
+        "theta_hat": ca.SX.sym("theta_hat", len(model.base.retained)),
+        "Gamma": ca.SX.sym("Gamma", len(model.base.retained)),
     }
     return p, sigma, sx_in
 
@@ -169,7 +172,8 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
 
     def arg(name, role, dim_names, doc):
         length, size = sized(*dim_names)
-        shape = tuple(sized(d)[0] for d in dim_names) if len(dim_names) == 2 else ()
+        # (rows, cols) of a matrix: the first dimension, then the product of the rest
+        shape = (sized(dim_names[0])[0], sized(*dim_names[1:])[0]) if len(dim_names) >= 2 else ()
         return Arg(name, role, length, doc, size, shape)
 
     def out(name, dim_names, doc):
@@ -265,9 +269,87 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                              ["o0", "guard", "s"]),
                  ("p", "sigma", "P", "q", "dq", "q_des", "dq_des", "ddq_des"), kind="sliding_mode"),
     ]
+    ex += _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq,
+                                inertia_guard)
+    ex += _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard)
     if mech.output is not None:
         ex += _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X)
     return tuple(ex)
+
+
+def _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq, inertia_guard):
+    """Jacobians of the dynamics by CasADi's algorithmic differentiation of
+    the same bodies (through the closed-form dependent coordinates), for
+    optimisers and MPC."""
+    z_id = ca.vertcat(X["q"], X["dq"], X["ddq"])
+    z_fd = ca.vertcat(X["q"], X["dq"], X["tau"])
+    J_id = ca.jacobian(tau_id, z_id)
+    J_fd = ca.jacobian(ddq, z_fd)
+    return [
+        Exported(f"{prefix}_inverse_dynamics_jacobian",
+                 "J = d tau / d[q, dq, ddq], NQ x 3 NQ column-major (blocks dtau/dq, dtau/dq', dtau/dq'' = D)",
+                 (P_, MODE, Q, DQ, DDQ, out("J", ("NQ", 3, "NQ"), "the Jacobian, column-major")),
+                 _function(f"{prefix}_cg_inverse_dynamics_jacobian", [p, sigma, X["q"], X["dq"], X["ddq"]],
+                           [J_id, guard], ["p", "sigma", "q", "dq", "ddq"], ["o0", "guard"]),
+                 ("p", "sigma", "q", "dq", "ddq")),
+        Exported(f"{prefix}_forward_dynamics_jacobian",
+                 "J = d ddq / d[q, dq, tau], NQ x 3 NQ column-major (the last block is D^-1)",
+                 (P_, MODE, Q, DQ, arg("tau", "state", ("NQ",), "joint torques [N m]"),
+                  out("J", ("NQ", 3, "NQ"), "the Jacobian, column-major")),
+                 _function(f"{prefix}_cg_forward_dynamics_jacobian", [p, sigma, X["q"], X["dq"], X["tau"]],
+                           [J_fd, guard, inertia_guard], ["p", "sigma", "q", "dq", "tau"],
+                           ["o0", "guard", "inertia_guard"]),
+                 ("p", "sigma", "q", "dq", "tau"), kind="forward_dynamics"),
+    ]
+
+
+def _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard):
+    """Slotine-Li adaptive control: a regressor with separate velocity
+    arguments, Y(q, dq, v, dv) theta = D dv + C(q, dq) v + G - with the
+    Christoffel C, on which the Lyapunov argument rests - and the control law
+    tau = Y(q, dq, v, dv) theta_hat - KD s with the update
+    theta_hat' = -Gamma Y^T s, where e = q - q_des, v = dq_des - P e,
+    dv = ddq_des - P de, s = de + P e."""
+    dyn, base = model.dynamics, model.base
+    n = len(model.mechanism.q_ind)
+    v = sp.Matrix(sp.symbols(f"sl_v1:{n + 1}", real=True))
+    dv = sp.Matrix(sp.symbols(f"sl_dv1:{n + 1}", real=True))
+    for i in range(n):
+        cv.bind(v[i], X["v"][i])
+        cv.bind(dv[i], X["dv"][i])
+    Y_sl = cv((dyn.mass_matrix * dv + dyn.coriolis_matrix * v + dyn.gravity_vector).jacobian(base.retained))
+    e = X["q"] - X["q_des"]
+    de = X["dq"] - X["dq_des"]
+    s_sl = de + X["P"] * e
+    Y_at = ca.substitute(Y_sl, ca.vertcat(X["v"], X["dv"]),
+                         ca.vertcat(X["dq_des"] - X["P"] * e, X["ddq_des"] - X["P"] * de))
+    tau = ca.mtimes(Y_at, X["theta_hat"]) - X["KD"] * s_sl
+    theta_dot = -X["Gamma"] * ca.mtimes(Y_at.T, s_sl)
+    des = (arg("q_des", "state", ("NQ",), "desired coordinates [rad]"),
+           arg("dq_des", "state", ("NQ",), "desired velocities [rad/s]"),
+           arg("ddq_des", "state", ("NQ",), "desired accelerations [rad/s^2]"))
+    ins = ("p", "sigma", "P", "KD", "Gamma", "theta_hat", "q", "dq", "q_des", "dq_des", "ddq_des")
+    return [
+        Exported(f"{prefix}_regressor_sl",
+                 "Slotine-Li regressor: Y theta = D(q) dv + C(q, dq) v + G(q) (Christoffel C); "
+                 "equals the regressor at v = dq, dv = ddq; NQ x NTHETA column-major",
+                 (P_, MODE, Q, DQ, arg("v", "state", ("NQ",), "reference velocity [rad/s]"),
+                  arg("dv", "state", ("NQ",), "reference acceleration [rad/s^2]"),
+                  out("Y", ("NQ", "NTHETA"), "Y, column-major")),
+                 fn("regressor_sl", ("p", "sigma", "q", "dq", "v", "dv"), [Y_sl]),
+                 ("p", "sigma", "q", "dq", "v", "dv")),
+        Exported(f"{prefix}_adaptive",
+                 "Slotine-Li adaptive law: tau = Y theta_hat - KD s, theta_hat' = -Gamma Y^T s; "
+                 "p supplies the geometry and g (its inertial values are not used)",
+                 (P_, MODE, arg("P", "gain", ("NQ",), "diagonal of the sliding slope [1/s]"),
+                  arg("KD", "gain", ("NQ",), "diagonal of the damping gain KD [N m s]"),
+                  arg("Gamma", "gain", ("NTHETA",), "diagonal of the adaptation gain Gamma"),
+                  arg("theta_hat", "state", ("NTHETA",), "current estimate of the base parameters"),
+                  Q, DQ, *des,
+                  out("tau", ("NQ",), "joint torques [N m]"),
+                  out("theta_hat_dot", ("NTHETA",), "rate of the estimate (integrate it yourself)")),
+                 fn("adaptive", ins, [tau, theta_dot]), ins),
+    ]
 
 
 def _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X) -> list:

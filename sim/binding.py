@@ -44,7 +44,6 @@ STATUS_CLASSES = {
 }
 
 
-
 def load_meta(path: Path | str | None = None, name: str | None = None) -> dict:
     """Read ``<p>_meta.json`` (default: mechanism ``name``'s, see codegen/cbuild.py)."""
     path = Path(path) if path is not None else cbuild.paths(name).meta

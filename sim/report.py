@@ -55,7 +55,8 @@ def _row(name, m):
     cells = [m.get("label", name), f"`{name}`", m["controller"], m["model"], m["control"], m["switching"] or "-",
              _pair(m["rms_error"], _mrad), _pair(m["max_error"], _mrad),
              _pair(m["rms_torque"], _nm), _pair(m["max_torque"], _nm),
-             _pair(m["chattering"], _g), "yes" if m["complete"] else f"**no** (stopped at {m.get('stopped_at', 0):g} s)"]
+             _pair(m["chattering"], _g),
+             "yes" if m["complete"] else f"**no** (stopped at {m.get('stopped_at', 0):g} s)"]
     return "| " + " | ".join(cells) + " |"
 
 
@@ -233,10 +234,11 @@ def _sgn_cost(doc: dict) -> list[str]:
     if ct is None:
         return []
     ks = smc["gains"]["Ks"]
+    rise = [a / b for a, b in zip(smc["rms_torque"], ct["rms_torque"])]
     return [
         f"**Cost of the switching term.** The sgn(s) law ({smc['label']}) switches the full Ks = {_vec(ks)} N m "
         f"at the sample rate: rms torque rises from {_pair(ct['rms_torque'], _nm)} N m ({ct['label']}) to "
-        f"{_pair(smc['rms_torque'], _nm)} N m (x{_pair([a / b for a, b in zip(smc['rms_torque'], ct['rms_torque'])], _g)}), "
+        f"{_pair(smc['rms_torque'], _nm)} N m (x{_pair(rise, _g)}), "
         f"peak torque to {_pair(smc['max_torque'], _nm)} N m, and the torque changes by "
         f"{_pair(smc['chattering'], _g)} N m per {d['dt']:g} s sample on average (computed torque: "
         f"{_pair(ct['chattering'], lambda v: f'{v:.2g}')}): a square wave near the sampling frequency that an "

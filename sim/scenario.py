@@ -53,9 +53,6 @@ CONTROL_MODES = ("sampled", "continuous")
 GAIN_KEYS = {"computed_torque": ("Kp", "Kv"), "sliding_mode": ("P", "Ks", "phi")}
 PAPERS = ("yu2006",)
 MAX_SINES = 8  # HMSIM_MAX_SINES in sim/csrc/hmsim.h
-#: The paper's five-bar.  Kept only for sim/cloop.py until it sizes its
-#: structs from the generated header; everything here uses ``Scenario.nq``.
-NQ = 2
 
 
 @dataclass(frozen=True)

@@ -38,10 +38,8 @@ def _one_case(tmp_path):
     """The paper scenario cut to its first case (figures for one case are quick)."""
     p = _scenario(tmp_path)
     text = p.read_text()
-    first = text.index("[[case]]")
-    second = text.index("[[case]]", first + 1)
-    report = text.index("\n[report]")
-    p.write_text(text[:second] + text[report:])
+    first = text.index("\n[[case]]\n")
+    p.write_text(text[: text.index("\n[[case]]\n", first + 1)])
     return p
 
 

@@ -229,6 +229,60 @@ def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
                     tally.add(f"sliding_mode(phi={phi:g})", sm, S.sliding_mode(Pg, Ks, phi, q_des, dq_des, ddq_des),
                               sm_scale, w)
             checked.add("sliding_mode")
+        if have("regressor_sl", "base_parameters"):
+            v, dv = s.dq + rng.normal(0, 1.0, nq), rng.uniform(-40, 40, nq)
+            theta = lib.call("base_parameters", **kw)
+            Ysl = lib.call("regressor_sl", **kw, v=v, dv=dv)
+            sl_scale = S.D_scale * _l1(dv) + S.dD_scale * ndq * _l1(v) + S.G_scale
+            tally.add("regressor_sl: Y theta = D dv + C v + G", Ysl @ theta, S.D @ dv + S.C @ v + S.G, sl_scale, w)
+            if have("regressor"):
+                Y = lib.call("regressor", **kw)
+                tally.add("prop: regressor_sl(v = dq, dv = ddq) = regressor",
+                          lib.call("regressor_sl", **kw, v=s.dq, dv=s.ddq), Y, float(np.max(np.abs(Y))) or 1.0, w)
+            checked.add("regressor_sl")
+            if have("adaptive"):
+                Pg, KD = rng.uniform(1, 30, nq), rng.uniform(0.1, 5.0, nq)
+                Gam = rng.uniform(0.1, 2.0, theta.size)
+                th_hat = theta * rng.uniform(0.5, 1.5, theta.size)
+                q_des = s.q + rng.normal(0, 0.05, nq)
+                dq_des, ddq_des = s.dq + rng.normal(0, 0.5, nq), rng.uniform(-40, 40, nq)
+                e, de = s.q - q_des, s.dq - dq_des
+                v, dv, sv = dq_des - Pg * e, ddq_des - Pg * de, de + Pg * e
+                Yr = lib.call("regressor_sl", **kw, v=v, dv=dv)
+                tau_a, thd = lib.call("adaptive", **kw, P=Pg, KD=KD, Gamma=Gam, theta_hat=th_hat, q_des=q_des,
+                                      dq_des=dq_des, ddq_des=ddq_des)
+                ysc = float(np.max(np.abs(Yr))) or 1.0
+                tally.add("adaptive: tau = Y theta_hat - KD s", tau_a, Yr @ th_hat - KD * sv,
+                          ysc * _l1(th_hat) + _l1(KD * sv), w)
+                tally.add("adaptive: theta_hat' = -Gamma Y^T s", thd, -Gam * (Yr.T @ sv),
+                          ysc * _l1(Gam) * _l1(sv), w)
+                # with the true theta the adaptive law is the reference's D dv + C v + G - KD s
+                tau_true, _ = lib.call("adaptive", **kw, P=Pg, KD=KD, Gamma=Gam, theta_hat=theta, q_des=q_des,
+                                       dq_des=dq_des, ddq_des=ddq_des)
+                tally.add("adaptive(theta) vs reference", tau_true, S.D @ dv + S.C @ v + S.G - KD * sv,
+                          S.D_scale * _l1(dv) + S.dD_scale * ndq * _l1(v) + S.G_scale + _l1(KD * sv), w)
+                checked.add("adaptive")
+        for jname, base_fn, third in (("inverse_dynamics_jacobian", "inverse_dynamics", "ddq"),
+                                      ("forward_dynamics_jacobian", "forward_dynamics", "tau")):
+            if have(jname, base_fn):
+                J = lib.call(jname, **kw)
+                z0 = np.concatenate([s.q, s.dq, kw[third]])
+                # central differences of the library's own function, step 1e-6 of each input's scale:
+                # truncation ~h^2 and round-off ~eps/h leave ~1e-9 of the entries' size
+                h = 1e-6 * np.maximum(1.0, np.abs(z0))
+                Jn = np.empty_like(J)
+                for c in range(z0.size):
+                    zp, zm = z0.copy(), z0.copy()
+                    zp[c] += h[c]
+                    zm[c] -= h[c]
+                    fp = lib.call(base_fn, **{**kw, "q": zp[:nq], "dq": zp[nq:2 * nq], third: zp[2 * nq:]})
+                    fm = lib.call(base_fn, **{**kw, "q": zm[:nq], "dq": zm[nq:2 * nq], third: zm[2 * nq:]})
+                    Jn[:, c] = (fp - fm) / (2 * h[c])
+                tally.add(f"{jname} vs central differences", J, Jn, float(np.max(np.abs(Jn))) or 1.0, w, rtol=1e-6)
+                blk = S.D if base_fn == "inverse_dynamics" else np.linalg.inv(S.D)
+                tally.add(f"prop: {jname}'s last block = " + ("D" if base_fn == "inverse_dynamics" else "D^-1"),
+                          J[:, 2 * nq:], blk, float(np.max(np.abs(blk))), w)
+                checked.add(jname)
         if have("output_kinematics"):
             x, v, a, J = lib.call("output_kinematics", **kw)
             xr, vr, ar, Jr = ref.output(s.p, s.mode, s.q, s.dq, s.ddq)

@@ -14,7 +14,7 @@ import numpy as np
 
 import harness  # noqa: F401  (puts the repository on sys.path)
 from verify import parameters as P
-from verify.reference import NotAssembled, Reference, Singular
+from verify.reference import NotAssembled, Reference, Singular, closure, kinematics, solve
 from verify.sampling import coordinate_ranges
 
 PARAMS_DIR = harness.REPO / "params"
@@ -30,13 +30,31 @@ class State:
     kind: str  # "valid" | "near_singular" | "singular" | "not_assembled"
 
 
+def library_measure(ref: Reference, p, mode, q) -> float:
+    """The singularity measure as the headers define it, |det J_dep| over the
+    product of its column norms (J_dep: the loop-closure Jacobian with
+    respect to the dependent coordinates), on the reference's solution.
+
+    For one dyad it is the dyad's own measure (|sin| between RRR arms, |cos|
+    of an RRP link to its line); for several it is not their minimum (the
+    reference's singularity_measure), and the libraries guard this one."""
+    M = ref.machine(p)
+    qf, _, _ = solve(M, int(mode), np.asarray(q, float))
+    _, J = closure(M, kinematics(M, qf))
+    Jd = J[:, M.nq:]
+    return float(abs(np.linalg.det(Jd)) / np.prod(np.linalg.norm(Jd, axis=0)))
+
+
 def classify(ref: Reference, p, mode, q) -> tuple[str, float]:
+    """("valid", measure) | ("singular", 0) | ("not_assembled", 0), decided
+    by the reference; the measure is :func:`library_measure`."""
     try:
-        return "valid", ref.singularity_measure(p, mode, q)
+        ref.singularity_measure(p, mode, q)
     except Singular:
         return "singular", 0.0
     except NotAssembled:
         return "not_assembled", 0.0
+    return "valid", library_measure(ref, p, mode, q)
 
 
 def mode_values(meta: dict) -> tuple:
@@ -156,8 +174,12 @@ _SCALES = {
     "ddq": 40.0, "ddq_des": 40.0,  # rad/s^2
     "tau": 2.0,  # N m
     "F": 10.0,  # N, force at the output point
+    "v": 8.0, "dv": 40.0,  # Slotine-Li reference velocity and acceleration
 }
-_GAINS = {"Kp": (10.0, 200.0), "Kv": (5.0, 50.0), "P": (20.0, 300.0), "Ks": (0.5, 10.0)}
+_GAINS = {"Kp": (10.0, 200.0), "Kv": (5.0, 50.0), "P": (20.0, 300.0), "Ks": (0.5, 10.0), "KD": (0.5, 5.0),
+          "Gamma": (0.01, 1.0)}
+# A base-parameter estimate: J [kg m^2] and m c [kg m] of hand-sized links.
+_THETA = (1e-3, 5e-2)
 
 
 def input_values(entry, state: State, rng, phi: float | None = None) -> dict:
@@ -171,6 +193,8 @@ def input_values(entry, state: State, rng, phi: float | None = None) -> dict:
         elif a.name == "q_des":
             # Near the configuration, as a tracking controller sees it.
             vals[a.name] = state.q + rng.normal(0.0, 0.05, nq)
+        elif a.name == "theta_hat":
+            vals[a.name] = rng.uniform(*_THETA, n)
         elif a.name in _SCALES:
             vals[a.name] = rng.uniform(-_SCALES[a.name], _SCALES[a.name], n)
         elif a.role == "gain" and a.name in _GAINS:
