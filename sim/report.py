@@ -137,9 +137,11 @@ def _three_way(doc: dict, names) -> list[str]:
         "## A like-for-like comparison",
         "",
         f"All three use {_model_name(doc, model)} and the same sampling. On the sliding surface "
-        f"s = de + P e the error decays like exp(-P_i t) with P = {_vec(P)} 1/s; computed torque with "
+        f"s = de + P e the error decays like exp(-P_i t) with P = {_vec(P)} 1/s. Computed torque with "
         f"Kp = P^2 = {_vec(mt['gains']['Kp'])} 1/s^2 and Kv = 2 P = {_vec(mt['gains']['Kv'])} 1/s has a double "
-        "pole at -P_i, the same error dynamics, so the difference between the rows is the sliding-mode term alone.",
+        "pole at -P_i and is the sliding-mode law with another feedback on s: since dde + 2 P de + P^2 e = "
+        "ds + P s and dq = v + s, its torque is D^ dv + C^ v + G^ - (D^ P + C^) s, against - Ks sgn(s) or "
+        "- Ks sat(s/phi). The rows differ only in how s is driven to zero.",
         "",
         "| case | gains | rms e [mrad] | max e [mrad] | rms tau [N m] | max tau [N m] | chattering [N m/step] |",
         "|---|---|---|---|---|---|---|",

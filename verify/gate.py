@@ -267,18 +267,26 @@ def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
             if have(jname, base_fn):
                 J = lib.call(jname, **kw)
                 z0 = np.concatenate([s.q, s.dq, kw[third]])
-                # central differences of the library's own function, step 1e-6 of each input's scale:
-                # truncation ~h^2 and round-off ~eps/h leave ~1e-9 of the entries' size
-                h = 1e-6 * np.maximum(1.0, np.abs(z0))
-                Jn = np.empty_like(J)
+                # Central differences of the library's own function at two steps, Richardson-combined;
+                # their spread estimates the differencing error, which grows where the dynamics are
+                # strongly curved (near the assembly boundary), so the bound is 1e-6 of the entries'
+                # size plus ten times that estimate.  A wrong derivative misses by O(1).
+                def central(c, h):
+                    z1, z2 = z0.copy(), z0.copy()
+                    z1[c] += h
+                    z2[c] -= h
+                    f1 = lib.call(base_fn, **{**kw, "q": z1[:nq], "dq": z1[nq:2 * nq], third: z1[2 * nq:]})
+                    f2 = lib.call(base_fn, **{**kw, "q": z2[:nq], "dq": z2[nq:2 * nq], third: z2[2 * nq:]})
+                    return (f1 - f2) / (2 * h)
+
+                h = 1e-5 * np.maximum(1.0, np.abs(z0))
+                Jn, est = np.empty_like(J), 0.0
                 for c in range(z0.size):
-                    zp, zm = z0.copy(), z0.copy()
-                    zp[c] += h[c]
-                    zm[c] -= h[c]
-                    fp = lib.call(base_fn, **{**kw, "q": zp[:nq], "dq": zp[nq:2 * nq], third: zp[2 * nq:]})
-                    fm = lib.call(base_fn, **{**kw, "q": zm[:nq], "dq": zm[nq:2 * nq], third: zm[2 * nq:]})
-                    Jn[:, c] = (fp - fm) / (2 * h[c])
-                tally.add(f"{jname} vs central differences", J, Jn, float(np.max(np.abs(Jn))) or 1.0, w, rtol=1e-6)
+                    coarse, fine = central(c, h[c]), central(c, h[c] / 2)
+                    Jn[:, c] = (4 * fine - coarse) / 3
+                    est = max(est, float(np.max(np.abs(Jn[:, c] - fine))))
+                jscale = float(np.max(np.abs(Jn))) or 1.0
+                tally.add(f"{jname} vs central differences", J, Jn, jscale, w, rtol=1e-6 + 10 * est / jscale)
                 blk = S.D if base_fn == "inverse_dynamics" else np.linalg.inv(S.D)
                 tally.add(f"prop: {jname}'s last block = " + ("D" if base_fn == "inverse_dynamics" else "D^-1"),
                           J[:, 2 * nq:], blk, float(np.max(np.abs(blk))), w)
