@@ -54,6 +54,20 @@ class Structs:
 _STRUCTS: dict[tuple[int, int], Structs] = {}
 
 
+class HmsimLoad(ctypes.Structure):
+    """hmsim.h's hmsim_load: a process force on the output point."""
+
+    _fields_ = [("force", _D * 2), ("period", _D), ("start", _D), ("stop", _D), ("ramp", _D)]
+
+
+def load_struct(load) -> HmsimLoad | None:
+    """``load`` is None or has ``force`` (2,) [N], ``period``, ``start``,
+    ``stop`` and ``ramp`` [s] (sim.scenario's Load)."""
+    if load is None:
+        return None
+    return HmsimLoad((_D * 2)(*load.force), load.period, load.start, load.stop, load.ramp)
+
+
 def structs(nq: int, max_sines: int = MAX_SINES) -> Structs:
     """The struct classes for ``nq`` independent coordinates (cached)."""
     key = (nq, max_sines)
@@ -236,6 +250,13 @@ class Loop:
         f.restype = ctypes.c_int
         f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
                       ctypes.POINTER(S.timing), _DP, _DP, _DP, _DP, _DP, _DP, ctypes.POINTER(S.result)]
+        f = self.lib.hmsim_run_loaded
+        f.restype = ctypes.c_int
+        f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
+                      ctypes.POINTER(S.timing), ctypes.POINTER(HmsimLoad), _DP, _DP, _DP, _DP, _DP, _DP,
+                      ctypes.POINTER(S.result)]
+        self.lib.hmsim_load_force.restype = ctypes.c_int
+        self.lib.hmsim_load_force.argtypes = [ctypes.POINTER(HmsimLoad), _D, _DP]
         self.lib.hmsim_desired.restype = ctypes.c_int
         self.lib.hmsim_desired.argtypes = [ctypes.POINTER(S.trajectory), _D, _DP, _DP, _DP]
         self.lib.hmsim_status_message.restype = ctypes.c_char_p
@@ -250,6 +271,16 @@ class Loop:
 
     def trajectory_struct(self, scenario: Scenario):
         return trajectory_struct(scenario, self.structs)
+
+    def load_force(self, load, times) -> np.ndarray:
+        """The process load's force (len(times), 2) [N], as the loop applies it."""
+        ls = load_struct(load)
+        out = np.zeros((len(times), 2))
+        buf = (_D * 2)()
+        for i, tk in enumerate(times):
+            self.lib.hmsim_load_force(ctypes.byref(ls), float(tk), buf)
+            out[i] = buf[0], buf[1]
+        return out
 
     def run_case(self, scenario: Scenario, case: Case, raise_on_fault: bool = True,
                  qdep_every: int | None = None) -> Run:
@@ -291,9 +322,15 @@ class Loop:
         res = S.result()
         ptr = lambda a: a.ctypes.data_as(_DP)  # noqa: E731
         t0 = time.perf_counter()
-        st = self.lib.hmsim_run(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
-                                ctypes.byref(timing), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau), ptr(qdep),
-                                ctypes.byref(res))
+        load = load_struct(getattr(scenario, "load", None))
+        if load is None:
+            st = self.lib.hmsim_run(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
+                                    ctypes.byref(timing), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau), ptr(qdep),
+                                    ctypes.byref(res))
+        else:
+            st = self.lib.hmsim_run_loaded(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
+                                           ctypes.byref(timing), ctypes.byref(load), ptr(x0), ptr(t), ptr(x),
+                                           ptr(xdes), ptr(tau), ptr(qdep), ctypes.byref(res))
         wall = time.perf_counter() - t0
         if st == 0:
             return Run(case.name, t, x, xdes, tau, qdep, True, None, wall)

@@ -23,7 +23,9 @@ The checks:
   output untouched; where the reference says the loop cannot close, every
   function says NOT_ASSEMBLED.
 
-To show the test fails on an older code generator, point it at that tree:
+The generation is tests/fresh.py's (one per session, shared with the other
+tests that need fresh C).  To show the test fails on an older code
+generator, point it at that tree:
 ``HMGEN_CODEGEN_TREE=/tmp/old pytest tests/test_every_description_under_asan.py``
 (``git archive 02b84b9 | tar -x -C /tmp/old``).  The reference then reads
 the geometry from this tree's committed meta.json (the descriptions are the
@@ -37,7 +39,6 @@ import math
 import os
 import struct
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +46,7 @@ import pytest
 import sympy as sp
 
 from codegen import cbuild
-from tests import drivertable
+from tests import drivertable, fresh
 
 # The independent reference (product code since issue 10).
 from verify import parameters as vparams
@@ -54,7 +55,6 @@ from verify.reference import NotAssembled, Reference, Singular
 from verify.sampling import TOLERANCE_REL, sample_states, wrap
 
 REPO = Path(__file__).resolve().parent.parent
-TREE = Path(os.environ.get("HMGEN_CODEGEN_TREE", REPO)).resolve()
 DRIVER = REPO / "tests" / "csrc" / "asan_driver.c"
 MECHANISMS = cbuild.mechanisms()
 SAN_ENV = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
@@ -98,55 +98,38 @@ class Library:
         return out
 
 
-def _run_parallel(jobs, what):
-    """Run [(key, argv, cwd, env)] at most cpu_count at a time; fail with
-    the stderr of the first failure."""
-    procs, pending, width = {}, list(jobs), max(1, os.cpu_count() or 1)
-    while pending or procs:
-        while pending and len(procs) < width:
-            key, argv, cwd, env = pending.pop(0)
-            procs[key] = (subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                           text=True), argv)
-        key = next(iter(procs))
-        proc, argv = procs.pop(key)
-        _, err = proc.communicate(timeout=600)
-        if proc.returncode != 0:
-            if "sanitize" in err and "cannot find" in err:
-                pytest.skip(f"sanitizer runtime not installed: {err.strip()[:200]}")
-            raise AssertionError(f"{what} failed for {key}:\n{' '.join(argv)}\n{err[-4000:]}")
-
-
 @pytest.fixture(scope="module")
 def libs(tmp_path_factory) -> dict[str, Library]:
-    """Every registered mechanism generated (from TREE) and built, in
-    parallel: generation and the sanitized compile dominate this file's time."""
+    """Every registered mechanism, freshly generated (tests/fresh.py, from
+    TREE) and built with the driver under the sanitizers, in parallel."""
     tmp = tmp_path_factory.mktemp("asan_every")
-    env = {**os.environ, "PYTHONPATH": str(TREE), "PYTHONHASHSEED": "0"}
-    _run_parallel([(name, [sys.executable, "-m", "codegen", "--mechanism", spec, "--out", str(tmp / name / "generated"),
-                           "--quiet"], TREE, env) for name, spec in MECHANISMS.items()], "codegen")
     cflags = [*cbuild.FLAGS["strict"], *cbuild.FLAGS["asan"]]
     compiles, out = [], {}
     for name in MECHANISMS:
-        gen = tmp / name / "generated"
+        gen = fresh.folder(name)
         meta = drivertable.load(gen / f"{name}_meta.json")
         ref_meta = meta if "mechanism" in meta else json.loads(cbuild.paths(name).meta.read_text(encoding="utf-8"))
+        (tmp / name).mkdir()
         table = tmp / name / f"{name}_drivertable.h"
         table.write_text(drivertable.render(meta), encoding="utf-8")
         objs = []
-        for src in [DRIVER, *sorted(gen.glob("*.c"))]:
+        for src in [DRIVER, *fresh.double_sources(gen, meta)]:
             obj = tmp / name / (src.stem + ".o")
             objs.append(obj)
             compiles.append((f"{name}/{src.name}", [cbuild.cc(), *cflags, f"-I{gen}", f"-I{table.parent}",
                              f'-DDRV_TABLE_HEADER="{table.name}"', "-c", str(src), "-o", str(obj)], None, None))
         out[name] = (gen, meta, ref_meta, objs)
-    _run_parallel(compiles, "compile")
-    libs = {}
-    for name, (gen, meta, ref_meta, objs) in out.items():
-        exe = tmp / name / "asan_driver"
-        _run_parallel([(name, [cbuild.cc(), *cflags, *map(str, objs), *cbuild.FLAGS["libs"], "-o", str(exe)],
-                        None, None)], "link")
-        libs[name] = Library(name, gen, exe, meta, ref_meta)
-    return libs
+    try:
+        fresh.run_parallel(compiles, "compile")
+    except RuntimeError as exc:
+        if "sanitize" in str(exc) and "cannot find" in str(exc):
+            pytest.skip(f"sanitizer runtime not installed: {str(exc)[:300]}")
+        raise
+    fresh.run_parallel([(name, [cbuild.cc(), *cflags, *map(str, objs), *cbuild.FLAGS["libs"],
+                                "-o", str(tmp / name / "asan_driver")], None, None)
+                        for name, (_, _, _, objs) in out.items()], "link")
+    return {name: Library(name, gen, tmp / name / "asan_driver", meta, ref_meta)
+            for name, (gen, meta, ref_meta, _) in out.items()}
 
 
 @pytest.fixture(params=list(MECHANISMS))

@@ -45,8 +45,8 @@ def points(h, sts):
 def test_float_matches_double_within_the_conditioning_bound(h, points):
     ok = [pt for pt in points if pt.both_ok]
     assert len(ok) >= len(points) // 3
-    bad = C.bound_problems(ok)
-    assert not bad, f"{len(bad)} of {len(ok)} comparisons exceed K = {C.K}:\n" + "\n".join(bad[:20])
+    bad = C.bound_problems(h, ok)
+    assert not bad, f"{len(bad)} of {len(ok)} comparisons exceed their bound:\n" + "\n".join(bad[:20])
 
 
 def test_float_accepts_what_double_accepts_above_its_threshold(h, points):
@@ -77,7 +77,7 @@ def test_the_bound_catches_a_float_result_off_by_1e_minus_3(h, sts):
 
     few = [s for s in sts if s.kind == "accept"][:6]
     pts = [pt for pt in C.run(h, few, np.random.default_rng(7), perturb=longer) if pt.both_ok]
-    flagged = len(C.bound_problems(pts))
+    flagged = len(C.bound_problems(h, pts))
     assert flagged >= 0.5 * len(pts), f"only {flagged} of {len(pts)} comparisons flagged"
 
 

@@ -83,9 +83,36 @@ typedef struct {
     const double *p_model;
     const hmsim_trajectory *traj;
     const hmsim_controller *ctrl;
+    const hmsim_load *load; /* NULL: none */
     int mode;
     int source; /* set on failure */
 } loop_ctx;
+
+static double smoothstep(double u)
+{
+    u = u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
+    return u * u * u * (10.0 + u * (6.0 * u - 15.0));
+}
+
+int hmsim_load_force(const hmsim_load *load, double time, double force[2])
+{
+    double tau, w;
+    if (load == NULL || force == NULL) return HMSIM_ERR_CONFIG;
+    tau = load->period > 0.0 ? fmod(time, load->period) : time;
+    if (tau < 0.0) tau += load->period;
+    w = smoothstep((tau - load->start) / load->ramp) * (1.0 - smoothstep((tau - (load->stop - load->ramp)) / load->ramp));
+    if (tau < load->start || tau > load->stop) w = 0.0;
+    force[0] = w * load->force[0];
+    force[1] = w * load->force[1];
+    return HMSIM_OK;
+}
+
+static int load_ok(const hmsim_load *load)
+{
+    return isfinite(load->force[0]) && isfinite(load->force[1]) && isfinite(load->period) && load->period >= 0.0 &&
+           isfinite(load->start) && isfinite(load->stop) && load->stop > load->start && load->ramp > 0.0 &&
+           2.0 * load->ramp <= load->stop - load->start;
+}
 
 /* dx/dt at (time, x); tau_hold is used unless the controller is continuous. */
 static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_hold[NQ], double dx[NX])
@@ -101,6 +128,19 @@ static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_ho
         }
         u = tau;
     }
+#ifdef HMPLANT_OUTPUT_FORCE
+    if (c->load != NULL) {
+        double F[2], tau_ext[NQ];
+        hmsim_load_force(c->load, time, F);
+        st = HMPLANT_OUTPUT_FORCE(c->p_plant, c->mode, x, F, tau_ext);
+        if (st != HMPLANT_OK) {
+            c->source = HMSIM_SOURCE_PLANT;
+            return st;
+        }
+        for (i = 0; i < NQ; ++i) tau[i] = u[i] + tau_ext[i];
+        u = tau;
+    }
+#endif
     st = HMPLANT_FORWARD_DYNAMICS(c->p_plant, c->mode, x, x + NQ, u, dx + NQ);
     if (st != HMPLANT_OK) {
         c->source = HMSIM_SOURCE_PLANT;
@@ -149,6 +189,14 @@ int hmsim_run(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP]
               const double x0[NX], double *t, double *x, double *xdes, double *tau, double *qdep,
               hmsim_result *result)
 {
+    return hmsim_run_loaded(p_plant, p_model, traj, ctrl, timing, NULL, x0, t, x, xdes, tau, qdep, result);
+}
+
+int hmsim_run_loaded(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                     const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
+                     const hmsim_load *load, const double x0[NX], double *t, double *x, double *xdes, double *tau,
+                     double *qdep, hmsim_result *result)
+{
     static const double zero[NX] = {0.0};
     loop_ctx c;
     double xk[NX], xn[NX], h;
@@ -161,13 +209,18 @@ int hmsim_run(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP]
     if (p_plant == NULL || p_model == NULL || traj == NULL || ctrl == NULL || timing == NULL || x0 == NULL ||
         t == NULL || x == NULL || xdes == NULL || tau == NULL || qdep == NULL || !(timing->dt > 0.0) ||
         !isfinite(timing->dt) || timing->substeps < 1 || timing->nsteps < 1 || timing->qdep_every < 1 ||
-        (ctrl->law != HMSIM_COMPUTED_TORQUE && ctrl->law != HMSIM_SLIDING_MODE)) {
+        (ctrl->law != HMSIM_COMPUTED_TORQUE && ctrl->law != HMSIM_SLIDING_MODE)
+#ifndef HMPLANT_OUTPUT_FORCE
+        || load != NULL
+#endif
+        || (load != NULL && !load_ok(load))) {
         return fail(result, HMSIM_ERR_CONFIG, HMSIM_SOURCE_CONFIG, 0, 0, 0.0, x0 != NULL ? x0 : zero);
     }
     c.p_plant = p_plant;
     c.p_model = p_model;
     c.traj = traj;
     c.ctrl = ctrl;
+    c.load = load;
     c.mode = timing->mode;
     c.source = HMSIM_SOURCE_NONE;
     h = timing->dt / (double)timing->substeps;

@@ -89,6 +89,21 @@ typedef struct {
     long qdep_every;   /* q_dep is recorded at samples k = 0, e, 2e, ... and k = nsteps; >= 1 */
 } hmsim_timing;
 
+/* A process load on the output point (a stamping or cutting force): the
+ * force vector `force` [N] times a window w(tau), tau = t mod period
+ * (period 0: tau = t), w rising from 0 to 1 over [start, start + ramp],
+ * falling back to 0 over [stop - ramp, stop] (C2 smoothstep ramps), zero
+ * outside [start, stop].  It acts on the plant only, through the output
+ * Jacobian (HMPLANT_OUTPUT_FORCE: tau_ext = J^T F); the controllers do not
+ * know it. */
+typedef struct {
+    double force[2]; /* [N], in the frame (x, y) */
+    double period;   /* [s], >= 0 */
+    double start;    /* [s] */
+    double stop;     /* [s], > start */
+    double ramp;     /* [s], > 0 and <= (stop - start) / 2 */
+} hmsim_load;
+
 typedef struct {
     int status;               /* HMSIM_OK, a library HMPLANT_ERR_* or HMSIM_ERR_* code */
     int source;               /* HMSIM_SOURCE_* */
@@ -109,6 +124,18 @@ HMSIM_API int hmsim_run(const double p_plant[HMPLANT_NP], const double p_model[H
                         const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
                         const double x0[HMSIM_NX], double *t, double *x, double *xdes, double *tau, double *qdep,
                         hmsim_result *result);
+
+/* hmsim_run with a process load on the output point (load may be NULL: no
+ * load, exactly hmsim_run).  Fails with HMSIM_ERR_CONFIG when the library
+ * has no output point or the load's window is malformed. */
+HMSIM_API int hmsim_run_loaded(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                               const hmsim_trajectory *traj, const hmsim_controller *ctrl,
+                               const hmsim_timing *timing, const hmsim_load *load, const double x0[HMSIM_NX],
+                               double *t, double *x, double *xdes, double *tau, double *qdep,
+                               hmsim_result *result);
+
+/* The load's force at time t [N] (for tests and plotting); 0 on success. */
+HMSIM_API int hmsim_load_force(const hmsim_load *load, double time, double force[2]);
 
 /* Desired trajectory at one instant (for tests and plotting). */
 HMSIM_API int hmsim_desired(const hmsim_trajectory *traj, double time, double q[HMSIM_NQ], double dq[HMSIM_NQ],

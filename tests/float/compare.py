@@ -6,7 +6,7 @@ double library is evaluated at fl32(p), fl32(x), which are exact doubles.
 So the difference is the float library's own rounding, not the rounding of
 its inputs.  For each output element f_j the bound is
 
-    |f32_j - f64_j| <= K * eps_f * (|f_j| + sum_i |df_j/dx_i| |x_i|),
+    |f32_j - f64_j| <= K_f * eps_f * (|f_j| + sum_i |df_j/dx_i| |x_i|),
 
 over every input slot x_i (parameters included), with df/dx from central
 differences of the DOUBLE library.  The sum is what a relative perturbation
@@ -14,18 +14,17 @@ of eps_f in every input moves f by: near a singular configuration the
 derivatives grow (D like 1/measure^2, C like 1/measure^3), and so does the
 bound, with no special case.
 
-K = 64.  A straight-line evaluation in float returns, to first order, the
-exact value at inputs perturbed by at most n * u (u = eps_f / 2), where n is
-the number of roundings on the longest path from an input to the output
-(Higham, Accuracy and Stability of Numerical Algorithms, ch. 3, gamma_n);
-it carries the final rounding as |f| * u.  The generated bodies are
-common-subexpression DAGs whose longest chains (closure -> dependent
-velocities -> Christoffel terms -> torque) are of the order of 50-100
-operations, with sinf, cosf, atan2f, sqrtf each accurate to <= 2 ulp in
-glibc and newlib; n * u <= 100 * eps_f / 2 = 50 eps_f.  Rounding errors
-that add up with random signs typically give far less (measured worst: see
-docs/float.md), so 64 is an upper bound with room and still detects a float
-result that is off by more than ~1e-5 relative to its conditioning.
+K = op_count / 2 per function (the meta's "op_count", at least 8).  To first
+order, a float evaluation of a straight-line program returns the exact value
+at inputs perturbed by at most n u relative (u = eps_f / 2), n the number of
+roundings on the longest path from an input to the output (Higham, Accuracy
+and Stability of Numerical Algorithms, ch. 3, gamma_n), and the final
+rounding adds |f| u.  No path is longer than the function's operation count
+(sinf, cosf, atan2f, sqrtf count once each and are within 1-2 ulp), so
+n u <= op_count * eps_f / 2.  This is the worst case; rounding errors of
+random sign give far less (the measured K needed is in docs/float.md), yet
+even the largest K (forward_dynamics_jacobian, ~600) flags a float result
+off by 1e-3 relative to its conditioning.
 """
 
 from __future__ import annotations
@@ -38,7 +37,7 @@ import harness
 import states as S
 from verify.reference import Reference
 
-K = 64.0
+K_FLOOR = 8.0
 EPS_F = float(np.finfo(np.float32).eps)
 # Central-difference step, relative to |x_i|: truncation error ~ h^2 f''',
 # round-off ~ eps_d |f| / h; 1e-6 keeps both far below the 1e-2 accuracy a
@@ -228,7 +227,18 @@ def refusal_problems(h, points):
     return out
 
 
-def bound_problems(points, k=K):
-    return [f"{pt.function} at {pt.state.label} mode {pt.state.mode:+d} q={pt.state.q} (measure "
-            f"{pt.state.measure:.3g}): |f32 - f64| = {np.max(np.abs(pt.f32 - pt.f64)):.3g} needs K = {pt.ratio:.3g}"
-            for pt in points if pt.both_ok and pt.ratio > k]
+def k_bound(h, short: str) -> float:
+    """K of the bound for ``short``: op_count / 2, at least K_FLOOR."""
+    fn = next(f for f in h.meta["functions"] if f["name"] == f"{h.prefix}_{short}")
+    return max(K_FLOOR, 0.5 * float(fn["op_count"]))
+
+
+def bound_problems(h, points):
+    out = []
+    for pt in points:
+        k = k_bound(h, pt.function.split()[0])
+        if pt.both_ok and pt.ratio > k:
+            out.append(f"{pt.function} at {pt.state.label} mode {pt.state.mode:+d} q={pt.state.q} (measure "
+                       f"{pt.state.measure:.3g}): |f32 - f64| = {np.max(np.abs(pt.f32 - pt.f64)):.3g} needs "
+                       f"K = {pt.ratio:.3g} > {k:g}")
+    return out

@@ -42,14 +42,15 @@ def verification_table(prefix: str, n_valid: int, n_near: int) -> str:
              f"the float threshold {tol32:g}, {sum(s.kind == 'refuse' for s in sts)} between it and the double "
              f"threshold); parameter sets: {', '.join(sorted({s.label for s in sts}))}.", "",
              f"| function | compared | worst rel. error, measure >= {near_hi:g} | worst rel. error, measure "
-             f"< {near_hi:g} | worst K needed (bound K = {C.K:g}) |",
-             "|---|---|---|---|---|"]
+             f"< {near_hi:g} | worst K needed | K bound (op_count / 2) |",
+             "|---|---|---|---|---|---|"]
     for label, _, _ in C.variants(h):
         ok = [pt for pt in pts if pt.function == label and pt.both_ok]
         far = [pt.rel for pt in ok if pt.state.measure >= near_hi]
         near = [pt.rel for pt in ok if pt.state.measure < near_hi]
         lines.append(f"| {label} | {len(ok)} | {_fmt(max(far, default=np.nan))} | "
-                     f"{_fmt(max(near, default=np.nan))} | {max((pt.ratio for pt in ok), default=0.0):.2f} |")
+                     f"{_fmt(max(near, default=np.nan))} | {max((pt.ratio for pt in ok), default=0.0):.2f} | "
+                     f"{C.k_bound(h, label.split()[0]):g} |")
     refused = [pt for pt in pts if pt.state.kind == "refuse" and pt.guarded]
     sing = [pt for pt in refused if pt.st32 == h.status["ERR_SINGULAR"]]
     na = [pt for pt in refused if pt.st32 == h.status["ERR_NOT_ASSEMBLED"]]
@@ -57,7 +58,7 @@ def verification_table(prefix: str, n_valid: int, n_near: int) -> str:
     lines += ["", f"Statuses: {len(C.status_disagreements(h, pts))} disagreements where both should accept; "
               f"below the float threshold {len(refused)} calls, {len(sing)} ERR_SINGULAR, {len(na)} "
               f"ERR_NOT_ASSEMBLED (largest measure {max((pt.state.measure for pt in na), default=0):.1e}), "
-              f"{other} other; bound violations: {len(C.bound_problems(pts))}."]
+              f"{other} other; bound violations: {len(C.bound_problems(h, pts))}."]
     return "\n".join(lines)
 
 
