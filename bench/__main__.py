@@ -37,7 +37,7 @@ def _mujoco_available() -> str | None:
 def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
     from sim import binding
     from sim.batch import Batch
-    from tests.reference.numeric import TABLE1
+    from verify import parameters as vparams
 
     cfg = QUICK if quick else FULL
     t_start = time.perf_counter()
@@ -49,15 +49,16 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
     lib = binding.library()
     bt = Batch()
     lib_hash = harness.file_hash(lib.lib_path)
-    st = harness.make_states(lib, TABLE1, cfg["n_states"])
+    meta = json.loads(harness.cbuild.paths().meta.read_text(encoding="utf-8"))
+    st = harness.make_states(lib, vparams.load(harness.REPO / "params" / "table1.toml", meta), cfg["n_states"])
     res["states"] = {"n": st.n, "parameters": "params/table1.toml (Table 1)", "mode": 1}
 
     log("derivation cost ...")
     res["derivation"] = harness.derivation_cost(quick)
     res["op_count"] = {f["name"]: f["op_count"] for f in binding.load_meta()["functions"]}
-    res["body_ops"] = {"inverse_dynamics": harness.body_operation_counts("fivebar_cg_inverse_dynamics"),
-                       "forward_dynamics": harness.body_operation_counts("fivebar_cg_forward_dynamics"),
-                       "dependent_angles": harness.body_operation_counts("fivebar_cg_dependent_angles")}
+    prefix = harness.cbuild.default_mechanism()
+    res["body_ops"] = {f: harness.body_operation_counts(f"{prefix}_cg_{f}")
+                       for f in ("inverse_dynamics", "forward_dynamics", "dependent_angles")}
 
     log("C harness ...")
     res["c"] = harness.run_c_harness(harness.BUILD / "bench_c", st, cfg["c_repeats"], cfg["c_calls"])

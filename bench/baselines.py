@@ -114,10 +114,15 @@ def time_casadi(model, lib, st: States, repeats, calls) -> dict:
 
 # --------------------------------------------------------------------------- numpy FD reference
 def time_reference(lib, st: States, repeats, calls) -> dict:
-    """tests/reference/numeric.py: Newton loop closure + complex-step
-    Christoffel symbols, pure Python/numpy (the verification reference)."""
-    from tests.reference import numeric
+    """verify/reference.py: Newton loop closure + complex-step Christoffel
+    symbols, pure Python/numpy (the verification gate's reference), for the
+    default mechanism."""
+    import json
 
+    from codegen import cbuild
+    from verify.reference import Reference
+
+    numeric = Reference(json.loads(cbuild.paths().meta.read_text(encoding="utf-8")))
     p = st.p
     err = 0.0
     for i in range(3):
@@ -198,9 +203,13 @@ def build_mujoco_harness(out=None) -> Path:
     if out.exists() and out.stat().st_mtime > src.stat().st_mtime:
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
-    # MuJoCo's headers are not -pedantic C99 clean; only the strict warnings.
-    cmd = ["cc", "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{pkg / 'include'}", "-o", str(out), str(src),
-           f"-L{pkg}", f"-l:{so[0].name}", f"-Wl,-rpath,{pkg}", "-lm"]
+    # MuJoCo's headers need C11 and are not -pedantic clean: the strict set
+    # with its standard swapped and -pedantic dropped.
+    from codegen import cbuild
+
+    flags = ["-std=c11" if f.startswith("-std=") else f for f in cbuild.FLAGS["strict"] if f != "-pedantic"]
+    cmd = [cbuild.cc(), *flags, f"-I{pkg / 'include'}", "-o", str(out), str(src),
+           f"-L{pkg}", f"-l:{so[0].name}", f"-Wl,-rpath,{pkg}", *cbuild.FLAGS["libs"]]
     subprocess.run(cmd, check=True)
     return out
 

@@ -1,31 +1,30 @@
 # Benchmarks (issue 6).  Included by the top Makefile, which defines PY, CC,
-# CSTD, LIB, GEN_SOURCES and VENV_STAMP; sim/sim.mk (included before this
-# file) defines HMSIM.
+# CSTD, CSHARED, CBUILD, LIB, GEN_SOURCES and VENV_STAMP; sim/sim.mk
+# (included before this file) defines HMSIM.
 #
-# build/libhmbatch.so  the Python-facing batch API (sim/batch.py), linked
-#                      against $(LIB) with an $ORIGIN rpath.
 # build/bench_c        C timing harness linked against $(LIB).
-# build/bench_c_raw    the same harness compiled with the generated sources
-#                      (no -fvisibility=hidden) so it can call the internal
-#                      CasADi body and time the input checks.
+# build/bench_c_raw    the same harness with the checking layer compiled in,
+#                      so it can call the internal CasADi body and time the
+#                      input checks.
+# Both read the model calls and sizes from the plant header of the default
+# mechanism (BENCH_MECH); the batch library is sim/sim.mk's.
 
-HMBATCH   := build/libhmbatch.so
-BENCH_C   := build/bench_c
-BENCH_RAW := build/bench_c_raw
-BENCH_SRC := bench/csrc/bench_c.c
-
-$(HMBATCH): sim/csrc/batch.c $(LIB)
-	@mkdir -p build
-	$(CC) $(CSTD) -fPIC -shared -fvisibility=hidden -Igenerated -o $@ sim/csrc/batch.c \
-	    -Lbuild -lfivebar -Wl,-rpath,'$$ORIGIN' -lm
+BENCH_MECH  := $(firstword $(MECHANISMS))
+BENCH_GDIR  := $(call gendir,$(BENCH_MECH))
+BENCH_C     := build/bench_c
+BENCH_RAW   := build/bench_c_raw
+BENCH_SRC   := bench/csrc/bench_c.c
+BENCH_PLANT := -I$(BENCH_GDIR) -DHM_PLANT_HEADER='"$(BENCH_MECH)_plant.h"'
+HMBATCH     := build/libhmbatch_$(BENCH_MECH).so
 
 $(BENCH_C): $(BENCH_SRC) $(LIB)
 	@mkdir -p build
-	$(CC) $(CSTD) -Igenerated -o $@ $(BENCH_SRC) -Lbuild -lfivebar -Wl,-rpath,'$$ORIGIN' -lm
+	$(CC) $(CSTD) $(BENCH_PLANT) -o $@ $(BENCH_SRC) -Lbuild -l$(BENCH_MECH) -Wl,-rpath,'$$ORIGIN' -lm
 
 $(BENCH_RAW): $(BENCH_SRC) $(GEN_SOURCES)
 	@mkdir -p build
-	$(CC) $(CSTD) -DBENCH_RAW -Igenerated -o $@ $(BENCH_SRC) generated/*.c -lm
+	$(CC) $(CSTD) $(BENCH_PLANT) -DBENCH_RAW_SOURCE='"$(BENCH_MECH).c"' \
+	    -DBENCH_RAW_BODY=$(BENCH_MECH)_cg_inverse_dynamics -o $@ $(BENCH_SRC) -lm
 
 # The MuJoCo extra is optional: if it does not install, the benchmark runs
 # without the MuJoCo rows and says why in the report.

@@ -18,77 +18,113 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import tomllib
+
 import numpy as np
+
+from codegen import cbuild
 
 REPO = Path(__file__).resolve().parent.parent
 BUILD = REPO / "build"
 GENERATED = REPO / "generated"
 CSRC = Path(__file__).resolve().parent / "csrc"
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+# The flags every harness of ours builds with (codegen/cbuild.py owns them).
+CFLAGS = cbuild.FLAGS["strict"]
+SCENARIO = REPO / "sim" / "scenarios" / "paper.toml"
+# Blocks of one state row, nq values each (the order of BENCH_ROW in bench/csrc/bench_c.c).
+ROW_BLOCKS = ("q", "dq", "ddq", "tau", "q_des", "dq_des", "ddq_des")
 
-# Columns of one state row (must match BENCH_ROW in bench/csrc/bench_c.c).
-ROW = ("q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau1", "tau2",
-       "qdes1", "qdes2", "dqdes1", "dqdes2", "ddqdes1", "ddqdes2")
+
+def scenario_gains(path: Path = SCENARIO) -> dict:
+    """Kp, Kv (computed torque), P, Ks, phi (sliding mode) of a scenario."""
+    doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    ct, sm = doc["controller"]["computed_torque"], doc["controller"]["sliding_mode"]
+    return {"Kp": ct["Kp"], "Kv": ct["Kv"], "P": sm["P"], "Ks": sm["Ks"], "phi": float(sm.get("phi", 0.0))}
 
 
 @dataclass(frozen=True)
 class States:
     """``n`` consistent, non-singular states of mode +1 for parameters ``p``.
 
-    rows : (n, 14) see ROW; q34 : (n, 2) the dependent angles [rad].
+    rows : (n, 7 nq) blocks ROW_BLOCKS; q34 : (n, ndep) the dependent
+    coordinates; gains : the controllers' gains (:func:`scenario_gains`).
     """
 
     p: np.ndarray
     rows: np.ndarray
     q34: np.ndarray
+    gains: dict | None = None
 
     @property
     def n(self) -> int:
         return len(self.rows)
 
+    @property
+    def nq(self) -> int:
+        return self.rows.shape[1] // len(ROW_BLOCKS)
+
+    def _block(self, i, k):
+        return self.rows[i, k * self.nq:(k + 1) * self.nq]
+
     def q(self, i):
-        return self.rows[i, 0:2]
+        return self._block(i, 0)
 
     def dq(self, i):
-        return self.rows[i, 2:4]
+        return self._block(i, 1)
 
     def ddq(self, i):
-        return self.rows[i, 4:6]
+        return self._block(i, 2)
 
     def tau(self, i):
-        return self.rows[i, 6:8]
+        return self._block(i, 3)
 
     def des(self, i):
-        return self.rows[i, 8:10], self.rows[i, 10:12], self.rows[i, 12:14]
+        return self._block(i, 4), self._block(i, 5), self._block(i, 6)
 
     def write(self, path: Path) -> Path:
-        """The raw double file bench_c reads: n, p, rows."""
-        np.concatenate([[float(self.n)], self.p, self.rows.ravel()]).astype("<f8").tofile(path)
+        """The raw double file bench_c reads: n, p, Kp, Kv, P, Ks, phi, rows."""
+        g = self.gains or scenario_gains()
+        gains = [np.asarray(g[k], float).reshape(self.nq) for k in ("Kp", "Kv", "P", "Ks")]
+        np.concatenate([[float(self.n)], self.p, *gains, [float(g["phi"])], self.rows.ravel()]).astype("<f8").tofile(path)
         return path
 
 
-def make_states(lib, p, n: int = 1024, seed: int = 20060101, min_sin34: float = 0.2) -> States:
-    """Draw n states: q1 over the full turn, q2 in +-1 rad (the paper's range
-    is +-0.9), velocities ~ N(0, 2) rad/s, accelerations ~ N(0, 10) rad/s^2,
-    torques ~ N(0, 0.5) N m, desired values near the state.  Each state is
-    kept only if the library assembles it with |sin(q4 - q3)| >= min_sin34
-    and forward dynamics succeeds, so no timed call takes an error path."""
+def make_states(lib, p, n: int = 1024, seed: int = 20060101, min_measure: float = 0.2,
+                mechanism: str | None = None) -> States:
+    """Draw n states of ``mechanism`` (default: the registry's first): each
+    angle over the full turn (a slider over +-its length scale), velocities
+    ~ N(0, 2), accelerations ~ N(0, 10), torques ~ N(0, 0.5), desired values
+    near the state.  A state is kept only if the independent reference
+    (verify/) puts every dyad at least ``min_measure`` from its singularity
+    and the library assembles it and runs forward dynamics, so no timed call
+    takes an error path or a badly conditioned one."""
+    import json
+
+    from verify.reference import NotAssembled, Reference, Singular
+    from verify.sampling import coordinate_ranges
+
+    ref = Reference(json.loads(cbuild.paths(mechanism).meta.read_text(encoding="utf-8")))
+    nq = ref.nq
+    half = np.array(coordinate_ranges(ref, p)) / 2  # one turn per angle
     rng = np.random.default_rng(seed)
     rows, q34s = [], []
     while len(rows) < n:
-        q = np.array([rng.uniform(-np.pi, np.pi), rng.uniform(-1.0, 1.0)])
+        q = rng.uniform(-half, half)
+        try:
+            if ref.singularity_measure(p, 1, q) < min_measure:
+                continue
+        except (NotAssembled, Singular):
+            continue
         try:
             q34 = lib.dependent_angles(p, 1, q)
         except Exception:  # not assembled or singular: not a state we time
             continue
-        if abs(np.sin(q34[1] - q34[0])) < min_sin34:
-            continue
-        dq, ddq, tau = rng.normal(0, 2, 2), rng.normal(0, 10, 2), rng.normal(0, 0.5, 2)
+        dq, ddq, tau = rng.normal(0, 2, nq), rng.normal(0, 10, nq), rng.normal(0, 0.5, nq)
         lib.forward_dynamics(p, 1, q, dq, tau)
-        qdes, dqdes, ddqdes = q + rng.normal(0, 0.01, 2), dq + rng.normal(0, 0.1, 2), rng.normal(0, 10, 2)
+        qdes, dqdes, ddqdes = q + rng.normal(0, 0.01, nq), dq + rng.normal(0, 0.1, nq), rng.normal(0, 10, nq)
         rows.append(np.concatenate([q, dq, ddq, tau, qdes, dqdes, ddqdes]))
         q34s.append(q34)
-    return States(np.asarray(p, float), np.array(rows), np.array(q34s))
+    return States(np.asarray(p, float), np.array(rows), np.array(q34s), scenario_gains())
 
 
 def stats(samples) -> dict:
@@ -197,8 +233,8 @@ def derivation_cost(quick: bool, cc: str = "cc") -> dict:
         res["operations"] = info["operations"]
         res["identical_to_committed"] = all(
             (gen / f.name).read_bytes() == f.read_bytes() for f in GENERATED.iterdir() if f.is_file())
-        cmd = [cc, *CFLAGS, "-fPIC", "-shared", "-fvisibility=hidden", "-o", str(Path(tmp) / "lib.so"),
-               *sorted(str(s) for s in gen.glob("*.c")), "-lm"]
+        cmd = [cc, *CFLAGS, *cbuild.FLAGS["shared"], "-o", str(Path(tmp) / "lib.so"),
+               *sorted(str(s) for s in gen.glob("*.c")), *cbuild.FLAGS["libs"]]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True)
         res["compile"] = time.perf_counter() - t0
@@ -211,9 +247,10 @@ def derivation_cost(quick: bool, cc: str = "cc") -> dict:
 _CALL = re.compile(r"\b(sin|cos|atan2|sqrt|casadi_sq|fabs|exp|log|pow|tan|acos|asin)\(")
 
 
-def body_operation_counts(cg_name: str = "fivebar_cg_inverse_dynamics",
-                          source: Path = GENERATED / "fivebar_model.c") -> dict:
-    """Count the operations of one CasADi body in fivebar_model.c by kind.
+def body_operation_counts(cg_name: str | None = None, source: Path | None = None,
+                          mechanism: str | None = None) -> dict:
+    """Count the operations of one CasADi body (default: inverse dynamics of
+    ``mechanism``, by default the registry's first) by kind.
 
     Finds the static casadi_fN the exported wrapper forwards to and counts,
     over its assignment lines: calls of sin/cos/atan2/sqrt/... (casadi_sq is
@@ -221,6 +258,11 @@ def body_operation_counts(cg_name: str = "fivebar_cg_inverse_dynamics",
     expressions.  Loads (``a01=arg[0]? arg[0][13] : 0``) and constants are
     not counted.
     """
+    paths = cbuild.paths(mechanism)
+    cg_name = cg_name or f"{paths.name}_cg_inverse_dynamics"
+    if source is None:  # the bodies' file: <p>_bodies.inc today, <p>_model.c before
+        source = next(f for f in (paths.generated / f"{paths.name}_bodies.inc",
+                                  paths.generated / f"{paths.name}_model.c") if f.exists())
     text = source.read_text()
     m = re.search(r"int %s\(const casadi_real\*\* arg.*?\{\s*return (casadi_f\d+)\(" % re.escape(cg_name), text,
                   re.S)

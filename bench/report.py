@@ -106,7 +106,7 @@ def render(res) -> str:
              "`DerivedModel.lambdify`, which substitutes the closed-form (q3, q4) into tau first - compare the "
              "build time and the per-call cost of the two."
              + (" Quick mode runs only `two-stage`." if res["quick"] else ""))
-    L.append("- *numpy FD Christoffel reference*: `tests/reference/numeric.py`, Newton loop closure and complex-step "
+    L.append("- *numpy FD Christoffel reference*: `verify/reference.py`, Newton loop closure and complex-step "
              "derivatives, the verification reference (not meant to be fast).")
     if res["mujoco_skipped"]:
         L.append(f"- *MuJoCo*: skipped - {res['mujoco_skipped']}.")

@@ -363,3 +363,37 @@ def mechanism(path: Path, scenario, run, instants, meta: dict | None = None) -> 
     ax.set_title(f"{scenario.mechanism} at a few instants (squares: {', '.join(outputs) or 'none'})")
     _save(fig, path, tight=True)
     return True
+
+
+# ------------------------------------------------------------------ output point
+def output_motion(path: Path, point: str, traces, desired=None, load_window=None) -> None:
+    """The output point's position and velocity components over time.
+
+    ``traces``: [(case, t, x (n, 2), v (n, 2))]; ``desired``: (t, x) along
+    the desired joint path, dashed; ``load_window``: [(t0, t1)] shaded where
+    the process load acts."""
+    fig, axs = plt.subplots(2, 2, figsize=(10.5, 5.6), squeeze=False, sharex=True)
+    colors = _colors(len(traces))
+    for (case, t, x, v), color in zip(traces, colors):
+        for j in range(2):
+            axs[0, j].plot(t, x[:, j] * 1e3, color=color, lw=0.9, label=_row_label(case))
+            axs[1, j].plot(t, v[:, j], color=color, lw=0.9)
+    if desired is not None:
+        td, xd = desired
+        for j in range(2):
+            axs[0, j].plot(td, xd[:, j] * 1e3, "k--", lw=0.8, label="desired joint path")
+    for ax in axs.ravel():
+        for t0, t1 in load_window or ():
+            ax.axvspan(t0, t1, color="orange", alpha=0.15, lw=0)
+        ax.grid(True, alpha=0.3)
+    for j, c in enumerate("xy"):
+        axs[0, j].set_ylabel(f"{point} {c} [mm]")
+        axs[1, j].set_ylabel(f"{point} v{c} [m/s]")
+        axs[1, j].set_xlabel("time [s]")
+    axs[0, 0].legend(fontsize=7, loc="best")
+    title = f"Output point {point}: position and velocity"
+    if load_window:
+        title += " (shaded: process load acting)"
+    fig.suptitle(title, fontsize=10)
+    _margins(fig, wspace=0.3)
+    _save(fig, path)

@@ -336,7 +336,8 @@ def trajectory_csv(scenario: Scenario, run: Run) -> str:
     return buf.getvalue()
 
 
-def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath, meta: dict | None):
+def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath, meta: dict | None,
+                 fb=None):
     figures.desired_joints(out / "fig3_desired_joints.png", desired, scenario)
     for controller, fname in figures.ERROR_FIGURES.items():
         group = [(c, runs[c.name]) for c in scenario.cases if c.controller == controller]
@@ -348,6 +349,44 @@ def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], desired: D
     period = 2.0 * np.pi / abs(rate) if rate else scenario.horizon
     span = min(base.t[-1], period) if len(base.t) else 0.0
     figures.mechanism(out / "fig_mechanism.png", scenario, base, np.linspace(0.0, span, 7)[:-1], meta)
+    if fb is not None and meta and meta.get("output"):
+        output_figure(out / "fig_output.png", fb, scenario, runs, desired, meta["output"]["point"])
+
+
+def _output_samples(fb, scenario: Scenario, t, q, dq, n_max: int = 2000):
+    """Output point position and velocity at up to ``n_max`` of the samples."""
+    idx = np.unique(np.linspace(0, len(t) - 1, min(len(t), n_max)).astype(int)) if len(t) else np.arange(0)
+    zero = np.zeros(scenario.nq)
+    x, v = np.empty((len(idx), 2)), np.empty((len(idx), 2))
+    for i, k in enumerate(idx):
+        xk, vk, _, _ = fb.output_kinematics(scenario.p_plant, scenario.mode, q[k], dq[k], zero)
+        x[i], v[i] = xk, vk
+    return t[idx], x, v
+
+
+def load_windows(scenario: Scenario) -> list[tuple[float, float]]:
+    """The time intervals in which [load] acts, within the horizon."""
+    ld = scenario.load
+    if ld is None:
+        return []
+    if ld.period <= 0:
+        return [(ld.start, min(ld.stop, scenario.horizon))] if ld.start < scenario.horizon else []
+    out, k = [], 0
+    while k * ld.period + ld.start < scenario.horizon:
+        out.append((k * ld.period + ld.start, min(k * ld.period + ld.stop, scenario.horizon)))
+        k += 1
+    return out
+
+
+def output_figure(path: Path, fb, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath, point: str):
+    traces = []
+    for c in scenario.cases:
+        r = runs[c.name]
+        tt, x, v = _output_samples(fb, scenario, r.t, r.q, r.dq)
+        traces.append((c, tt, x, v))
+    q_des, dq_des, _ = scenario.trajectory.evaluate(desired.t)
+    td, xd, _ = _output_samples(fb, scenario, desired.t, q_des[: len(desired.t)], dq_des[: len(desired.t)])
+    figures.output_motion(path, point, traces, (td, xd), load_windows(scenario))
 
 
 # ------------------------------------------------------------------ run
@@ -399,7 +438,7 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
         write_text(tmp / "metrics.csv", metrics_csv(doc))
         write_text(tmp / "report.md", report.render(doc))
         if figs:
-            make_figures(tmp, scenario, runs, desired, getattr(fb, "meta", None))
+            make_figures(tmp, scenario, runs, desired, getattr(fb, "meta", None), fb)
         write_text(tmp / "timing.json", json.dumps({k: round(v, 6) for k, v in timing.items()}, indent=2) + "\n")
         stage.commit()
     except OSError as exc:

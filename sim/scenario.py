@@ -25,6 +25,10 @@ A scenario (see ``sim/scenarios/paper.toml`` for a commented example) holds
                   its ``[controller.*]`` table for this case alone;
 ``[study]``       optional: model and phi_sweep [rad/s], sampled sliding mode
                   re-run at each boundary layer (0 = sgn) for the report;
+``[load]``        optional: a process force on the mechanism's output point
+                  (its meta's ``output``): force [N] (x, y), period [s]
+                  (0: not periodic), start, stop and ramp [s] of the
+                  window it acts in; it acts on the plant only;
 ``[report]``      optional: ``paper`` (``"yu2006"``: the scenario reproduces
                   that paper, which unlocks the report's sentences about it)
                   and ``[report.models]``, a description per model key.
@@ -112,6 +116,19 @@ class Case:
     label: str = ""          # for people: figures and the report (default: name)
 
 
+@dataclass(frozen=True)
+class Load:
+    """A process force on the output point: ``force`` [N] times a window
+    over [start, stop] (mod ``period`` when it is > 0) with smooth ramps."""
+
+    point: str
+    force: tuple[float, float]  # N, (x, y)
+    period: float               # s, 0 = not periodic
+    start: float                # s
+    stop: float                 # s
+    ramp: float                 # s
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     source: str
@@ -119,7 +136,7 @@ class Scenario:
     dt: float                # s, control period
     substeps: int            # RK4 steps per period
     nsteps: int              # control periods in the horizon
-    mode: int                # +1 / -1
+    mode: int                # +1 / -1, or a bit mask over the dyads (the meta's "modes")
     output_every: int        # decimation of trajectories.npz
     plant_path: Path
     p_plant: np.ndarray      # (np,)
@@ -137,6 +154,7 @@ class Scenario:
     paper: str | None = None                    # [report].paper
     model_notes: dict = field(default_factory=dict)  # [report.models]
     base_dir: Path = Path(".")                  # relative paths resolve against it
+    load: "Load | None" = None                  # [load]: process force on the output point
 
     @property
     def ndep(self) -> int:
@@ -353,7 +371,7 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     base_dir = Path(base_dir)
     overridden = frozenset(overridden)
     _no_unknown(doc, ("mechanism", "simulation", "models", "trajectory", "initial", "controller", "case", "study",
-                      "report"), "")
+                      "load", "report"), "")
     mech_name = _str(doc, "mechanism", "mechanism", "") or None
     if meta is None:
         mech_name, meta, _ = mechanism_meta(mech_name)
@@ -375,9 +393,12 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     substeps = _int(sim, "substeps", "simulation.substeps", 1)
     if substeps < 1:
         _err("simulation.substeps", f"must be >= 1, got {substeps}")
-    mode = _int(sim, "mode", "simulation.mode", 1)
-    if mode not in (1, -1):
-        _err("simulation.mode", f"must be +1 or -1, got {mode}")
+    mode_values = tuple(int(m) for m in meta.get("modes", {"values": [1, -1]})["values"])
+    mode = _int(sim, "mode", "simulation.mode", mode_values[0])
+    if mode not in mode_values:
+        rule = "+1 or -1" if mode_values == (1, -1) else (
+            f"a bit mask from 0 to {max(mode_values)} (bit j set: dyad j on its -1 branch)")
+        _err("simulation.mode", f"must be {rule}, got {mode}")
     output_every = _int(sim, "output_every", "simulation.output_every", 1)
     if output_every < 1:
         _err("simulation.output_every", f"must be >= 1, got {output_every}")
@@ -496,6 +517,8 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
                  dict(gains["sliding_mode"], phi=phi), f"phi = {phi:g} rad/s")
             for j, phi in enumerate(phis))
 
+    load = _load(doc, meta)
+
     rep = _table(doc, "report", "report", required=False) or {}
     _no_unknown(rep, ("paper", "models"), "report")
     paper = _str(rep, "paper", "report.paper", "") or None
@@ -513,7 +536,30 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
                     output_every=output_every, plant_path=model_paths["plant"], p_plant=model_p["plant"],
                     trajectory=traj, q_offset=q_off, dq_offset=dq_off, cases=tuple(cases), phi_sweep=sweep,
                     mechanism=mech_name, nq=nq, q_names=q_names, q_dep_names=q_dep_names, models=model_files,
-                    eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve())
+                    eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve(), load=load)
+
+
+def _load(doc: dict, meta: dict) -> Load | None:
+    tab = _table(doc, "load", "load", required=False)
+    if tab is None:
+        return None
+    _no_unknown(tab, ("force", "period", "start", "stop", "ramp"), "load")
+    output = meta.get("output")
+    if not output:
+        _err("load", f"mechanism {meta.get('prefix')!r} declares no output point to load")
+    force = _vector(tab, "force", "load.force", 2)
+    period = _float(tab, "period", "load.period", 0.0)
+    start, stop = _float(tab, "start", "load.start"), _float(tab, "stop", "load.stop")
+    ramp = _float(tab, "ramp", "load.ramp")
+    if period < 0:
+        _err("load.period", f"must be >= 0 (0: not periodic), got {period}")
+    if not stop > start:
+        _err("load.stop", f"must be after load.start = {start}, got {stop}")
+    if period > 0 and stop > period:
+        _err("load.stop", f"must be within one period ({period} s), got {stop}")
+    if not (ramp > 0 and 2 * ramp <= stop - start):
+        _err("load.ramp", f"must be > 0 and at most half the window ({(stop - start) / 2:g} s), got {ramp}")
+    return Load(output["point"], (force[0], force[1]), period, start, stop, ramp)
 
 
 def load_scenario(path: str | Path, model_overrides: dict[str, str | Path] | None = None, *,

@@ -44,3 +44,4 @@ sim: verify sim-libs
 	$(PY) -m sim run sim/scenarios/paper.toml --out out/paper
 	$(PY) -m sim run sim/scenarios/slidercrank.toml --out out/slidercrank
 	$(PY) -m sim run sim/scenarios/fourbar.toml --out out/fourbar
+	$(PY) -m sim run sim/scenarios/sevenbar.toml --out out/sevenbar

@@ -74,7 +74,15 @@ def functions(meta: dict) -> list[dict]:
             if n < 1:
                 raise MetaError(f"{name}: output {o!r} has length {n}")
         short = name[len(prefix) + 1:] if name.startswith(prefix + "_") else name
-        out.append({"name": name, "short": short, "args": fn["args"], "inputs": inputs,
+        if "statuses" in fn:
+            statuses = list(fn["statuses"])
+        else:  # a meta from before per-function statuses: the rules of that time
+            statuses = [k for k in meta["status"] if (k not in ("ERR_NOT_ASSEMBLED", "ERR_SINGULAR") or has_mode)
+                        and (k != "ERR_SINGULAR_INERTIA" or short == "forward_dynamics")]
+        unknown = [k for k in statuses if k not in meta["status"]]
+        if unknown:
+            raise MetaError(f"{name}: documented statuses {unknown} are not in the meta's status table")
+        out.append({"name": name, "short": short, "args": fn["args"], "inputs": inputs, "statuses": statuses,
                     "has_mode": has_mode, "has_phi": has_phi, "outs": outs, "n_out": sum(n for _, n in outs)})
     return out
 
@@ -216,6 +224,7 @@ def render(meta: dict, param_files=()) -> str:
           "    int n_out;                 /* total output length */",
           "    drv_call_fn call;",
           "    const char *signature;     /* every argument name, in call order */",
+          "    unsigned statuses;         /* documented statuses: bit -status */",
           "} drv_func;", ""]
     for k, f in enumerate(fns):
         args, i, o = [], 0, 0
@@ -242,7 +251,8 @@ def render(meta: dict, param_files=()) -> str:
                  f'{len(f["inputs"])}, {_c_list(ins)}, {_c_list(names, chr(34) + "{}" + chr(34))}, '
                  f'{len(f["outs"])}, {_c_list([o for o, _ in f["outs"]], chr(34) + "{}" + chr(34))}, '
                  f'{_c_list([n for _, n in f["outs"]])}, {f["n_out"]}, drv_call_{k}, '
-                 f'"{" ".join(a["name"] for a in f["args"])}"}},')
+                 f'"{" ".join(a["name"] for a in f["args"])}", '
+                 f'{hex(sum(1 << -int(status[k]) for k in f["statuses"]))}u}},')
     L += ["};", "",
           "/* Index of the function whose name without the prefix is short_name, or -1. */",
           "static inline int drv_find(const char *short_name) {",

@@ -15,6 +15,7 @@ import subprocess
 
 import pytest
 
+from codegen import cbuild
 from tests.conftest import LIB, REPO
 
 
@@ -32,8 +33,9 @@ def quick_run(tmp_path_factory):
         pytest.skip(f"{LIB} missing: run `make lib`")
     if LIB != REPO / "build" / "libfivebar.so":
         pytest.skip("the benchmark measures build/libfivebar.so only")
-    subprocess.run(["make", "-s", "build/bench_c", "build/bench_c_raw", "build/libhmbatch.so", "build/libhmsim.so"],
-                   cwd=REPO, check=True)
+    paths = cbuild.paths()
+    subprocess.run(["make", "-s", "build/bench_c", "build/bench_c_raw", str(paths.batch.relative_to(REPO)),
+                    str(paths.hmsim.relative_to(REPO))], cwd=REPO, check=True)
     from bench.__main__ import run
 
     out = tmp_path_factory.mktemp("bench")

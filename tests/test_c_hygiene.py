@@ -1,88 +1,103 @@
-"""The generated C builds cleanly, allocates nothing, and runs sanitizer-clean."""
+"""The generated C of every registered mechanism builds cleanly and
+allocates nothing; the default one runs sanitizer-clean and refuses
+non-finite input even under -ffast-math.  Flags come from codegen.cbuild."""
 
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 
+from codegen import cbuild
+from tests.harness_build import build
+
 REPO = Path(__file__).resolve().parent.parent
-GENERATED = REPO / "generated"
 DRIVER = REPO / "tests" / "csrc" / "asan_driver.c"
-CC = shutil.which("cc") or shutil.which("gcc")
-STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+MECHANISMS = list(cbuild.mechanisms())
 
-pytestmark = pytest.mark.skipif(not (GENERATED / "fivebar.h").exists() or CC is None,
-                                reason="generated/ or a C compiler is missing")
-
-
-def _sources():
-    return sorted(str(p) for p in GENERATED.glob("*.c"))
+pytestmark = pytest.mark.skipif(not cbuild.paths().header.exists(), reason="generated/ is missing")
 
 
 def _run(cmd, **kw):
     r = subprocess.run(cmd, capture_output=True, text=True, **kw)
-    assert r.returncode == 0, f"{' '.join(cmd)}\nexit {r.returncode}\n{r.stdout}\n{r.stderr}"
+    assert r.returncode == 0, f"{' '.join(map(str, cmd))}\nexit {r.returncode}\n{r.stdout}\n{r.stderr}"
     return r
 
 
-def test_library_compiles_with_strict_warnings(tmp_path):
-    r = _run([CC, *STRICT, "-fPIC", "-shared", "-o", str(tmp_path / "libfivebar.so"), *_sources(), "-lm"])
-    assert r.stderr.strip() == "", r.stderr  # not even a note
-
-
-def test_object_files_do_not_allocate(tmp_path):
-    """nm -u of every object lists no malloc/calloc/realloc/free (nor their
-    aligned or C++ cousins); the undefined symbols are libm and libc basics."""
+@pytest.mark.parametrize("name", MECHANISMS)
+def test_library_compiles_with_strict_warnings_and_does_not_allocate(tmp_path, name):
+    """Every source compiles under FLAGS["strict"] without a word on stderr
+    (not even a note), and nm -u of each object lists no malloc/calloc/
+    realloc/free (nor their aligned or C++ cousins)."""
     forbidden = re.compile(r"^(malloc|calloc|realloc|free|aligned_alloc|posix_memalign|memalign|valloc|"
                            r"reallocarray|_Znwm|_Znam|_ZdlPv|_ZdaPv|alloca)(@.*)?$")
     seen = set()
-    for src in _sources():
-        obj = tmp_path / (Path(src).stem + ".o")
-        _run([CC, *STRICT, "-fPIC", "-c", "-o", str(obj), src])
+    sources = cbuild.paths(name).sources
+    assert sources, f"no sources for {name}"
+    for src in sources:
+        obj = tmp_path / (src.stem + ".o")
+        r = _run([cbuild.cc(), *cbuild.FLAGS["strict"], "-fPIC", "-c", "-o", str(obj), str(src)])
+        assert r.stderr.strip() == "", r.stderr
         und = _run(["nm", "-u", str(obj)]).stdout.split()
         syms = {s for s in und if s not in ("U", "w", "v")}
         bad = sorted(s for s in syms if forbidden.match(s))
-        assert not bad, f"{Path(src).name} references allocation symbols {bad}"
+        assert not bad, f"{src.name} references allocation symbols {bad}"
         seen |= syms
-    print("undefined symbols:", sorted(seen))
+    print(name, "undefined symbols:", sorted(seen))
 
 
-def test_sanitized_driver_runs_clean(tmp_path):
-    """All functions at 576 Table 1 states plus error paths under
-    -fsanitize=address,undefined -fno-sanitize-recover=all."""
-    exe = tmp_path / "asan_driver"
-    _run([CC, "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-pedantic",
-          "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer",
-          "-I", str(GENERATED), str(DRIVER), *_sources(), "-lm", "-o", str(exe)])
+def test_sanitized_driver_sweep_runs_clean(tmp_path):
+    """The driver's own sweep (every function at a spread of states of the
+    parameter files, every mode, and the error paths) of the default
+    mechanism under -fsanitize=address,undefined; tests/
+    test_every_description_under_asan.py does every mechanism, fresh."""
+    exe = build(DRIVER, tmp_path / "asan_driver", flags=("strict", "asan"))
     r = _run([str(exe)], env={"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"},
-             timeout=120)
+             timeout=300)
     assert "calls OK" in r.stdout, r.stdout + r.stderr
     assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr, r.stderr
 
 
 FAST_MATH_DRIVER = r"""
-#include "fivebar.h"
-#include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include DRV_TABLE_HEADER
+/* Prints, for a NaN/Inf in q and then in a mass: status, the expected
+ * status, and the first output value (7.0 when untouched). */
 int main(int argc, char **argv) {
-    double p[FIVEBAR_NP] = {0.08, 0.1, 0.25, 0.25, 0.25, 0.006, 0.028, 0.125, 0.125,
-                            0.91, 0.28, 0.38, 0.38, 0.000847, 0.00063, 0.004002, 0.004002, 9.81};
-    double q[2] = {0.4, 0.0}, dq[2] = {1.0, 0.0}, ddq[2] = {0.0, 0.0}, tau[2] = {7.0, 7.0};
+    const int fdep = drv_find("dependent_angles"), fid = drv_find("inverse_dynamics");
+    double p[DRV_NP], q[DRV_NQ], dq[DRV_NQ], ddq[DRV_NQ], dep[DRV_NDEP], tau[DRV_NQ];
+    const double *in[4];
+    double *out[1];
     double bad;
+    int i, k, mass = 0, st;
+    (void)argc;
+    memcpy(p, DRV_PARAM_SETS[0], sizeof p);
+    for (i = 0; i < DRV_NP; ++i)
+        if (DRV_PARAM_ROLE[i] == DRV_P_MASS) mass = i;
+    for (i = 0; i < DRV_NQ; ++i) dq[i] = ddq[i] = tau[i] = 0.0;
+    in[0] = p; in[1] = q; in[2] = dq; in[3] = ddq;
+    for (k = 0; k < 1000; ++k) { /* an assembled configuration */
+        for (i = 0; i < DRV_NQ; ++i) q[i] = 0.1 + 0.37 * k * (i + 1);
+        out[0] = dep;
+        if (DRV_FUNCS[fdep].call(in, DRV_MODES[0], 0.0, out) == DRV_OK) break;
+    }
+    for (i = 0; i < DRV_NQ; ++i) tau[i] = 7.0;
+    out[0] = tau;
     /* The bad value comes from the command line so the compiler cannot
      * see it; strtod of "nan"/"inf" gives the real thing. */
-    (void)argc;
     bad = strtod(argv[1], NULL);
-    q[1] = bad;
-    printf("%d %d %.1f\n", fivebar_inverse_dynamics(p, 1, q, dq, ddq, tau), FIVEBAR_ERR_NONFINITE_INPUT, tau[0]);
-    q[1] = 0.0;
-    p[11] = bad;
-    printf("%d %d %.1f\n", fivebar_inverse_dynamics(p, 1, q, dq, ddq, tau), FIVEBAR_ERR_INVALID_PARAMETERS, tau[0]);
+    i = DRV_NQ - 1;
+    q[i] = bad;
+    st = DRV_FUNCS[fid].call(in, DRV_MODES[0], 0.0, out);
+    printf("%d %d %.1f\n", st, DRV_ERR_NONFINITE_INPUT, tau[0]);
+    q[i] = 0.1;
+    p[mass] = bad;
+    st = DRV_FUNCS[fid].call(in, DRV_MODES[0], 0.0, out);
+    printf("%d %d %.1f\n", st, DRV_ERR_INVALID_PARAMETERS, tau[0]);
     return 0;
 }
 """
@@ -94,10 +109,8 @@ def test_nonfinite_inputs_are_refused_even_under_fast_math(tmp_path, bad):
     assume isfinite() is true.  The checks test exponent bits, so a NaN or
     Inf is still refused and the output left untouched."""
     src = tmp_path / "fm.c"
-    src.write_text(FAST_MATH_DRIVER.replace("#include <string.h>", "#include <string.h>\n#include <stdlib.h>"),
-                   encoding="utf-8")
-    exe = tmp_path / "fm"
-    _run([CC, "-std=c99", "-O2", "-ffast-math", f"-I{GENERATED}", "-o", str(exe), str(src), *_sources(), "-lm"])
+    src.write_text(FAST_MATH_DRIVER, encoding="utf-8")
+    exe = build(src, tmp_path / "fm", flags=(), extra=["-std=c99", "-O2", "-ffast-math"])
     out = _run([str(exe), bad]).stdout.split("\n")
     for line in out[:2]:
         got, want, tau0 = line.split()

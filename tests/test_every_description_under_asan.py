@@ -58,7 +58,7 @@ REPO = Path(__file__).resolve().parent.parent
 DRIVER = REPO / "tests" / "csrc" / "asan_driver.c"
 MECHANISMS = cbuild.mechanisms()
 SAN_ENV = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
-STATES_PER_MODE = 6  # x 2 modes x 2 parameter sets: ~24 states, every function at each
+STATES = 24  # consistent states per mechanism (over its modes and parameter sets), every function at each
 
 
 class Library:
@@ -283,8 +283,10 @@ def test_every_function_matches_the_reference_at_consistent_states(lib):
     nq = lib.ref.nq
     kinds = lib.ref.dependent_kinds(_parameter_sets(lib)[0][1])
     jobs, records = [], []
-    for label, p in _parameter_sets(lib):
-        for s in sample_states(lib.ref, rng, p, STATES_PER_MODE, label):
+    sets = _parameter_sets(lib)
+    per_mode = max(1, STATES // (len(sets) * len(lib.ref.mode_values)))
+    for label, p in sets:
+        for s in sample_states(lib.ref, rng, p, per_mode, label):
             x = _inputs(s, rng, nq, lib.fns)
             for f in lib.fns:
                 for phi in ((0.0, 0.05) if f["has_phi"] else (0.0,)):

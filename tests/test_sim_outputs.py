@@ -235,9 +235,12 @@ def test_unreachable_desired_path_is_reported_before_the_first_case(env, tmp_pat
     text = text.replace("amplitude = [0.6, 0.3, 0.1]", "amplitude = [0.0, 0.0, 0.0]")
     plant = next(line for line in text.splitlines() if line.startswith("plant = "))
     scn.write_text(text.replace(plant, f'plant = "{pf}"'))
+    from sim.params import GeometryWarning
+
     events = []
-    res = run(scn, tmp_path / "out", env.paths, figs=False, log=lambda s: events.append(("log", s)),
-              warn=lambda s: events.append(("warn", s)))
+    with pytest.warns(GeometryWarning, match="cannot close"):
+        res = run(scn, tmp_path / "out", env.paths, figs=False, log=lambda s: events.append(("log", s)),
+                  warn=lambda s: events.append(("warn", s)))
     first_case = next(i for i, (kind, s) in enumerate(events) if kind == "log" and "ms " in s)
     warns = [i for i, (kind, s) in enumerate(events) if kind == "warn" and "leaves the plant's workspace" in s]
     assert warns and warns[0] < first_case, events

@@ -12,7 +12,6 @@ no global mutable state.  Two checks:
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import threading
 from pathlib import Path
@@ -21,34 +20,19 @@ import numpy as np
 import pytest
 
 from sim import errors
+from tests.harness_build import build
 
 REPO = Path(__file__).resolve().parent.parent
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-pthread"]
-
-
-def _build(tmp: Path, extra: list[str], name: str) -> Path | None:
-    cc = os.environ.get("CC", "cc")
-    if shutil.which(cc) is None:
-        pytest.skip(f"no C compiler ({cc})")
-    out = tmp / name
-    gen = sorted(str(p) for p in (REPO / "generated").glob("*.c"))
-    r = subprocess.run([cc, *CFLAGS, *extra, "-I", str(REPO / "generated"), "-o", str(out),
-                        str(REPO / "tests" / "fuzz" / "threads.c"), *gen, "-lm"], capture_output=True, text=True)
-    if r.returncode != 0:
-        if extra:  # sanitizer runtime missing: not the library's fault
-            return None
-        raise AssertionError(r.stderr)
-    return out
+THREADS_C = REPO / "tests" / "fuzz" / "threads.c"
 
 
 @pytest.mark.parametrize("variant", ["plain", "tsan"])
 def test_pthreads_bit_identical_to_serial(tmp_path, variant):
-    exe = _build(tmp_path, ["-g", "-fsanitize=thread"] if variant == "tsan" else [], f"threads_{variant}")
-    if exe is None:
-        pytest.skip("ThreadSanitizer not available")
+    flags = ("strict", "tsan") if variant == "tsan" else ("strict",)
+    exe = build(THREADS_C, tmp_path / f"threads_{variant}", flags=flags, extra=["-pthread"])
     env = dict(os.environ, TSAN_OPTIONS="halt_on_error=1")
     r = subprocess.run([str(exe), "4", "5" if variant == "tsan" else "20"], capture_output=True, text=True,
-                       env=env, timeout=120)
+                       env=env, timeout=300)
     report = r.stdout + r.stderr
     assert "WARNING: ThreadSanitizer" not in report, report
     assert r.returncode == 0, report

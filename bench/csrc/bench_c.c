@@ -1,11 +1,14 @@
 /*
- * C-level timings of the public fivebar_* API (python -m bench drives it).
+ * C-level timings of a generated library's public API (python -m bench
+ * drives it).  The model calls and sizes come from the library's plant
+ * header (compiled with -DHM_PLANT_HEADER='"<p>_plant.h"'), so the same
+ * source times any mechanism.
  *
  * Usage: bench_c STATES_FILE REPEATS CALLS
- *   STATES_FILE: raw little-endian doubles written by bench/states.py:
- *     n, p[FIVEBAR_NP], then n rows of BENCH_ROW doubles
- *     (q1 q2 dq1 dq2 ddq1 ddq2 tau1 tau2 qdes1 qdes2 dqdes1 dqdes2 ddqdes1 ddqdes2),
- *     every row a consistent, non-singular state of mode +1.
+ *   STATES_FILE: raw little-endian doubles written by bench/harness.py:
+ *     n, p[HMPLANT_NP], the gains Kp Kv P Ks [HMPLANT_NQ each] and phi,
+ *     then n rows of BENCH_ROW doubles (q dq ddq tau q_des dq_des ddq_des,
+ *     HMPLANT_NQ each), every row a consistent, non-singular state of mode +1.
  *   REPEATS: timed rounds (at most BENCH_MAX_REPEATS); CALLS: calls per kernel per round.
  * Prints one JSON object: {"name": [ns per call of each repeat], ...}.
  *
@@ -14,11 +17,12 @@
  * can be dropped.
  *
  * Built two ways (bench/bench.mk):
- *   build/bench_c      linked against build/libfivebar.so (what a user links);
- *   build/bench_c_raw  compiled together with the generated C sources, without
- *                      -fvisibility=hidden, with BENCH_RAW defined, so it can
- *                      also call the internal CasADi body
- *                      fivebar_cg_inverse_dynamics directly (no input checks).
+ *   build/bench_c      linked against build/lib<p>.so (what a user links);
+ *   build/bench_c_raw  with the checking layer compiled in
+ *                      (-DBENCH_RAW_SOURCE='"<p>.c"') and BENCH_RAW_BODY naming
+ *                      its internal CasADi body of inverse dynamics
+ *                      (<p>_cg_inverse_dynamics), so it can also call that
+ *                      body directly (no input checks).
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -27,23 +31,29 @@
 #include <string.h>
 #include <time.h>
 
-#include "fivebar.h"
-#ifdef BENCH_RAW
-#include "fivebar_model.h"
+#ifndef HM_PLANT_HEADER
+#define HM_PLANT_HEADER "fivebar_plant.h"
+#endif
+#include HM_PLANT_HEADER
+#ifdef BENCH_RAW_SOURCE
+/* The bodies are static to the checking layer, so the raw build compiles
+ * that layer (<p>.c) into this translation unit. */
+#include BENCH_RAW_SOURCE
 #endif
 
-#define BENCH_ROW 14
+#define NQ HMPLANT_NQ
+#define BENCH_ROW (7 * NQ)
 #define BENCH_MAX_STATES 65536
 #define BENCH_MAX_REPEATS 101
 
-static double g_p[FIVEBAR_NP];
+static double g_p[HMPLANT_NP];
 static double g_rows[BENCH_MAX_STATES][BENCH_ROW];
 static long g_n;
 static volatile double g_sink;
 
-/* Gains of the paper's scenario (sim/scenarios/paper.toml). */
-static const double KP[2] = {50.0, 100.0}, KV[2] = {10.0, 40.0};
-static const double SM_P[2] = {100.0, 200.0}, SM_KS[2] = {2.0, 8.0}, SM_PHI = 0.2;
+/* Controller gains, from the states file (python -m bench takes them from
+ * the scenario). */
+static double KP[NQ], KV[NQ], SM_P[NQ], SM_KS[NQ], SM_PHI;
 
 static double now_ns(void) {
     struct timespec ts;
@@ -52,68 +62,68 @@ static double now_ns(void) {
 }
 
 #define Q(i) (&g_rows[(i)][0])
-#define DQ(i) (&g_rows[(i)][2])
-#define DDQ(i) (&g_rows[(i)][4])
-#define TAU(i) (&g_rows[(i)][6])
-#define QDES(i) (&g_rows[(i)][8])
-#define DQDES(i) (&g_rows[(i)][10])
-#define DDQDES(i) (&g_rows[(i)][12])
+#define DQ(i) (&g_rows[(i)][NQ])
+#define DDQ(i) (&g_rows[(i)][2 * NQ])
+#define TAU(i) (&g_rows[(i)][3 * NQ])
+#define QDES(i) (&g_rows[(i)][4 * NQ])
+#define DQDES(i) (&g_rows[(i)][5 * NQ])
+#define DDQDES(i) (&g_rows[(i)][6 * NQ])
 
 /* One kernel: body of the timed loop for state index i; returns a status
  * (checked once per repeat: a failing call would make the timing meaningless). */
 typedef int (*kernel_fn)(long i, double *acc);
 
 static int k_dependent_angles(long i, double *acc) {
-    double o[2];
-    int st = fivebar_dependent_angles(g_p, 1, Q(i), o);
+    double o[HMPLANT_NDEP];
+    int st = HMPLANT_DEPENDENT_ANGLES(g_p, 1, Q(i), o);
     *acc += o[0];
     return st;
 }
 static int k_mass_matrix(long i, double *acc) {
-    double o[4];
-    int st = fivebar_mass_matrix(g_p, 1, Q(i), o);
+    double o[NQ * NQ];
+    int st = HMPLANT_MASS_MATRIX(g_p, 1, Q(i), o);
     *acc += o[0];
     return st;
 }
 static int k_coriolis_matrix(long i, double *acc) {
-    double o[4];
-    int st = fivebar_coriolis_matrix(g_p, 1, Q(i), DQ(i), o);
+    double o[NQ * NQ];
+    int st = HMPLANT_CORIOLIS_MATRIX(g_p, 1, Q(i), DQ(i), o);
     *acc += o[0];
     return st;
 }
 static int k_gravity_vector(long i, double *acc) {
-    double o[2];
-    int st = fivebar_gravity_vector(g_p, 1, Q(i), o);
+    double o[NQ];
+    int st = HMPLANT_GRAVITY_VECTOR(g_p, 1, Q(i), o);
     *acc += o[0];
     return st;
 }
 static int k_inverse_dynamics(long i, double *acc) {
-    double o[2];
-    int st = fivebar_inverse_dynamics(g_p, 1, Q(i), DQ(i), DDQ(i), o);
+    double o[NQ];
+    int st = HMPLANT_INVERSE_DYNAMICS(g_p, 1, Q(i), DQ(i), DDQ(i), o);
     *acc += o[0];
     return st;
 }
 static int k_forward_dynamics(long i, double *acc) {
-    double o[2];
-    int st = fivebar_forward_dynamics(g_p, 1, Q(i), DQ(i), TAU(i), o);
+    double o[NQ];
+    int st = HMPLANT_FORWARD_DYNAMICS(g_p, 1, Q(i), DQ(i), TAU(i), o);
     *acc += o[0];
     return st;
 }
 static int k_regressor(long i, double *acc) {
-    double o[2 * FIVEBAR_NTHETA];
-    int st = fivebar_regressor(g_p, 1, Q(i), DQ(i), DDQ(i), o);
+    double o[NQ * HMPLANT_NTHETA];
+    int st = HMPLANT_REGRESSOR(g_p, 1, Q(i), DQ(i), DDQ(i), o);
     *acc += o[0];
     return st;
 }
 static int k_computed_torque(long i, double *acc) {
-    double o[2];
-    int st = fivebar_computed_torque(g_p, 1, KP, KV, Q(i), DQ(i), QDES(i), DQDES(i), DDQDES(i), o);
+    double o[NQ];
+    int st = HMPLANT_COMPUTED_TORQUE(g_p, 1, KP, KV, Q(i), DQ(i), QDES(i), DQDES(i), DDQDES(i), o);
     *acc += o[0];
     return st;
 }
 static int k_sliding_mode(long i, double *acc) {
-    double o[2];
-    int st = fivebar_sliding_mode(g_p, 1, SM_P, SM_KS, SM_PHI, Q(i), DQ(i), QDES(i), DQDES(i), DDQDES(i), o);
+    double o[NQ];
+    int st = HMPLANT_SLIDING_MODE(g_p, 1, SM_P, SM_KS, SM_PHI, Q(i), DQ(i), QDES(i), DQDES(i), DDQDES(i), o);
     *acc += o[0];
     return st;
 }
@@ -123,32 +133,34 @@ static int k_sliding_mode(long i, double *acc) {
  * forward-dynamics evaluations.  dt = 1e-4 s as in the paper's scenario. */
 static int k_rk4_step(long i, double *acc) {
     const double dt = 1e-4;
-    double x[4], k[4][4], xs[4], tau[2];
+    double x[2 * NQ], k[4][2 * NQ], xs[2 * NQ], tau[NQ];
     int s, j, st;
-    memcpy(x, Q(i), 2 * sizeof(double));
-    memcpy(x + 2, DQ(i), 2 * sizeof(double));
-    st = fivebar_sliding_mode(g_p, 1, SM_P, SM_KS, SM_PHI, x, x + 2, QDES(i), DQDES(i), DDQDES(i), tau);
-    if (st != FIVEBAR_OK) return st;
+    memcpy(x, Q(i), NQ * sizeof(double));
+    memcpy(x + NQ, DQ(i), NQ * sizeof(double));
+    st = HMPLANT_SLIDING_MODE(g_p, 1, SM_P, SM_KS, SM_PHI, x, x + NQ, QDES(i), DQDES(i), DDQDES(i), tau);
+    if (st != HMPLANT_OK) return st;
     for (s = 0; s < 4; ++s) {
         const double h = (s == 0) ? 0.0 : (s == 3 ? dt : 0.5 * dt);
-        for (j = 0; j < 4; ++j) xs[j] = x[j] + (s == 0 ? 0.0 : h * k[s - 1][j]);
-        k[s][0] = xs[2];
-        k[s][1] = xs[3];
-        st = fivebar_forward_dynamics(g_p, 1, xs, xs + 2, tau, &k[s][2]);
-        if (st != FIVEBAR_OK) return st;
+        for (j = 0; j < 2 * NQ; ++j) xs[j] = x[j] + (s == 0 ? 0.0 : h * k[s - 1][j]);
+        for (j = 0; j < NQ; ++j) k[s][j] = xs[NQ + j];
+        st = HMPLANT_FORWARD_DYNAMICS(g_p, 1, xs, xs + NQ, tau, &k[s][NQ]);
+        if (st != HMPLANT_OK) return st;
     }
-    for (j = 0; j < 4; ++j) x[j] += dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]);
+    for (j = 0; j < 2 * NQ; ++j) x[j] += dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]);
     *acc += x[0];
-    return FIVEBAR_OK;
+    return HMPLANT_OK;
 }
 
-#ifdef BENCH_RAW
-/* The CasADi body alone, called the way generated/fivebar.c calls it but
+#ifdef BENCH_RAW_BODY
+/* The CasADi body alone, called the way the checking layer calls it but
  * without the input checks, the guard checks and the output copy. */
 static int k_inverse_dynamics_body(long i, double *acc) {
-    const double *arg[fivebar_cg_inverse_dynamics_SZ_ARG];
-    double *res[fivebar_cg_inverse_dynamics_SZ_RES];
-    double tau[2], guard[2], sigma = 1.0;
+    /* Generous scratch: the body needs a few hundred doubles (WORK_W in the
+     * generated checking layer); too small would be an out-of-bounds write. */
+    static double w[1 << 16];
+    const double *arg[16];
+    double *res[8];
+    double tau[NQ], guard[64], sigma = 1.0;
     int st;
     arg[0] = g_p;
     arg[1] = &sigma;
@@ -157,7 +169,7 @@ static int k_inverse_dynamics_body(long i, double *acc) {
     arg[4] = DDQ(i);
     res[0] = tau;
     res[1] = guard;
-    st = fivebar_cg_inverse_dynamics(arg, res, 0, 0, 0);
+    st = BENCH_RAW_BODY(arg, res, 0, w, 0);
     *acc += tau[0] + guard[0];
     return st;
 }
@@ -166,6 +178,8 @@ static int k_inverse_dynamics_body(long i, double *acc) {
 /* Transcendental calls on varied arguments taken from the states, for the
  * operation-count floor.  Independent calls (throughput, as an optimising
  * compiler can overlap them in straight-line generated code). */
+/* Element j of state row i, for kernels that want more values than a row has. */
+#define R(j) g_rows[i][(j) % BENCH_ROW]
 static int k_sin(long i, double *acc) {
     *acc += sin(g_rows[i][0]);
     return 0;
@@ -175,26 +189,24 @@ static int k_cos(long i, double *acc) {
     return 0;
 }
 static int k_atan2(long i, double *acc) {
-    *acc += atan2(g_rows[i][2], g_rows[i][3] + 0.5);
+    *acc += atan2(R(2), R(3) + 0.5);
     return 0;
 }
 static int k_sqrt(long i, double *acc) {
-    *acc += sqrt(fabs(g_rows[i][2]) + 0.1);
+    *acc += sqrt(fabs(R(2)) + 0.1);
     return 0;
 }
 /* Arithmetic costs: 8 independent operations per call, summed as a tree so
  * that only one addition per call is on the loop-carried chain; these measure
  * throughput (8 muls + 8 adds, or 8 divs + 8 adds, per call). */
 static int k_mul8(long i, double *acc) {
-    const double *r = g_rows[i];
-    *acc += ((r[0] * r[1] + r[2] * r[3]) + (r[4] * r[5] + r[6] * r[7]))
-            + ((r[8] * r[9] + r[10] * r[11]) + (r[12] * r[13] + r[0] * r[13]));
+    *acc += ((R(0) * R(1) + R(2) * R(3)) + (R(4) * R(5) + R(6) * R(7)))
+            + ((R(8) * R(9) + R(10) * R(11)) + (R(12) * R(13) + R(0) * R(13)));
     return 0;
 }
 static int k_div8(long i, double *acc) {
-    const double *r = g_rows[i];
-    *acc += ((r[0] / (r[1] + 3.0) + r[2] / (r[3] + 3.0)) + (r[4] / (r[5] + 9.0) + r[6] / (r[7] + 3.0)))
-            + ((r[8] / (r[9] + 3.0) + r[10] / (r[11] + 3.0)) + (r[12] / (r[13] + 9.0) + r[1] / (r[0] + 9.0)));
+    *acc += ((R(0) / (R(1) + 3.0) + R(2) / (R(3) + 3.0)) + (R(4) / (R(5) + 9.0) + R(6) / (R(7) + 3.0)))
+            + ((R(8) / (R(9) + 3.0) + R(10) / (R(11) + 3.0)) + (R(12) / (R(13) + 9.0) + R(1) / (R(0) + 9.0)));
     return 0;
 }
 /* The loop itself (index arithmetic, sink), subtracted by nobody: reported
@@ -218,18 +230,18 @@ static const struct kernel KERNELS[] = {
     {"sqrt", k_sqrt, 1},
     {"mul_add_x8", k_mul8, 1},
     {"div_add_x8", k_div8, 1},
-    {"fivebar_dependent_angles", k_dependent_angles, 1},
-    {"fivebar_mass_matrix", k_mass_matrix, 1},
-    {"fivebar_coriolis_matrix", k_coriolis_matrix, 1},
-    {"fivebar_gravity_vector", k_gravity_vector, 1},
-    {"fivebar_inverse_dynamics", k_inverse_dynamics, 1},
-    {"fivebar_forward_dynamics", k_forward_dynamics, 1},
-    {"fivebar_regressor", k_regressor, 1},
-    {"fivebar_computed_torque", k_computed_torque, 1},
-    {"fivebar_sliding_mode", k_sliding_mode, 1},
+    {HMPLANT_PREFIX "_dependent_angles", k_dependent_angles, 1},
+    {HMPLANT_PREFIX "_mass_matrix", k_mass_matrix, 1},
+    {HMPLANT_PREFIX "_coriolis_matrix", k_coriolis_matrix, 1},
+    {HMPLANT_PREFIX "_gravity_vector", k_gravity_vector, 1},
+    {HMPLANT_PREFIX "_inverse_dynamics", k_inverse_dynamics, 1},
+    {HMPLANT_PREFIX "_forward_dynamics", k_forward_dynamics, 1},
+    {HMPLANT_PREFIX "_regressor", k_regressor, 1},
+    {HMPLANT_PREFIX "_computed_torque", k_computed_torque, 1},
+    {HMPLANT_PREFIX "_sliding_mode", k_sliding_mode, 1},
     {"rk4_step_sliding_mode", k_rk4_step, 4},
-#ifdef BENCH_RAW
-    {"fivebar_cg_inverse_dynamics", k_inverse_dynamics_body, 1},
+#ifdef BENCH_RAW_BODY
+    {HMPLANT_PREFIX "_cg_inverse_dynamics", k_inverse_dynamics_body, 1},
 #endif
 };
 
@@ -241,7 +253,10 @@ static int load_states(const char *path) {
     ok = fread(&n, sizeof n, 1, f) == 1 && n >= 1 && n <= BENCH_MAX_STATES;
     if (ok) {
         g_n = (long)n;
-        ok = fread(g_p, sizeof(double), FIVEBAR_NP, f) == FIVEBAR_NP
+        ok = fread(g_p, sizeof(double), HMPLANT_NP, f) == HMPLANT_NP
+             && fread(KP, sizeof(double), NQ, f) == NQ && fread(KV, sizeof(double), NQ, f) == NQ
+             && fread(SM_P, sizeof(double), NQ, f) == NQ && fread(SM_KS, sizeof(double), NQ, f) == NQ
+             && fread(&SM_PHI, sizeof(double), 1, f) == 1
              && fread(g_rows, sizeof(double) * BENCH_ROW, (size_t)g_n, f) == (size_t)g_n;
     }
     fclose(f);

@@ -68,7 +68,7 @@ static int is_finite(double x) { return x - x == 0.0; }
 /* Buffers and functions are the table's; these are the few the rules below
  * single out, looked up by name at start-up. */
 static int B_P, B_Q;              /* the parameter vector, the independent coordinates */
-static int F_DEP, F_FD;           /* dependent_angles, forward_dynamics (-1 if absent) */
+static int F_DEP;                /* dependent_angles (-1 if absent) */
 static int buf_is_gain(int b) { return DRV_BUF_ROLE[b] == DRV_ROLE_GAIN; }
 static int has_gain[DRV_N_FUNC];  /* a controller: q also enters through e = q - q_des */
 
@@ -338,10 +338,9 @@ static unsigned allowed_statuses(const Inputs *in, int f) {
         else if (in->phi < 0.0) broken |= BIT(DRV_ERR_INVALID_GAIN);
     }
     if (broken) return broken;
-    {
+    {   /* valid inputs: OK or a run-time fault this function documents */
         unsigned ok = BIT(DRV_OK);
-        if (fn->has_mode) ok |= BIT(DRV_ERR_NOT_ASSEMBLED) | BIT(DRV_ERR_SINGULAR);
-        if (f == F_FD) ok |= BIT(DRV_ERR_SINGULAR_INERTIA);
+        ok |= fn->statuses & (BIT(DRV_ERR_NOT_ASSEMBLED) | BIT(DRV_ERR_SINGULAR) | BIT(DRV_ERR_SINGULAR_INERTIA));
         if (in->extreme) ok |= BIT(DRV_ERR_NONFINITE_OUTPUT);
         return ok;
     }
@@ -410,8 +409,9 @@ static int checked_call(const Inputs *in, int f, int cls) {
     ++cnt[cls][-st];
     allowed = allowed_statuses(in, f);
     if (!(allowed & BIT(st))) fail("status not allowed by the documented rules", in, f, cls, st);
-    if (cls == C_ZERO_INERTIA && f == F_FD && st == DRV_OK)
-        fail("forward dynamics OK with all masses and inertias zero", in, f, cls, st);
+    if (!(DRV_FUNCS[f].statuses & BIT(st))) fail("status not in the function's documented list", in, f, cls, st);
+    if (cls == C_ZERO_INERTIA && (DRV_FUNCS[f].statuses & BIT(DRV_ERR_SINGULAR_INERTIA)) && st == DRV_OK)
+        fail("D^-1 computed with all masses and inertias zero", in, f, cls, st);
     for (k = 0; k < DRV_N_BUF; ++k)
         if (memcmp(buf[k], saved[k], (size_t)DRV_BUF_LEN[k] * sizeof(double)) != 0)
             fail("an input buffer was modified", in, f, cls, st);
@@ -571,7 +571,6 @@ int main(int argc, char **argv) {
     B_P = buf_named("p");
     B_Q = buf_named("q");
     F_DEP = drv_find("dependent_angles");
-    F_FD = drv_find("forward_dynamics");
     if (B_P < 0 || B_Q < 0 || DRV_BUF_LEN[B_Q] != DRV_NQ) {
         fprintf(stderr, "%s: the table has no parameter vector p or no q[%d]\n", argv[0], DRV_NQ);
         return 2;
