@@ -317,6 +317,13 @@ def _sampling_alone(doc: dict) -> list[str]:
     return []
 
 
+def _mode_text(mode: int, doc: dict) -> str:
+    """+1 / -1 for one dyad; a bit mask over the dyads is printed as such."""
+    if doc["plant"].get("mode_encoding") == "bitmask":
+        return f"{mode} (a bit mask over the dyads: bit j set puts dyad j on its -1 branch)"
+    return f"{mode:+d}"
+
+
 def render(doc: dict) -> str:
     d = doc["discretisation"]
     cases = doc["cases"]
@@ -334,7 +341,7 @@ def render(doc: dict) -> str:
                   "not have.", ""]
     lines += [
         f"Mechanism `{mech.get('name', '?')}`; generated sources sha256 `{doc['library_sha256']}`; the plant is "
-        f"{_model_name(doc, 'plant')}, assembly mode {doc['plant']['mode']:+d}.",
+        f"{_model_name(doc, 'plant')}, assembly mode {_mode_text(doc['plant']['mode'], doc)}.",
         "",
     ]
     if files:

@@ -185,7 +185,9 @@ def metrics_document(scenario: Scenario, runs: dict[str, Run], sweep: dict[str, 
     doc = {
         "scenario": Path(scenario.source).name,
         "library_sha256": lib_hash,
-        "plant": {"model_file": scenario.plant_path.name, "mode": scenario.mode},
+        "plant": {"model_file": scenario.plant_path.name, "mode": scenario.mode,
+                  # only where the mode is not a plain sign, so single-dyad documents keep their keys
+                  **({"mode_encoding": scenario.mode_encoding} if scenario.mode_encoding != "sign" else {})},
         "discretisation": {
             **DISCRETISATION,
             "dt": scenario.dt,

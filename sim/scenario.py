@@ -155,6 +155,7 @@ class Scenario:
     model_notes: dict = field(default_factory=dict)  # [report.models]
     base_dir: Path = Path(".")                  # relative paths resolve against it
     load: "Load | None" = None                  # [load]: process force on the output point
+    mode_encoding: str = "sign"                 # the meta's: "sign" (+-1) or "bitmask" (one bit per dyad)
 
     @property
     def ndep(self) -> int:
@@ -536,7 +537,8 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
                     output_every=output_every, plant_path=model_paths["plant"], p_plant=model_p["plant"],
                     trajectory=traj, q_offset=q_off, dq_offset=dq_off, cases=tuple(cases), phi_sweep=sweep,
                     mechanism=mech_name, nq=nq, q_names=q_names, q_dep_names=q_dep_names, models=model_files,
-                    eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve(), load=load)
+                    eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve(), load=load,
+                    mode_encoding=meta.get("modes", {}).get("encoding", "sign"))
 
 
 def _load(doc: dict, meta: dict) -> Load | None:

@@ -1,40 +1,41 @@
 """codegen/ emits a working, checked C library for any description, not
-only the five-bar: here a slider-crank (one independent coordinate, a
-prismatic joint), generated into a temporary folder, compiled with the
-strict flags and compared with the derivation it came from."""
+only the five-bar: every description of the registry, generated afresh
+(tests/fresh.py), compiled with codegen.cbuild's strict flags and compared
+at consistent states with the derivation it came from."""
 
 from __future__ import annotations
 
 import ctypes
+import importlib
 import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from derive.mechanisms.slidercrank import SLIDER_CRANK
+from codegen import cbuild
 from derive.model import derive_model
+from tests import drivertable, fresh
+from tests.test_mechanism_description_is_general import _signs
+from verify import parameters as vparams
+from verify.reference import Reference
+from verify.sampling import sample_states
 
-REPO = Path(__file__).resolve().parent.parent
-STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 PS = [0.04, 0.15, 0.015, 0.05, 0.3, 0.2, 0.5, 1e-4, 6e-4, 9.81]
 DP = ctypes.POINTER(ctypes.c_double)
+MECHANISMS = list(cbuild.mechanisms())
+
+
+def _build(name, tmp):
+    gen = fresh.folder(name)
+    meta = json.loads((gen / f"{name}_meta.json").read_text(encoding="utf-8"))
+    so = cbuild.compile_shared(fresh.double_sources(gen, meta), tmp / f"lib{name}.so")
+    return ctypes.CDLL(str(so)), meta
 
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    out = tmp_path_factory.mktemp("slidercrank")
-    subprocess.run([sys.executable, "-m", "codegen", "--mechanism", "derive.mechanisms.slidercrank:SLIDER_CRANK",
-                    "--out", str(out), "--quiet"], cwd=REPO, check=True)
-    so = out / "libslidercrank.so"
-    r = subprocess.run(["cc", *STRICT, "-fPIC", "-shared", "-fvisibility=hidden", "-o", str(so),
-                        *sorted(str(p) for p in out.glob("*.c")), "-lm"], capture_output=True, text=True)
-    assert r.returncode == 0 and not r.stderr.strip(), r.stderr
-    meta = json.loads((out / "slidercrank_meta.json").read_text(encoding="utf-8"))
-    return ctypes.CDLL(str(so)), meta
+    return _build("slidercrank", tmp_path_factory.mktemp("slidercrank"))
 
 
 def _call(lib, name, *arrays_and_scalars, n_out):
@@ -49,25 +50,33 @@ def _call(lib, name, *arrays_and_scalars, n_out):
     return st, out
 
 
-def test_slider_crank_library_matches_its_derivation(lib):
-    so, meta = lib
-    assert meta["nq"] == 1 and meta["np"] == len(PS)
-    model = derive_model(SLIDER_CRANK)
-    tau_sym = model.lambdify(model.dynamics.inverse_dynamics)   # the Christoffel form
+@pytest.mark.parametrize("name", MECHANISMS)
+def test_generated_library_matches_its_derivation(name, tmp_path):
+    """Inverse dynamics (Christoffel form of the derivation vs the C's
+    projected form), D and forward dynamics, at states the independent
+    reference samples in every mode."""
+    so, meta = _build(name, tmp_path)
+    spec = cbuild.mechanisms()[name]
+    mod, _, attr = spec.partition(":")
+    model = derive_model(getattr(importlib.import_module(mod), attr))
+    tau_sym = model.lambdify(model.dynamics.inverse_dynamics)
     D_sym = model.lambdify(model.dynamics.mass_matrix)
-    p = np.array(PS)
-    rng = np.random.default_rng(5)
-    for mode in (1, -1):
-        for _ in range(20):
-            q, dq, ddq = [rng.uniform(-math.pi, math.pi)], [rng.normal()], [rng.normal()]
-            st, tau = _call(so, "slidercrank_inverse_dynamics", p, mode, q, dq, ddq, n_out=1)
-            assert st == 0
-            ref = float(np.array(tau_sym(p, mode, q, dq, ddq), dtype=float).ravel()[0])
-            assert abs(tau[0] - ref) <= 1e-11 * max(1.0, abs(ref)), (mode, q, tau, ref)
-            st, D = _call(so, "slidercrank_mass_matrix", p, mode, q, n_out=1)
-            assert st == 0 and abs(D[0] - float(np.array(D_sym(p, mode, q), dtype=float).ravel()[0])) < 1e-14
-            st, acc = _call(so, "slidercrank_forward_dynamics", p, mode, q, dq, tau, n_out=1)
-            assert st == 0 and abs(acc[0] - ddq[0]) <= 1e-9 * max(1.0, abs(ddq[0])), (acc, ddq)
+    ref = Reference(meta)
+    nq = ref.nq
+    files = vparams.files_for(cbuild.REPO / "params", name)
+    p = vparams.load(files[0], meta) if files else np.array(drivertable.role_parameter_sets(meta)[0])
+    for s in sample_states(ref, np.random.default_rng(5), p, 4, name):
+        signs = _signs(s.mode, meta)
+        st, tau = _call(so, f"{name}_inverse_dynamics", s.p, s.mode, s.q, s.dq, s.ddq, n_out=nq)
+        assert st == 0, (name, s.mode, s.q, st)
+        want = np.array(tau_sym(s.p, signs, s.q, s.dq, s.ddq), dtype=float).ravel()
+        assert np.max(np.abs(tau - want)) <= 1e-9 * max(1.0, float(np.max(np.abs(want)))), (name, tau, want)
+        st, D = _call(so, f"{name}_mass_matrix", s.p, s.mode, s.q, n_out=nq * nq)
+        Dw = np.array(D_sym(s.p, signs, s.q), dtype=float).reshape(nq, nq)
+        assert st == 0 and np.max(np.abs(D - Dw.ravel(order="F"))) <= 1e-12 * float(np.max(np.abs(Dw))), (D, Dw)
+        st, acc = _call(so, f"{name}_forward_dynamics", s.p, s.mode, s.q, s.dq, tau, n_out=nq)
+        assert st == 0 and np.max(np.abs(Dw @ (acc - s.ddq))) <= 1e-9 * max(1.0, float(np.max(np.abs(tau)))), (
+            acc, s.ddq)
 
 
 def test_slider_crank_library_refuses_a_crank_the_rod_cannot_follow(lib):

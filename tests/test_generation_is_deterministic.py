@@ -3,33 +3,41 @@ code came from (and never when)."""
 
 from __future__ import annotations
 
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
+import pytest
+
+from codegen import cbuild
+from tests import fresh
+
 REPO = Path(__file__).resolve().parent.parent
+MECHANISMS = list(cbuild.mechanisms())
 
 
-def _generate(out: Path, seed: str) -> dict[str, bytes]:
-    env = dict(os.environ, PYTHONHASHSEED=seed)
-    subprocess.run([sys.executable, "-m", "codegen", "--out", str(out), "--quiet"], cwd=REPO, env=env, check=True)
-    return {p.name: p.read_bytes() for p in sorted(out.iterdir())}
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
 
 
-def test_generation_is_byte_identical_across_runs_and_matches_committed(tmp_path):
-    # Different hash seeds shake out any dependence on set/dict iteration order.
-    a = _generate(tmp_path / "a", "1")
-    b = _generate(tmp_path / "b", "4242")
-    assert a == b, "two regenerations differ"
-    committed = {p.name: p.read_bytes() for p in sorted((REPO / "generated").iterdir())}
+def test_generation_is_byte_identical_across_hash_seeds(tmp_path):
+    """Different hash seeds shake out any dependence on set/dict iteration
+    order (the session's fresh generation runs with PYTHONHASHSEED=0)."""
+    name = cbuild.default_mechanism()
+    fresh.generate(tmp_path, [name], seed="4242", tree=REPO)
+    assert _files(tmp_path / name) == _files(fresh.folder(name)), "two regenerations differ"
+
+
+@pytest.mark.parametrize("name", MECHANISMS)
+def test_committed_generated_folder_is_current(name):
+    a = _files(fresh.folder(name))
+    committed = _files(cbuild.paths(name).generated)
     stale = sorted(k for k in set(a) | set(committed) if a.get(k) != committed.get(k))
-    assert not stale, f"generated/ is stale for {stale}: run `make derive`"
+    assert not stale, f"{cbuild.paths(name).generated} is stale for {stale}: run `make derive`"
 
 
-def test_every_generated_file_names_generator_tools_and_input_hash():
-    for f in sorted((REPO / "generated").iterdir()):
+@pytest.mark.parametrize("name", MECHANISMS)
+def test_every_generated_file_names_generator_tools_and_input_hash(name):
+    for f in sorted(p for p in cbuild.paths(name).generated.iterdir() if p.is_file()):
         text = f.read_text(encoding="utf-8")
         head = text[:600] if f.suffix != ".json" else text
         assert "hmgen codegen" in head, f.name

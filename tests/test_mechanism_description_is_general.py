@@ -1,20 +1,32 @@
-"""derive/ is general code fed a description: a different linkage (a
-four-bar: one actuated crank, rocker and coupler dependent) goes through the
-same derivation untouched, and its model passes checks that know nothing of
-how it was derived - kinetic energy from finite-difference velocities of the
+"""derive/ is general code fed a description.  Every description in the
+registry goes through the same derivation and agrees with the independent
+reference of verify/ (closed form, D, G at consistent states); the four-bar
+and the slider-crank also pass hand-written checks that know nothing of how
+they were derived - kinetic energy from finite-difference velocities of the
 mass centres, gravity from the potential, a minimal regressor."""
 
 from __future__ import annotations
 
+import importlib
+import json
 import math
+from pathlib import Path
 
 import numpy as np
+import pytest
 import sympy as sp
+
+from codegen import cbuild
+from tests import drivertable
+from verify import parameters as vparams
+from verify.reference import Reference
+from verify.sampling import sample_states, wrap
 
 from derive.mechanisms.fourbar import FOURBAR, t1, t2, t3
 from derive.mechanisms.slidercrank import SLIDER_CRANK, u1
 from derive.model import derive_model
 
+REPO = Path(__file__).resolve().parent.parent
 P = [0.05, 0.12, 0.15, 0.14, 0.02, 0.07, 0.06, 0.4, 0.7, 0.9, 2e-4, 1.5e-3, 2.2e-3, 9.81]
 
 
@@ -126,3 +138,45 @@ def test_slider_crank_follows_from_its_description():
         lhs = np.array(Y(*args), dtype=float) @ theta
         rhs = np.array(tau(*args), dtype=float).ravel()
         assert np.allclose(lhs, rhs, rtol=1e-10, atol=1e-14), (lhs, rhs)
+
+
+# ---------------------------------------------------------------------- every registered description
+def _signs(mode: int, meta: dict):
+    """The derivation's per-solver signs of an API mode: +-1 itself for one
+    dyad; for a bit mask, bit j set means sign j is -1 (meta "modes")."""
+    modes = meta.get("modes", {"encoding": "sign"})
+    if modes["encoding"] == "sign":
+        return mode
+    return tuple(-1 if (mode >> j) & 1 else 1 for j in range(modes["count"]))
+
+
+@pytest.mark.parametrize("name", list(cbuild.mechanisms()))
+def test_derivation_agrees_with_the_independent_reference(name):
+    """For every description in the registry: the derived closed form of the
+    dependent coordinates, D and G at consistent states (sampled by verify/,
+    in every assembly mode) equal the numerical reference, which rebuilds the
+    machine from meta.json's geometry and shares no code with derive/."""
+    spec = cbuild.mechanisms()[name]
+    mod, _, attr = spec.partition(":")
+    mech = getattr(importlib.import_module(mod), attr)
+    model = derive_model(mech)
+    meta = json.loads(cbuild.paths(name).meta.read_text(encoding="utf-8"))
+    ref = Reference(meta)
+    files = vparams.files_for(REPO / "params", name)
+    p = vparams.load(files[0], meta) if files else np.array(drivertable.role_parameter_sets(meta)[0])
+    dep = [sp.lambdify((*model.params, *model.modes, *model.q_ind), e, modules="math")
+           for e in model.kinematics.q_dep_solution]
+    D = model.lambdify(model.dynamics.mass_matrix)
+    G = model.lambdify(model.dynamics.gravity_vector)
+    kinds = ref.dependent_kinds(p)
+    for s in sample_states(ref, np.random.default_rng(3), p, 3, name):
+        S = ref.state(s.p, s.mode, s.q, s.dq)
+        signs = _signs(s.mode, meta)
+        sg = signs if isinstance(signs, tuple) else (signs,)
+        qd = np.array([f(*s.p, *sg, *s.q) for f in dep], dtype=float)
+        diff = np.where(np.array(kinds) == "angle", wrap(qd - S.q_dep), qd - S.q_dep)
+        assert np.max(np.abs(diff)) <= 1e-10, (name, s.mode, s.q, qd, S.q_dep)
+        Dm = np.array(D(s.p, signs, s.q), dtype=float).reshape(ref.nq, ref.nq)
+        Gm = np.array(G(s.p, signs, s.q), dtype=float).ravel()
+        assert np.max(np.abs(Dm - S.D)) <= 1e-9 * S.D_scale, (name, s.mode, s.q, Dm, S.D)
+        assert np.max(np.abs(Gm - S.G)) <= 1e-9 * S.G_scale, (name, s.mode, s.q, Gm, S.G)
