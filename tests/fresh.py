@@ -49,6 +49,13 @@ def run_parallel(jobs, what: str) -> None:
         raise RuntimeError(failure)
 
 
+def available(tree: Path = TREE) -> list[str]:
+    """Registered mechanisms whose description module exists in ``tree``
+    (an older checkout may predate some)."""
+    return [n for n, spec in cbuild.mechanisms().items()
+            if (tree / (spec.partition(":")[0].replace(".", "/") + ".py")).exists()]
+
+
 def generate(folder: Path, names, seed: str = HASH_SEED, tree: Path = TREE) -> None:
     """Generate mechanisms ``names`` into ``folder/<name>/``."""
     env = {**os.environ, "PYTHONPATH": str(tree), "PYTHONHASHSEED": seed}
@@ -63,11 +70,11 @@ def folder(name: str) -> Path:
     if _root is None:
         root = Path(tempfile.mkdtemp(prefix="hmgen_fresh_"))
         atexit.register(shutil.rmtree, root, True)
-        generate(root, list(cbuild.mechanisms()))
+        generate(root, available())
         _root = root
     out = _root / name
     if not out.is_dir():
-        raise KeyError(f"{name!r} is not a registered mechanism ({', '.join(cbuild.mechanisms())})")
+        raise KeyError(f"{name!r} is not a registered mechanism of {TREE} ({', '.join(available())})")
     return out
 
 

@@ -56,7 +56,8 @@ from verify.sampling import TOLERANCE_REL, sample_states, wrap
 
 REPO = Path(__file__).resolve().parent.parent
 DRIVER = REPO / "tests" / "csrc" / "asan_driver.c"
-MECHANISMS = cbuild.mechanisms()
+# Every registered description (those of HMGEN_CODEGEN_TREE when it is set).
+MECHANISMS = {n: cbuild.mechanisms()[n] for n in fresh.available()}
 SAN_ENV = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
 STATES = 24  # consistent states per mechanism (over its modes and parameter sets), every function at each
 
@@ -141,7 +142,7 @@ def test_registry_lists_every_description():
     """A description module that is not registered would escape every
     check of this file."""
     modules = {p.stem for p in (REPO / "derive" / "mechanisms").glob("*.py") if p.stem != "__init__"}
-    registered = {spec.partition(":")[0].rsplit(".", 1)[-1] for spec in MECHANISMS.values()}
+    registered = {spec.partition(":")[0].rsplit(".", 1)[-1] for spec in cbuild.mechanisms().values()}
     assert modules == registered, f"descriptions {sorted(modules - registered)} are not in REGISTRY"
 
 
