@@ -196,6 +196,17 @@ def render(res) -> str:
     L.append("")
     L.append(f"The checks cost {_ns(w - wo)} per call ({(w - wo) / w * 100:.0f} % of the call).")
     L.append("")
+    if "fivebar_model_inverse_dynamics" in raw:
+        wm = raw["fivebar_model_inverse_dynamics"]["median"]
+        L.append("The validated-model form (`fivebar_model_init` once, then `fivebar_model_inverse_dynamics`) checks "
+                 "the state only; in the same binary:")
+        L.append("")
+        L.append("| call | median | spread |")
+        L.append("|---|---:|---|")
+        L.append(f"| `fivebar_model_inverse_dynamics` | {_ns(wm)} | {_spread(raw['fivebar_model_inverse_dynamics'])} |")
+        L.append("")
+        L.append(f"Its checks cost {_ns(wm - wo)} per call, against {_ns(w - wo)} for the flat form.")
+        L.append("")
 
     L.append("## Floor for inverse dynamics")
     L.append("")

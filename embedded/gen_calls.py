@@ -168,16 +168,19 @@ def render(metas: list[tuple[Path, dict]]) -> str:
                     elif role == "state":
                         if case == "unclosed" and aname == "q":
                             vals = UNCLOSED_Q
-                        else:
-                            vals = STATE.get(aname, OTHER_STATE)
-                        tag = {"q": "Q", "q_des": "Q_DES"}.get(aname, "OTHER")
+                        elif aname in STATE:
+                            vals = STATE[aname]
+                        else:  # velocities, torques, forces, a parameter estimate: sized by the meta
+                            vals = tuple(OTHER_STATE[i % len(OTHER_STATE)] for i in range(a["length"]))
+                        tag = {"q": "Q", "q_des": "Q_DES"}.get(aname, f"OTHER{len(vals)}")
                         if case == "unclosed" and aname == "q":
                             tag = "Q_UNCLOSED"
                         if a["length"] != len(vals):
                             raise MetaError(f"{where}: {name}.{aname} has length {a['length']}, expected {len(vals)}")
                         args.append(const(real, tag, vals))
                     elif role == "gain":
-                        args.append(const(real, "GAIN", GAIN[: a["length"]]))
+                        gains = tuple(GAIN[i % len(GAIN)] for i in range(a["length"]))
+                        args.append(const(real, f"GAIN{a['length']}", gains))
                     elif role == "phi":
                         args.append(_literal(PHI, real))
                     elif role == "out":

@@ -4,39 +4,20 @@ Yu (2006) cites ref. [7] for "an HM required less torque and less power
 than a direct drive motor when producing a required motion".  This module
 puts numbers on that claim for the seven-bar press (a five-bar whose
 coupler drives a ram), with torques from the generated library's inverse
-dynamics along exact trajectories.
+dynamics along exact trajectories, for one required ram motion (the
+seven-bar scenario's dwell motion and process load):
 
-The required output: one ram cycle per turn with a dwell at the bottom.
-It is *defined* by the direct drive, so that all three drives produce the
-same ram motion exactly and no inverse kinematics through a dead centre is
-needed:
+(i)   HM: the CV motor turns q1 at constant speed, the servo q2 runs the
+      scenario's motion; servo torque = joint 2's.
+(ii)  the same joint motion with both joints servo-driven.
+(iii) direct drive: one servo on the crank q1, the servo crank locked,
+      no flywheel, producing the same ram motion alone (the crank swings
+      inside one branch, a servo press's reversing mode).
 
-(iii) direct drive (ref. [7]'s "direct servo motor"): the servo crank is
-      locked (q2 = 0) and a single servo on the crank shaft q1 runs the
-      linkage as a servo press does - one motor produces the whole output
-      motion.  Its crank angle is u(theta) = theta - (4/3) sin(phi) +
-      (1/6) sin(2 phi), phi = theta - theta_b, theta = omega t, with
-      theta_b the bottom dead centre; du/dtheta = (2/3) (1 - cos phi)^2 >= 0
-      stops the crank at bottom dead centre with its first four derivatives
-      zero, so the ram rests there (a dwell) and the cycle time equals the
-      HM's.  The direct drive carries no flywheel (Table 1's I1): a
-      flywheel on an accelerating crank only costs torque.
-(i)   HM: the CV motor turns q1 = omega t at constant speed (it supplies
-      joint 1's torque) and the servo q2 adds what makes the ram follow the
-      same law (Newton on the ram height, derivatives by implicit
-      differentiation of the output kinematics).  Servo = joint 2.
-(ii)  the same linkage and joint motion with both joints servo-driven: the
-      CV joint's torque counts as servo torque too.
-
-Power is tau * dq per motor; energy per cycle is the integral of |P|
-(a servo drive does not usually recover braking energy), and the net
-integral is given too.  A process load (the scenario's 40 N on the ram on
-its way down into the dwell) acts in every case; motor torques are
-tau_ID - J^T F.
-
-Run ``python -m sim.hybrid_vs_direct --out DIR``: DIR/hybrid_vs_direct.md
-(deterministic), fig1_servo_torque.png, fig1_servo_power.png,
-sweep_speed.png, sweep_flywheel.png.
+docs/hybrid_vs_direct.md (written by ``python -m sim.hybrid_vs_direct
+--out DIR`` as DIR/hybrid_vs_direct.md, deterministic) states the
+definitions and why, the table, the speed and flywheel sweeps and where
+the claim holds.
 """
 
 from __future__ import annotations
@@ -67,7 +48,7 @@ class Setup:
     scenario: str = "sim/scenarios/sevenbar.toml"  # its q2 law and load define the required ram motion
     omega: float | None = None     # rad/s, CV speed = cycle rate; None: the scenario's
     flywheel: float | None = None  # kg m^2 added to Table 1's I1 on the HM's CV crank; None: as in params
-    lock: float = 0.1              # rad, the direct drive's locked servo crank angle q2
+    lock: float = 0.05             # rad, the direct drive's locked servo crank angle q2
     load: float | None = None      # N, upward on the ram; None: the scenario's
     samples: int = 1440
 
@@ -234,6 +215,82 @@ def drives(setup: Setup):
     return hm, direct, law
 
 
+@dataclass
+class SlipRun:
+    """The HM with a slip-model CV motor, last cycle of a settled run."""
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray     # (N, 2): CV motor torque, servo torque [N m]
+    speed_ripple: float  # (max - min) / mean of the CV speed
+
+
+def slip_run(setup: Setup, stiffness: float, cycles: int = 4, steps: int = 720) -> SlipRun:
+    """The HM with a real CV motor: tau_cv = k (omega_sync - dq1), the
+    linear slip model, on a crank with the setup's flywheel, and the servo
+    slaved to the CV angle (q2 = f(q1 - q1_0), an electronic cam, so the ram
+    keeps its path per CV angle while the CV speed droops under load).
+
+    With q2 = f(theta): dq2 = f' dq1, ddq2 = f'' dq1^2 + f' ddq1, so joint
+    1's row of D ddq + h = tau gives ddq1, joint 2's the servo torque.
+    omega_sync is set so the mean speed is the nominal one: the mean motor
+    torque is the cycle's net work over 2 pi."""
+    law = scenario_law(_path(setup.scenario))
+    if setup.load is not None:
+        law = replace(law, force=setup.load)
+    if not stiffness > 0:
+        raise SetupError(f"slip stiffness must be > 0 N m s, got {stiffness}")
+    w = law.rate if setup.omega is None else setup.omega
+    lib, p = _params(setup, setup.flywheel)
+    mode = law.mode
+    hm, _, _ = drives(replace(setup, samples=steps))
+    mean_torque = float(np.mean(hm.tau[:, 0]))  # at constant speed: net work / (2 pi)
+    w_sync = w + mean_torque / stiffness
+    z = np.zeros(2)
+
+    def accel(x):
+        q1, dq1 = x
+        th = q1 - law.q1_0
+        f, f1, f2 = (float(v) for v in law.servo(th))
+        q = np.array([q1, f])
+        dq = np.array([dq1, f1 * dq1])
+        D = lib.mass_matrix(p, mode, q)
+        h = lib.inverse_dynamics(p, mode, q, dq, z) - lib.output_force(p, mode, q, np.array([0.0, float(law.load(th))]))
+        tau_cv = stiffness * (w_sync - dq1)
+        ddq1 = (tau_cv - h[0] - D[0, 1] * f2 * dq1 ** 2) / (D[0, 0] + D[0, 1] * f1)
+        ddq2 = f2 * dq1 ** 2 + f1 * ddq1
+        tau_servo = D[1, 0] * ddq1 + D[1, 1] * ddq2 + h[1]
+        return np.array([dq1, ddq1]), tau_cv, tau_servo, q, dq
+
+    # the crank's effective inertia along the cam, D11 + D12 f'; the slip
+    # term makes the ODE stiff with rate k / J_eff, which RK4 must resolve
+    f1s = law.servo(hm.q[:, 0] - law.q1_0)[1]
+    j_eff = np.array([(lambda D: D[0, 0] + D[0, 1] * f1)(lib.mass_matrix(p, mode, q)) for q, f1 in zip(hm.q, f1s)])
+    if j_eff.min() <= 0:
+        raise DriveError("the cam-slaved CV crank has a non-positive effective inertia somewhere on the cycle")
+    dt = 2 * math.pi / w / steps
+    sub = max(1, math.ceil(dt * stiffness / j_eff.min()))
+    h_ = dt / sub
+    x = np.array([law.q1_0, w])
+    rec = []
+    for k in range(cycles * steps):
+        f0, tc, ts, q, dq = accel(x)
+        if k >= (cycles - 1) * steps:
+            rec.append((k * dt, q, dq, tc, ts))
+        for j in range(sub):
+            if j:
+                f0 = accel(x)[0]
+            k2 = accel(x + 0.5 * h_ * f0)[0]
+            k3 = accel(x + 0.5 * h_ * k2)[0]
+            k4 = accel(x + h_ * k3)[0]
+            x = x + h_ / 6 * (f0 + 2 * k2 + 2 * k3 + k4)
+    t = np.array([r[0] for r in rec])
+    q = np.array([r[1] for r in rec])
+    dq = np.array([r[2] for r in rec])
+    tau = np.array([[r[3], r[4]] for r in rec])
+    return SlipRun(t, q, dq, tau, float(np.ptp(dq[:, 0]) / np.mean(dq[:, 0])))
+
+
 def motor_metrics(t, tau, dq) -> dict:
     """Peak and RMS torque, peak power, energy per cycle (|P| and net) of one
     motor over one cycle sampled uniformly in time (``t`` without the end point)."""
@@ -331,92 +388,117 @@ def _figures(out: Path, hm: Drive, dd: Drive, speeds, flywheels) -> list[str]:
     return names
 
 
+def _i1(setup: Setup) -> float:
+    lib, p = _params(setup, setup.flywheel)
+    return float(p[lib.param_names.index("I1")])
+
+
+def _sweep_table(key: str, label: str, rows_) -> str:
+    head = (f"| {label} | HM servo peak [N m] | direct peak [N m] | HM/direct peak | HM servo energy [J] | "
+            "direct energy [J] | HM/direct energy | both servos: installed peak [N m] | both servos: energy [J] |\n"
+            "|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n")
+    return head + "".join(
+        f"| {r[key]:g} | {r['hm']['peak_torque']:.4g} | {r['direct']['peak_torque']:.4g} | "
+        f"{r['hm']['peak_torque'] / r['direct']['peak_torque']:.3f} | {r['hm']['energy']:.4g} | "
+        f"{r['direct']['energy']:.4g} | {r['hm']['energy'] / r['direct']['energy']:.3f} | "
+        f"{r['both']['peak_torque']:.4g} | {r['both']['energy']:.4g} |\n" for r in rows_)
+
+
+SPEEDS = (0.5, 1.0, 2.0, 3.0, 6.0, 10.0, 20.0)
+FLYWHEELS = (0.0, 0.01, 0.05, 0.2)
+
+
 def report(setup: Setup, out: Path) -> str:
-    hm, dd, theta_b = drives(setup)
+    """Compute everything, write the figures and DIR/hybrid_vs_direct.md; return its text."""
+    hm, dd, law = drives(setup)
+    w = hm.dq[0, 0]
     rows = comparison(hm, dd)
-    speeds = sweep(setup, "omega", [0.5, 1.0, 2.0, 3.0, 6.0, 10.0, 20.0])
-    flywheels = sweep(setup, "flywheel", [0.0, 0.01, 0.05, 0.2])
+    speeds = sweep(setup, "omega", SPEEDS)
+    flywheels = sweep(setup, "flywheel", FLYWHEELS)
     figs = _figures(out, hm, dd, speeds, flywheels)
-    stroke = float(np.ptp(dd.y))
-    dwell = float(np.ptp(dd.y[np.abs(np.linspace(0, 2 * math.pi, setup.samples, endpoint=False) - theta_b) < 0.5]))
-    hm_err = float(np.max(np.abs(hm.y - dd.y)))
+    hm_s, dd_s = rows["(i) HM servo (joint 2)"], rows["(iii) direct drive servo"]
+    torque_fails = [r["omega"] for r in speeds if r["hm"]["peak_torque"] >= r["direct"]["peak_torque"]]
+    energy_fails = [r["omega"] for r in speeds if r["hm"]["energy"] >= r["direct"]["energy"]]
 
-    def ratio_lines(rows_):
-        lines = []
-        for r in rows_:
-            k = [k for k in r if k not in ("hm", "both", "direct")][0]
-            lines.append(f"| {r[k]:g} | {r['hm']['peak_torque']:.4g} | {r['direct']['peak_torque']:.4g} | "
-                         f"{r['hm']['peak_torque'] / r['direct']['peak_torque']:.3f} | {r['hm']['energy']:.4g} | "
-                         f"{r['direct']['energy']:.4g} | {r['hm']['energy'] / r['direct']['energy']:.3f} | "
-                         f"{r['both']['peak_torque']:.4g} |")
-        return "\n".join(lines)
+    def listed(xs):
+        return ", ".join(f"{x:g}" for x in xs) if xs else "none of the swept speeds"
 
-    head = ("| {k} | HM servo peak [N m] | direct peak [N m] | HM/direct peak | HM servo energy [J] | "
-            "direct energy [J] | HM/direct energy | both servos, installed peak [N m] |\n|---:|---:|---:|---:|---:|---:|---:|---:|")
-    crossover = [r["omega"] for r in speeds if r["hm"]["peak_torque"] >= r["direct"]["peak_torque"]]
-    text = f"""# Hybrid machine vs direct drive (the paper's Fig. 1, quantitative)
+    text = f"""# Hybrid machine vs direct drive: the paper's Fig. 1 as numbers
 
-Written by `python -m sim.hybrid_vs_direct --out DIR`; every number below is
-computed by it (seven-bar press, `{setup.params}`, mode {setup.mode}).
+Written by `python -m sim.hybrid_vs_direct --out DIR`. It computes every
+number below: the seven-bar press (`{setup.params}`), with the ram motion and
+process load of `{setup.scenario}`, and torques from the generated library's
+inverse dynamics (motor torque = inverse dynamics - J^T F of the load).
 
 ## Definitions
 
-- Required output: one ram stroke per cycle ({stroke * 1e3:.2f} mm) with a dwell at
-  the bottom; the ram moves {dwell * 1e6:.3g} um over the 1 rad of cycle angle
-  centred on bottom dead centre (CV angle {theta_b:.4f} rad). A {setup.load:g} N
-  process load pushes up on the ram on its way into the dwell.
-- (iii) direct drive, as ref. [7] compares it: one servo on the crank shaft,
-  the servo crank locked (q2 = 0) and no flywheel (Table 1's I1 =
-  {TABLE1_I1} kg m^2). It produces the whole output motion alone, by running
-  the crank at the variable speed omega (2/3)(1 - cos(theta - theta_b))^2,
-  which stops it at bottom dead centre. This law *defines* the required ram
-  motion, so the three drives produce the same ram motion (the HM's ram
-  follows it to {hm_err:.2g} m) with no inverse kinematics through a dead
-  centre. Why this definition: it is the machine a hybrid press replaces (a
-  servo press), it uses the same links, masses and load, and "without the CV
-  motor's contribution" then means exactly that one motor supplies all of
-  the power.
-- (i) HM: the CV motor holds q1 = omega t (constant speed, ideal speed
-  regulation); the servo q2 moves so that the ram follows the same law. Servo
-  torque = joint 2's. The CV crank carries the params' flywheel (I1 =
-  {_params(setup, setup.flywheel)[1][library(setup.mechanism).param_names.index('I1')]:.4g} kg m^2).
-- (ii) the same joint motion as (i) with both joints servo-driven.
-- Power P = tau dq per motor; energy per cycle = int abs(P) dt (braking energy
-  not recovered); net = int P dt. Motor torques = inverse dynamics - J^T F.
+- **Required output**: the scenario's ram motion. Over one cycle the ram
+  makes a {np.ptp(hm.y) * 1e3:.2f} mm stroke with a dwell (see the scenario file).
+  A {law.force:g} N process load pushes up on the ram from cycle angle
+  {law.window[0]:.3g} rad to {law.window[1]:.3g} rad (with {law.window[2]:.3g} rad C^2 ramps).
+- **(i) HM**: the CV motor holds q1 = omega t at constant speed (ideal speed
+  regulation), so it supplies joint 1's torque. The servo runs q2, the
+  scenario's 8-harmonic motion. The servo torque is joint 2's. The CV crank
+  carries the params' flywheel (I1 = {_i1(setup):.4g} kg m^2).
+- **(ii) both joints servo-driven**: the same joint motion as (i), with the
+  CV joint's torque counted as servo torque too. The "installed" peak is the
+  sum of the two motors' peaks, since each joint needs its own motor.
+- **(iii) direct drive**, as ref. [7] compares it ("a direct servo motor"):
+  one servo on the crank shaft q1 produces the whole output motion. The
+  servo crank is locked at q2 = {setup.lock:g} rad, and there is no CV motor
+  and no flywheel (Table 1's I1 = {TABLE1_I1} kg m^2). The crank follows the
+  HM's ram height exactly: Newton on the height, with rate and acceleration
+  from implicit differentiation of the output kinematics. Its ram matches
+  the HM's to {np.max(np.abs(dd.y - hm.y)):.1e} m. With the crank rotating
+  fully, the ram's stroke would have to equal the linkage's natural stroke,
+  so the crank swings back and forth inside one branch (crank angle
+  {dd.q[:, 0].min():.3f} .. {dd.q[:, 0].max():.3f} rad), as a servo press does in its
+  reversing ("pendulum") mode. Why this definition: it is the machine a
+  hybrid press replaces. It has the same links, masses, load and ram motion,
+  and "without the CV motor's contribution" then means exactly that one
+  motor supplies all the power.
+- **Power** P = tau dq for each motor. **Energy per cycle** = int abs(P) dt
+  (a servo drive seldom recovers braking energy); **net** = int P dt.
 
-## Nominal: omega = {setup.omega:g} rad/s ({60 * setup.omega / (2 * math.pi):.3g} cycles/min)
+## Nominal: omega = {w:g} rad/s ({60 * w / (2 * math.pi):.3g} cycles/min)
 
 {markdown_table(rows)}
-Figures (style of Fig. 1): {', '.join(f'`{f}`' for f in figs[:2])}.
+Figures in the style of Fig. 1: {', '.join(f'`{f}`' for f in figs[:2])}.
 
-## Output speed (cycle rate)
+## Dependence on output speed (cycle rate = CV speed)
 
-{head.format(k='omega [rad/s]')}
-{ratio_lines(speeds)}
+The same ram motion per cycle, run faster or slower.
 
-## Flywheel on the CV crank (HM and (ii); the direct drive has none)
+{_sweep_table("omega", "omega [rad/s]", speeds)}
+Figure: `{figs[2]}`.
 
-{head.format(k='flywheel [kg m^2]')}
-{ratio_lines(flywheels)}
+## Dependence on the flywheel on the CV crank (added to Table 1's I1; the direct drive has none)
 
-Figures: `{figs[2]}`, `{figs[3]}`.
+{_sweep_table("flywheel", "flywheel [kg m^2]", flywheels)}
+Figure: `{figs[3]}`.
 
 ## Where the paper's claim holds, and where it fails
 
-- At the nominal speed the HM's servo needs
-  {rows['(i) HM servo (joint 2)']['peak_torque'] / rows['(iii) direct drive servo']['peak_torque']:.2f} x the direct drive's peak torque and
-  {rows['(i) HM servo (joint 2)']['energy'] / rows['(iii) direct drive servo']['energy']:.2f} x its energy per cycle; the CV motor supplies the rest.
-- Cycle rates at which the HM servo's peak torque is not below the direct
-  drive's: {', '.join(f'{w:g}' for w in crossover) if crossover else 'none in the sweep'} rad/s.
-- (ii) counts the CV joint's torque as servo torque: the "hybrid" advantage
-  is then gone - the pair needs more installed torque than the direct drive
-  whenever the CV joint's torque exceeds the direct drive's savings.
-- With an ideal (speed-regulated) CV motor, the flywheel changes nothing in
-  (i) or (ii): the CV crank does not accelerate, so its inertia carries no
-  torque. Its benefit - a CV motor sized for the mean power - appears only
-  when the CV motor's speed may droop (induction motor slip), which this
-  comparison does not model; a flywheel on the direct drive's accelerating
-  crank would only add torque.
+- Nominal: the HM servo needs {hm_s['peak_torque'] / dd_s['peak_torque']:.2f} x the direct drive's peak
+  torque, {hm_s['rms_torque'] / dd_s['rms_torque']:.2f} x its RMS torque, {hm_s['peak_power'] / dd_s['peak_power']:.2f} x its peak power and
+  {hm_s['energy'] / dd_s['energy']:.2f} x its energy per cycle. The CV motor supplies the net work
+  ({rows['(i) HM CV motor (joint 1)']['net_energy']:.3g} J per cycle against the servo's {hm_s['net_energy']:.3g} J).
+- **Energy and power**: the claim holds wherever the HM servo's energy is
+  below the direct drive's. It fails at these swept speeds: {listed(energy_fails)} rad/s.
+- **Torque**: the claim fails wherever the HM servo's peak torque is not
+  below the direct drive's. That happens at these swept speeds: {listed(torque_fails)} rad/s.
+  Here the servo crank moves the ram through a smaller lever (d y/d q2 against d y/d q1)
+  and carries the load's reaction and gravity at a worse ratio. A servo with
+  little *power* is not a servo with little *torque*.
+- **(ii)**: with both joints servo-driven, the pair's installed torque
+  ({rows['(ii) both servo: total']['peak_torque']:.3g} N m) and energy ({rows['(ii) both servo: total']['energy']:.3g} J) exceed the direct drive's
+  ({dd_s['peak_torque']:.3g} N m, {dd_s['energy']:.3g} J). The HM's advantage lives entirely in the CV
+  motor being a cheap constant-speed machine, not in less total torque.
+- **Flywheel**: with an ideal, speed-regulated CV motor the flywheel changes
+  nothing in (i) or (ii), because the CV crank does not accelerate (the
+  flywheel table is flat). It matters only when the CV motor's speed may
+  droop (induction motor slip), which this comparison does not model. On the
+  direct drive's reversing crank a flywheel would only add torque.
 """
     (out / "hybrid_vs_direct.md").write_text(text, encoding="utf-8")
     return text
@@ -427,9 +509,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--omega", type=float, default=Setup.omega, help="CV speed = cycle rate [rad/s]")
     ap.add_argument("--load", type=float, default=Setup.load, help="process load on the ram [N]")
-    ap.add_argument("--samples", type=int, default=Setup.samples)
+    ap.add_argument("--samples", type=int, default=Setup.samples, help="samples per cycle")
+    ap.add_argument("--scenario", default=Setup.scenario, help="seven-bar scenario giving the ram motion and load")
+    ap.add_argument("--lock", type=float, default=Setup.lock, help="direct drive's locked servo crank angle [rad]")
     args = ap.parse_args(argv)
-    if not (args.omega > 0 and math.isfinite(args.omega)):
+    if args.omega is not None and not (args.omega > 0 and math.isfinite(args.omega)):
         print(f"error: --omega must be a positive number, got {args.omega}", file=sys.stderr)
         return 2
     if args.samples < 16:
@@ -438,8 +522,9 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     try:
-        report(Setup(omega=args.omega, load=args.load, samples=args.samples), out)
-    except DriveError as exc:
+        report(Setup(omega=args.omega, load=args.load, samples=args.samples, scenario=args.scenario,
+                     lock=args.lock), out)
+    except (DriveError, SetupError, FileNotFoundError, KeyError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {out / 'hybrid_vs_direct.md'}")

@@ -40,6 +40,12 @@ FN = {f["name"]: f for f in FUNCS}
 WITH_MODE = [f["name"] for f in FUNCS if any(a["role"] == "mode" for a in f["args"])]
 
 
+def _sized(v, n: int) -> np.ndarray:
+    """``v`` repeated to the argument's declared length (a gain or state
+    sized by NTHETA or by the output point, not by NQ)."""
+    return np.resize(np.asarray(v, dtype=float), int(n)).copy()
+
+
 def default_args(fn: dict, p=P) -> dict:
     """Valid inputs for every argument of fn (outputs excluded), by name."""
     vals = {}
@@ -49,11 +55,12 @@ def default_args(fn: dict, p=P) -> dict:
         elif a["role"] == "mode":
             vals[a["name"]] = 1
         elif a["role"] == "gain":
-            vals[a["name"]] = GAIN.copy()
+            vals[a["name"]] = _sized(GAIN, a["length"])
         elif a["role"] == "phi":
             vals[a["name"]] = PHI
         elif a["role"] == "state":
-            vals[a["name"]] = {"q": Q, "q_des": Q + 0.1, "dq": DQ, "dq_des": DQ}.get(a["name"], DDQ).copy()
+            vals[a["name"]] = _sized({"q": Q, "q_des": Q + 0.1, "dq": DQ, "dq_des": DQ}.get(a["name"], DDQ),
+                                     a["length"])
     return vals
 
 

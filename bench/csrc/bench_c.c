@@ -103,6 +103,21 @@ static int k_inverse_dynamics(long i, double *acc) {
     *acc += o[0];
     return st;
 }
+/* The validated-model forms: parameters and mode checked once, in
+ * HMPLANT_MODEL_INIT (load_states), so a call checks only the state. */
+static HMPLANT_MODEL g_model;
+static int k_model_inverse_dynamics(long i, double *acc) {
+    double o[NQ];
+    int st = HMPLANT_MODEL_INVERSE_DYNAMICS(&g_model, Q(i), DQ(i), DDQ(i), o);
+    *acc += o[0];
+    return st;
+}
+static int k_model_forward_dynamics(long i, double *acc) {
+    double o[NQ];
+    int st = HMPLANT_MODEL_FORWARD_DYNAMICS(&g_model, Q(i), DQ(i), TAU(i), o);
+    *acc += o[0];
+    return st;
+}
 static int k_forward_dynamics(long i, double *acc) {
     double o[NQ];
     int st = HMPLANT_FORWARD_DYNAMICS(g_p, 1, Q(i), DQ(i), TAU(i), o);
@@ -236,6 +251,8 @@ static const struct kernel KERNELS[] = {
     {HMPLANT_PREFIX "_gravity_vector", k_gravity_vector, 1},
     {HMPLANT_PREFIX "_inverse_dynamics", k_inverse_dynamics, 1},
     {HMPLANT_PREFIX "_forward_dynamics", k_forward_dynamics, 1},
+    {HMPLANT_PREFIX "_model_inverse_dynamics", k_model_inverse_dynamics, 1},
+    {HMPLANT_PREFIX "_model_forward_dynamics", k_model_forward_dynamics, 1},
     {HMPLANT_PREFIX "_regressor", k_regressor, 1},
     {HMPLANT_PREFIX "_computed_torque", k_computed_torque, 1},
     {HMPLANT_PREFIX "_sliding_mode", k_sliding_mode, 1},
@@ -257,7 +274,8 @@ static int load_states(const char *path) {
              && fread(KP, sizeof(double), NQ, f) == NQ && fread(KV, sizeof(double), NQ, f) == NQ
              && fread(SM_P, sizeof(double), NQ, f) == NQ && fread(SM_KS, sizeof(double), NQ, f) == NQ
              && fread(&SM_PHI, sizeof(double), 1, f) == 1
-             && fread(g_rows, sizeof(double) * BENCH_ROW, (size_t)g_n, f) == (size_t)g_n;
+             && fread(g_rows, sizeof(double) * BENCH_ROW, (size_t)g_n, f) == (size_t)g_n
+             && HMPLANT_MODEL_INIT(&g_model, g_p, 1) == HMPLANT_OK;
     }
     fclose(f);
     return ok;

@@ -94,22 +94,13 @@ def read_csv(path: str | Path, q_names, min_samples: int = MIN_SAMPLES) -> Measu
     if extra:
         notes.append(f"ignored column(s) {', '.join(extra)}")
     index = [header.index(c) for c in wanted]
-    body = [r for r in rows[1:]]
-    values = np.empty((len(body), len(wanted)))
-    for k, r in enumerate(body):
-        rowno = k + 2
-        if len(r) < len(header):
-            raise DataError(f"{path}: row {rowno}: {len(r)} fields, the header has {len(header)}")
-        for j, col in enumerate(index):
-            cell = r[col].strip()
-            try:
-                v = float(cell)
-            except ValueError:
-                raise DataError(f"{path}: row {rowno}, column {wanted[j]}: not a number: {cell!r}") from None
-            if not math.isfinite(v):
-                raise DataError(f"{path}: row {rowno}, column {wanted[j]}: non-finite value {cell!r} "
-                                "(remove or repair the row; gaps are not interpolated)")
-            values[k, j] = v
+    body = rows[1:]
+    try:
+        values = np.array([[r[c] for c in index] for r in body], dtype=float)
+    except (ValueError, IndexError):
+        values = None  # the slow pass below finds and names the bad cell
+    if values is None or not np.all(np.isfinite(values)):
+        values = _checked(path, body, header, index, wanted)
     n = values.shape[0]
     if n < min_samples:
         raise DataError(f"{path}: {n} samples, at least {min_samples} are needed")
@@ -128,6 +119,25 @@ def read_csv(path: str | Path, q_names, min_samples: int = MIN_SAMPLES) -> Measu
     nq = len(qcols)
     return Measurements(t=t, q=values[:, 1:1 + nq], tau=values[:, 1 + nq:], dt=dt, q_names=tuple(qcols),
                         tau_names=tuple(taucols), path=str(path), notes=notes)
+
+
+def _checked(path, body, header, index, wanted) -> np.ndarray:
+    values = np.empty((len(body), len(wanted)))
+    for k, r in enumerate(body):
+        rowno = k + 2
+        if len(r) < len(header):
+            raise DataError(f"{path}: row {rowno}: {len(r)} fields, the header has {len(header)}")
+        for j, col in enumerate(index):
+            cell = r[col].strip()
+            try:
+                v = float(cell)
+            except ValueError:
+                raise DataError(f"{path}: row {rowno}, column {wanted[j]}: not a number: {cell!r}") from None
+            if not math.isfinite(v):
+                raise DataError(f"{path}: row {rowno}, column {wanted[j]}: non-finite value {cell!r} "
+                                "(remove or repair the row; gaps are not interpolated)")
+            values[k, j] = v
+    return values
 
 
 def write_csv(path: str | Path, t, q, tau, q_names) -> Path:

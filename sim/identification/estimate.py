@@ -22,11 +22,12 @@ declared unidentifiable from these data.
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import HmgenError, LibraryStatusError
+from ..errors import HmgenError
 
 #: Default smoothing velocity of the Coulomb model [rad/s].
 COULOMB_EPS = 0.01
@@ -67,23 +68,40 @@ def friction_names(q_names) -> list[str]:
     return [f"fv_{n}" for n in q_names] + [f"fc_{n}" for n in q_names]
 
 
+def _raw_regressor(lib):
+    # A private handle on <p>_regressor taking plain addresses: the binding's
+    # per-call checks and array wrapping cost ~100 us a row, and the
+    # parallel filter needs the regressor at every sample.
+    fn = ctypes.CDLL(str(lib.lib_path))[f"{lib.prefix}_regressor"]
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 4
+    return fn
+
+
 def regressor_rows(lib, p, mode, q, dq, ddq, eps: float = COULOMB_EPS, rows=None) -> np.ndarray:
     """Stacked (n, nq, ntheta + 2 nq) regressor with friction columns.
 
     ``rows`` maps sample k to the spreadsheet row named in errors.
     """
     n, nq = q.shape
-    out = np.zeros((n, nq, lib.ntheta + 2 * nq))
+    nt = lib.ntheta
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    q, dq, ddq = (np.ascontiguousarray(a, dtype=np.float64) for a in (q, dq, ddq))
+    raw = np.zeros((n, nt, nq))  # per row: Y in the library's column-major order
+    fn = _raw_regressor(lib)
+    pa, qa, dqa, ddqa, ya = (a.ctypes.data for a in (p, q, dq, ddq, raw))
+    step, ystep = 8 * nq, 8 * nq * nt
     for k in range(n):
-        try:
-            out[k, :, :lib.ntheta] = lib.regressor(p, mode, q[k], dq[k], ddq[k])
-        except LibraryStatusError as exc:
+        st = fn(pa, int(mode), qa + k * step, dqa + k * step, ddqa + k * step, ya + k * ystep)
+        if st != 0:
             where = f"row {rows[k]}" if rows is not None else f"sample {k}"
-            raise LoopError(f"{where}: q = {np.array2string(q[k], precision=6)}: {exc.message if hasattr(exc, 'message') else exc}"
-                            f" (mode {mode:+d}; check the geometry file's lengths and the assembly mode)") from None
+            raise LoopError(f"{where}: q = {np.array2string(q[k], precision=6)}: {lib.status_message(st)} "
+                            f"(assembly mode {int(mode):+d}; check the geometry file's lengths and the mode)")
+    out = np.zeros((n, nq, nt + 2 * nq))
+    out[:, :, :nt] = raw.transpose(0, 2, 1)
     for j in range(nq):
-        out[:, j, lib.ntheta + j] = dq[:, j]
-        out[:, j, lib.ntheta + nq + j] = np.tanh(dq[:, j] / eps)
+        out[:, j, nt + j] = dq[:, j]
+        out[:, j, nt + nq + j] = np.tanh(dq[:, j] / eps)
     return out
 
 
