@@ -14,9 +14,10 @@ CBUILD      := $(PYTHON_BOOT) -m codegen.cbuild
 CSTD        := $(shell $(CBUILD) flags strict)
 CSHARED     := $(shell $(CBUILD) flags shared)
 MECHANISMS  := $(shell $(CBUILD) mechanisms)
-LIB         := build/libfivebar.so
+# The default mechanism (the registry's first) is the one at generated/.
+LIB         := build/lib$(firstword $(MECHANISMS)).so
 GEN_SOURCES := $(wildcard generated/*.c generated/*.h generated/*.inc)
-STAMP       := build/fivebar.verified.json
+STAMP       := build/$(firstword $(MECHANISMS)).verified.json
 # generated/ for the default mechanism, generated/<name>/ for the others.
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)

@@ -98,7 +98,7 @@ def render(res) -> str:
             notes.append(f"of which Python loop body {_ns(row['python_overhead']['median'])}")
         L.append(f"| {name} | {cells[0]} | {cells[1]} | {cells[2]} | {cells[3]} | {'; '.join(notes)} |")
     L.append("")
-    L.append("- *ctypes per call*: `sim.binding.FiveBar` (shape checks, numpy output allocation, ctypes) - the "
+    L.append("- *ctypes per call*: `sim.binding.Library` (shape checks, numpy output allocation, ctypes) - the "
              "price of calling the C library once per state from Python; see the batch API below.")
     L.append("- *CasADi Function*: the SX functions the C is generated from (`codegen.declarations.build`), called "
              "positionally from Python (virtual machine evaluation plus DM conversion).")

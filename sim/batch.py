@@ -147,11 +147,6 @@ class Batch:
             f.restype = ctypes.c_int
             f.argtypes = [_DP, ctypes.c_int, ctypes.c_long, _DP, _DP, _DP, _DP, ctypes.POINTER(ctypes.c_long)]
 
-    @property
-    def fivebar(self) -> binding.Library:
-        """Deprecated name of :attr:`library`, kept for one round."""
-        return self.library
-
     def _run(self, fname, p, mode, q, dq, third, third_name):
         p = np.ascontiguousarray(p, dtype=np.float64)
         if p.shape != (self.np,):

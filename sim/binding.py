@@ -221,8 +221,7 @@ class Library:
         return call
 
 
-#: Deprecated alias kept for one round while callers move to :class:`Library`.
-FiveBar = Library
+
 
 
 def library(name: str | None = None, lib_path: Path | str | None = None) -> Library:

@@ -49,6 +49,7 @@ class Structs:
     controller: type
     timing: type
     result: type
+    actuation: type | None = None
 
 
 _STRUCTS: dict[tuple[int, int], Structs] = {}
@@ -66,6 +67,14 @@ def load_struct(load) -> HmsimLoad | None:
     if load is None:
         return None
     return HmsimLoad((_D * 2)(*load.force), load.period, load.start, load.stop, load.ramp)
+
+
+def actuation_struct(act, s: Structs):
+    """``act`` is None or sim.scenario's Actuation (viscous, coulomb, coulomb_eps, tau_max)."""
+    if act is None:
+        return None
+    return s.actuation(s.actuation._fields_[0][1](*act.viscous), s.actuation._fields_[1][1](*act.coulomb),
+                       act.coulomb_eps, s.actuation._fields_[3][1](*act.tau_max))
 
 
 def structs(nq: int, max_sines: int = MAX_SINES) -> Structs:
@@ -89,7 +98,10 @@ def structs(nq: int, max_sines: int = MAX_SINES) -> Structs:
             _fields_ = [("status", ctypes.c_int), ("source", ctypes.c_int), ("step", ctypes.c_long),
                         ("nrows", ctypes.c_long), ("time", _D), ("state", _D * (2 * nq))]
 
-        _STRUCTS[key] = Structs(Trajectory, Controller, Timing, Result)
+        class Actuation(ctypes.Structure):
+            _fields_ = [("viscous", _D * nq), ("coulomb", _D * nq), ("coulomb_eps", _D), ("tau_max", _D * nq)]
+
+        _STRUCTS[key] = Structs(Trajectory, Controller, Timing, Result, Actuation)
     return _STRUCTS[key]
 
 
@@ -255,6 +267,11 @@ class Loop:
         f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
                       ctypes.POINTER(S.timing), ctypes.POINTER(HmsimLoad), _DP, _DP, _DP, _DP, _DP, _DP,
                       ctypes.POINTER(S.result)]
+        f = self.lib.hmsim_run_actuated
+        f.restype = ctypes.c_int
+        f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
+                      ctypes.POINTER(S.timing), ctypes.POINTER(HmsimLoad), ctypes.POINTER(S.actuation), _DP, _DP,
+                      _DP, _DP, _DP, _DP, ctypes.POINTER(S.result)]
         self.lib.hmsim_load_force.restype = ctypes.c_int
         self.lib.hmsim_load_force.argtypes = [ctypes.POINTER(HmsimLoad), _D, _DP]
         self.lib.hmsim_desired.restype = ctypes.c_int
@@ -323,7 +340,13 @@ class Loop:
         ptr = lambda a: a.ctypes.data_as(_DP)  # noqa: E731
         t0 = time.perf_counter()
         load = load_struct(getattr(scenario, "load", None))
-        if load is None:
+        act = actuation_struct(getattr(scenario, "actuation", None), S)
+        if act is not None:
+            st = self.lib.hmsim_run_actuated(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
+                                             ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
+                                             ctypes.byref(act), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau),
+                                             ptr(qdep), ctypes.byref(res))
+        elif load is None:
             st = self.lib.hmsim_run(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
                                     ctypes.byref(timing), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau), ptr(qdep),
                                     ctypes.byref(res))

@@ -365,8 +365,7 @@ def _figures(out: Path, hm: Drive, dd: Drive, speeds, flywheels) -> list[str]:
         fig.savefig(out / name, dpi=110, metadata={"Software": None})
         plt.close(fig)
         names.append(name)
-    for key, rows, xlabel in (("omega", speeds, "CV speed = cycle rate [rad/s]"),
-                              ("flywheel", flywheels, "flywheel on the CV crank [kg m^2]")):
+    for key, rows, xlabel in (("omega", speeds, "CV speed = cycle rate [rad/s]"),):
         fig, axs = plt.subplots(1, 2, figsize=(9, 3.4))
         x = [r[key] for r in rows]
         for ax, metric, yl in ((axs[0], "peak_torque", "peak abs(tau) [N m]"), (axs[1], "energy", "energy/cycle [J]")):
@@ -381,10 +380,24 @@ def _figures(out: Path, hm: Drive, dd: Drive, speeds, flywheels) -> list[str]:
                 ax.set_yscale("log")
         axs[0].legend(fontsize=8)
         fig.tight_layout()
-        name = f"sweep_{'speed' if key == 'omega' else 'flywheel'}.png"
+        name = "sweep_speed.png"
         fig.savefig(out / name, dpi=110, metadata={"Software": None})
         plt.close(fig)
         names.append(name)
+    fig, axs = plt.subplots(1, 2, figsize=(9, 3.4))
+    for fw, run in flywheels:
+        axs[0].plot(run.t - run.t[0], run.dq[:, 0], label=f"flywheel {fw:g} kg m^2")
+        axs[1].plot(run.t - run.t[0], run.tau[:, 0])
+    axs[0].set_ylabel("CV speed [rad/s]")
+    axs[1].set_ylabel("CV motor torque [N m]")
+    for ax in axs:
+        ax.set_xlabel("t [s] (one settled cycle)")
+        ax.grid(alpha=0.3)
+    axs[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "sweep_flywheel.png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    names.append("sweep_flywheel.png")
     return names
 
 
@@ -404,8 +417,25 @@ def _sweep_table(key: str, label: str, rows_) -> str:
         f"{r['both']['peak_torque']:.4g} | {r['both']['energy']:.4g} |\n" for r in rows_)
 
 
+def _peak(run, j):
+    return float(np.max(np.abs(run.tau[:, j])))
+
+
+def _slip_table(flywheels) -> str:
+    head = ("| flywheel [kg m^2] | CV speed ripple (max-min)/mean | CV motor peak [N m] | CV motor RMS [N m] | "
+            "servo peak [N m] | servo RMS [N m] | servo energy [J] |\n|---:|---:|---:|---:|---:|---:|---:|\n")
+    out = []
+    for fw, r in flywheels:
+        cv = motor_metrics(r.t, r.tau[:, 0], r.dq[:, 0])
+        sv = motor_metrics(r.t, r.tau[:, 1], r.dq[:, 1])
+        out.append(f"| {fw:g} | {r.speed_ripple:.3f} | {cv['peak_torque']:.4g} | {cv['rms_torque']:.4g} | "
+                   f"{sv['peak_torque']:.4g} | {sv['rms_torque']:.4g} | {sv['energy']:.4g} |\n")
+    return head + "".join(out)
+
+
 SPEEDS = (0.5, 1.0, 2.0, 3.0, 6.0, 10.0, 20.0)
-FLYWHEELS = (0.0, 0.01, 0.05, 0.2)
+FLYWHEELS = (0.0, 0.05, 0.2, 1.0)
+SLIP_STIFFNESS = 1.0  # N m s / rad: a soft (high-slip) CV motor, so the flywheel's filtering shows
 
 
 def report(setup: Setup, out: Path) -> str:
@@ -414,14 +444,14 @@ def report(setup: Setup, out: Path) -> str:
     w = hm.dq[0, 0]
     rows = comparison(hm, dd)
     speeds = sweep(setup, "omega", SPEEDS)
-    flywheels = sweep(setup, "flywheel", FLYWHEELS)
+    flywheels = [(fw, slip_run(replace(setup, flywheel=fw), SLIP_STIFFNESS)) for fw in FLYWHEELS]
     figs = _figures(out, hm, dd, speeds, flywheels)
     hm_s, dd_s = rows["(i) HM servo (joint 2)"], rows["(iii) direct drive servo"]
     torque_fails = [r["omega"] for r in speeds if r["hm"]["peak_torque"] >= r["direct"]["peak_torque"]]
     energy_fails = [r["omega"] for r in speeds if r["hm"]["energy"] >= r["direct"]["energy"]]
 
     def listed(xs):
-        return ", ".join(f"{x:g}" for x in xs) if xs else "none of the swept speeds"
+        return ", ".join(f"{x:g}" for x in xs) + " rad/s" if xs else "none of the swept speeds"
 
     text = f"""# Hybrid machine vs direct drive: the paper's Fig. 1 as numbers
 
@@ -472,9 +502,17 @@ The same ram motion per cycle, run faster or slower.
 {_sweep_table("omega", "omega [rad/s]", speeds)}
 Figure: `{figs[2]}`.
 
-## Dependence on the flywheel on the CV crank (added to Table 1's I1; the direct drive has none)
+## Dependence on the flywheel on the CV crank
 
-{_sweep_table("flywheel", "flywheel [kg m^2]", flywheels)}
+With an ideal, speed-regulated CV motor the flywheel changes nothing in (i)
+or (ii): the CV crank does not accelerate, so its inertia carries no torque.
+It matters once the CV motor's speed may droop. The rows below model that
+with a linear slip model tau_cv = k (omega_sync - dq1), k = {SLIP_STIFFNESS:g} N m s, with
+omega_sync set for the nominal mean speed, and the servo slaved to the CV
+angle (an electronic cam, q2 = f(q1)), so the ram keeps its path per CV angle.
+Each row is the last of 4 simulated cycles (RK4).
+
+{_slip_table(flywheels)}
 Figure: `{figs[3]}`.
 
 ## Where the paper's claim holds, and where it fails
@@ -484,21 +522,26 @@ Figure: `{figs[3]}`.
   {hm_s['energy'] / dd_s['energy']:.2f} x its energy per cycle. The CV motor supplies the net work
   ({rows['(i) HM CV motor (joint 1)']['net_energy']:.3g} J per cycle against the servo's {hm_s['net_energy']:.3g} J).
 - **Energy and power**: the claim holds wherever the HM servo's energy is
-  below the direct drive's. It fails at these swept speeds: {listed(energy_fails)} rad/s.
+  below the direct drive's. It fails at: {listed(energy_fails)}.
 - **Torque**: the claim fails wherever the HM servo's peak torque is not
-  below the direct drive's. That happens at these swept speeds: {listed(torque_fails)} rad/s.
-  Here the servo crank moves the ram through a smaller lever (d y/d q2 against d y/d q1)
-  and carries the load's reaction and gravity at a worse ratio. A servo with
-  little *power* is not a servo with little *torque*.
+  below the direct drive's. That happens at: {listed(torque_fails)}.
+  The servo's peak is set by static load, not by speed: at {speeds[0]['omega']:g} rad/s it is
+  already {speeds[0]['hm']['peak_torque']:.3g} N m ({speeds[0]['hm']['peak_torque'] / hm_s['peak_torque']:.0%} of the nominal peak). Gravity of the
+  links and ram and the process load act on the servo crank, which holds them
+  at low speed (so it moves little and does little work). A servo with little
+  *power* is not a servo with little *torque*.
 - **(ii)**: with both joints servo-driven, the pair's installed torque
   ({rows['(ii) both servo: total']['peak_torque']:.3g} N m) and energy ({rows['(ii) both servo: total']['energy']:.3g} J) exceed the direct drive's
   ({dd_s['peak_torque']:.3g} N m, {dd_s['energy']:.3g} J). The HM's advantage lives entirely in the CV
   motor being a cheap constant-speed machine, not in less total torque.
-- **Flywheel**: with an ideal, speed-regulated CV motor the flywheel changes
-  nothing in (i) or (ii), because the CV crank does not accelerate (the
-  flywheel table is flat). It matters only when the CV motor's speed may
-  droop (induction motor slip), which this comparison does not model. On the
-  direct drive's reversing crank a flywheel would only add torque.
+- **Flywheel**: it sizes the CV motor, not the servo. With the slip-model CV
+  motor, growing the flywheel from {FLYWHEELS[0]:g} to {FLYWHEELS[-1]:g} kg m^2 cuts the speed ripple
+  from {flywheels[0][1].speed_ripple:.1%} to {flywheels[-1][1].speed_ripple:.1%} and the CV motor's peak torque from
+  {_peak(flywheels[0][1], 0):.3g} to {_peak(flywheels[-1][1], 0):.3g} N m (mean {float(np.mean(flywheels[-1][1].tau[:, 0])):.3g} N m), while the servo's peak stays
+  {_peak(flywheels[0][1], 1):.3g} .. {_peak(flywheels[-1][1], 1):.3g} N m. With a small flywheel the "constant-velocity" motor
+  is not constant: a ripple this large breaks the premise of the HM (the ram's
+  timing drifts with the load). On the direct drive's reversing crank a flywheel
+  would only add torque.
 """
     (out / "hybrid_vs_direct.md").write_text(text, encoding="utf-8")
     return text

@@ -29,7 +29,7 @@ import numpy as np
 from codegen import cbuild
 
 from . import figures, report
-from .binding import FiveBar
+from .binding import Library
 from .cloop import Loop, Run
 from .errors import InsufficientMemoryError, LibraryStatusError, OutputDirectoryError, OutputWriteError
 from .metrics import case_metrics, rounded
@@ -239,7 +239,7 @@ def metrics_csv(doc: dict) -> str:
     return buf.getvalue()
 
 
-def model_error_bound(fb: FiveBar, scenario: Scenario, n: int = 2001) -> dict | None:
+def model_error_bound(fb: Library, scenario: Scenario, n: int = 2001) -> dict | None:
     """Left side of the paper's condition (31) on the desired path.
 
     On the sliding surface with e = 0 we have v = dq_des and dv = ddq_des, so
@@ -290,7 +290,7 @@ class DesiredPath:
     reason: str = ""
 
 
-def desired_path(fb: FiveBar, scenario: Scenario, n: int = 2001) -> DesiredPath:
+def desired_path(fb: Library, scenario: Scenario, n: int = 2001) -> DesiredPath:
     """Solve the plant's loop closure along the desired trajectory (``n`` points)."""
     t = np.linspace(0.0, scenario.horizon, n)
     q_des, _, _ = scenario.trajectory.evaluate(t)
@@ -415,7 +415,7 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
     stage = StagedDir(out_dir, force)
     tmp = stage.check()
     try:
-        fb = FiveBar(paths.lib, paths.generated / f"{scenario.mechanism}_meta.json")
+        fb = Library(paths.lib, paths.generated / f"{scenario.mechanism}_meta.json")
         loop = Loop(paths.hmsim, paths.generated)
         desired = desired_path(fb, scenario)
         if desired.stops_at is not None:

@@ -29,6 +29,15 @@ A scenario (see ``sim/scenarios/paper.toml`` for a commented example) holds
                   (its meta's ``output``): force [N] (x, y), period [s]
                   (0: not periodic), start, stop and ramp [s] of the
                   window it acts in; it acts on the plant only;
+``[actuators]``   optional, off by default: joint friction of the plant
+                  (viscous [N m s/rad], coulomb [N m], per independent
+                  joint, smooth Coulomb tanh(dq / coulomb_eps), coulomb_eps
+                  [rad/s]) and torque limits tau_max [N m] (0 = none);
+``[sensors]``     optional, off by default: what ``measured_signals``
+                  logs - counts_per_rev (encoder quantisation of q, 0 =
+                  none), torque_sigma [N m] per joint (Gaussian noise on the
+                  logged torque), delay_samples, seed; the controllers see
+                  the true state;
 ``[report]``      optional: ``paper`` (``"yu2006"``: the scenario reproduces
                   that paper, which unlocks the report's sentences about it)
                   and ``[report.models]``, a description per model key.
@@ -129,6 +138,26 @@ class Load:
     ramp: float                 # s
 
 
+@dataclass(frozen=True)
+class Actuation:
+    """[actuators]: plant friction per independent joint and torque limits."""
+
+    viscous: tuple[float, ...]   # N m s/rad
+    coulomb: tuple[float, ...]   # N m
+    coulomb_eps: float           # rad/s
+    tau_max: tuple[float, ...]   # N m, 0 = unlimited
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """[sensors]: the measurement channel that ``measured_signals`` applies to a run."""
+
+    counts_per_rev: int               # 0 = exact angles
+    torque_sigma: tuple[float, ...]   # N m
+    delay_samples: int                # torque samples behind the angles
+    seed: int
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     source: str
@@ -145,7 +174,7 @@ class Scenario:
     dq_offset: tuple[float, ...]
     cases: tuple[Case, ...]
     phi_sweep: tuple[Case, ...] = ()  # [study]: sampled sliding mode at several boundary layers
-    mechanism: str = "fivebar"
+    mechanism: str = ""                # the generated mechanism (parse_scenario always sets it)
     nq: int = 2                        # independent coordinates (from the mechanism's meta)
     q_names: tuple[str, ...] = ("q1", "q2")
     q_dep_names: tuple[str, ...] = ("q3", "q4")
@@ -156,6 +185,8 @@ class Scenario:
     base_dir: Path = Path(".")                  # relative paths resolve against it
     load: "Load | None" = None                  # [load]: process force on the output point
     mode_encoding: str = "sign"                 # the meta's: "sign" (+-1) or "bitmask" (one bit per dyad)
+    actuation: "Actuation | None" = None        # [actuators]: plant friction, torque limits
+    sensors: "Sensors | None" = None            # [sensors]: measurement channel for CSV export
 
     @property
     def ndep(self) -> int:
@@ -372,12 +403,14 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     base_dir = Path(base_dir)
     overridden = frozenset(overridden)
     _no_unknown(doc, ("mechanism", "simulation", "models", "trajectory", "initial", "controller", "case", "study",
-                      "load", "report"), "")
+                      "load", "report", "actuators", "sensors"), "")
     mech_name = _str(doc, "mechanism", "mechanism", "") or None
     if meta is None:
         mech_name, meta, _ = mechanism_meta(mech_name)
     else:
-        mech_name = mech_name or meta.get("prefix", "fivebar")
+        from codegen import cbuild
+
+        mech_name = mech_name or meta.get("prefix") or cbuild.default_mechanism()
     nq, q_names, q_dep_names = meta_dimensions(meta)
 
     sim = _table(doc, "simulation", "simulation")
@@ -538,7 +571,45 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
                     trajectory=traj, q_offset=q_off, dq_offset=dq_off, cases=tuple(cases), phi_sweep=sweep,
                     mechanism=mech_name, nq=nq, q_names=q_names, q_dep_names=q_dep_names, models=model_files,
                     eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve(), load=load,
-                    mode_encoding=meta.get("modes", {}).get("encoding", "sign"))
+                    mode_encoding=meta.get("modes", {}).get("encoding", "sign"),
+                    actuation=_actuation(doc, nq), sensors=_sensors(doc, nq))
+
+
+def _nonneg(vec, name):
+    for i, v in enumerate(vec):
+        if not v >= 0.0:
+            _err(f"{name}[{i}]", f"must be >= 0, got {v}")
+    return vec
+
+
+def _actuation(doc: dict, nq: int) -> Actuation | None:
+    tab = _table(doc, "actuators", "actuators", required=False)
+    if tab is None:
+        return None
+    _no_unknown(tab, ("viscous", "coulomb", "coulomb_eps", "tau_max"), "actuators")
+    zero = (0.0,) * nq
+    viscous = _nonneg(_vector(tab, "viscous", "actuators.viscous", nq, zero), "actuators.viscous")
+    coulomb = _nonneg(_vector(tab, "coulomb", "actuators.coulomb", nq, zero), "actuators.coulomb")
+    eps = _float(tab, "coulomb_eps", "actuators.coulomb_eps", 0.01)
+    if not eps > 0.0:
+        _err("actuators.coulomb_eps", f"must be > 0 rad/s, got {eps}")
+    tau_max = _nonneg(_vector(tab, "tau_max", "actuators.tau_max", nq, zero), "actuators.tau_max")
+    return Actuation(viscous, coulomb, eps, tau_max)
+
+
+def _sensors(doc: dict, nq: int) -> Sensors | None:
+    tab = _table(doc, "sensors", "sensors", required=False)
+    if tab is None:
+        return None
+    _no_unknown(tab, ("counts_per_rev", "torque_sigma", "delay_samples", "seed"), "sensors")
+    counts = _int(tab, "counts_per_rev", "sensors.counts_per_rev", 0)
+    if counts < 0:
+        _err("sensors.counts_per_rev", f"must be >= 0 (0: exact), got {counts}")
+    sigma = _nonneg(_vector(tab, "torque_sigma", "sensors.torque_sigma", nq, (0.0,) * nq), "sensors.torque_sigma")
+    delay = _int(tab, "delay_samples", "sensors.delay_samples", 0)
+    if delay < 0:
+        _err("sensors.delay_samples", f"must be >= 0, got {delay}")
+    return Sensors(counts, sigma, delay, _int(tab, "seed", "sensors.seed", 0))
 
 
 def _load(doc: dict, meta: dict) -> Load | None:

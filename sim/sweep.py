@@ -52,16 +52,18 @@ def run_sweep(sweep_path, out, workers: int | None = None, dask=None, paths=None
         stream.write(f"sweep: resuming, {len(rows)} of {len(sweep.runs)} runs already in {out}\n")
     prog = Progress(len(sweep.runs), len(rows), stream)
     walls: list[float] = []
+    cpus: list[float] = []
 
     def take(new):
         table.append(new)
         for r in new:
             walls.append(r.get("_wall") or 0.0)
+            cpus.append(r.get("_cpu") or 0.0)
             rows[int(r["run"])] = {c: cell(r.get(c)) for c in cols}
 
     t0 = time.perf_counter()
     try:
-        execute(job_for(sweep, paths), todo, workers=workers, dask=dask, on_rows=take, progress=prog)
+        execute(job_for(sweep, scenario, paths), todo, workers=workers, dask=dask, on_rows=take, progress=prog)
     finally:
         table.close()
     wall = time.perf_counter() - t0
@@ -69,7 +71,10 @@ def run_sweep(sweep_path, out, workers: int | None = None, dask=None, paths=None
     nworkers = "dask" if dask is not None else (workers or os.cpu_count() or 1)
     timing = {"runs": len(sweep.runs), "made_now": len(todo), "workers": nworkers, "wall_s": round(wall, 3),
               "run_s_sum": round(sum(walls), 3),
-              "run_s_mean": round(sum(walls) / len(walls), 5) if walls else None}
+              "run_s_mean": round(sum(walls) / len(walls), 5) if walls else None,
+              # CPU seconds of the runs alone: the sweep's time on one free core, less start-up
+              "run_cpu_s_sum": round(sum(cpus), 3),
+              "load_average": _loadavg()}
     (out / "timing.json").write_text(json.dumps(timing, indent=1) + "\n", encoding="utf-8")
     if figures:
         from .sweeping import figures as figs
@@ -79,6 +84,14 @@ def run_sweep(sweep_path, out, workers: int | None = None, dask=None, paths=None
     stream.write(f"sweep: {len(sweep.runs)} runs ({failed} fault/error) in {wall:.1f} s -> "
                  f"{', '.join(str(p) for p in written)}\n")
     return timing
+
+
+def _loadavg():
+    """The 1-minute load average at the end (a scaling figure means little on a busy machine)."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:
+        return None
 
 
 def main(argv=None) -> int:

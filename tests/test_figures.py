@@ -93,8 +93,6 @@ def test_mechanism_geometry_from_the_meta_closes_the_loop():
         np.testing.assert_allclose(pts["P3"], P3, atol=1e-15)
         np.testing.assert_allclose(pts["P3b"], P3, atol=1e-15)
         assert len(segs) == 4
-        fb_pts, _ = figures._fivebar_fallback(values, {"q1": q[0], "q2": q[1], "q3": q3})
-        np.testing.assert_allclose(fb_pts["P3"], P3, atol=1e-15)
 
 
 def test_geometry_expressions_allow_only_arithmetic_on_names():
@@ -152,12 +150,14 @@ def test_custom_scenario_with_one_custom_named_case_has_data_in_every_axis(env, 
     assert res.complete
     pngs = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
     # no sliding-mode case: no sliding-mode figure, rather than empty axes
-    assert pngs == ["fig3_desired_joints.png", "fig4_computed_torque.png", "fig_mechanism.png", "fig_torques.png"]
+    assert pngs == ["fig3_desired_joints.png", "fig4_computed_torque.png", "fig_mechanism.png", "fig_output.png",
+                    "fig_torques.png"]
     for name in pngs:
         axes = drawn[name]
         assert axes and all(has for _, has in axes), (name, axes)
     assert "My controller" in drawn["fig4_computed_torque.png:labels"]
     assert "My controller" in drawn["fig_mechanism.png:labels"]
+    assert "My controller" in drawn["fig_output.png:labels"]
     report = (tmp_path / "out" / "report.md").read_text()
     assert "My controller" in report and "Yu" not in report and "Table 2" not in report
 

@@ -83,12 +83,6 @@ def test_every_estimate_lies_within_three_standard_errors_of_the_truth(lib, batc
     assert np.all(np.abs(z) < 3.0), dict(zip(ident.estimate.names, np.round(z, 2)))
 
 
-def _z_scores(lib, batch, seeds):
-    prior = load_params(PARAMS / "table1.toml", check_geometry=False)
-    return np.array([(identify_arrays(lib, *simulate(lib, batch, seed=s), prior).estimate.value - truth_vector())
-                     / identify_arrays(lib, *simulate(lib, batch, seed=s), prior).estimate.std for s in seeds])
-
-
 def test_standard_errors_match_the_spread_over_noise_seeds(lib, batch):
     prior = load_params(PARAMS / "table1.toml", check_geometry=False)
     zs = []
@@ -244,7 +238,7 @@ def test_samples_where_the_loop_cannot_close_are_named_by_row(lib, batch, tmp_pa
     data.write_csv(tmp_path / "exp.csv", t, q, tau, lib.q_names)
     geometry = (PARAMS / "table1.toml").read_text().replace("L5 = 0.25", "L5 = 0.55")
     (tmp_path / "far.toml").write_text(geometry)
-    with pytest.raises(estimate.LoopError, match=r"^row \d+: q = .*not assembl"):
+    with pytest.raises(estimate.LoopError, match=r"^row \d+: q = .*the loop cannot close"):
         identify.run(identify.parser().parse_args(["--data", str(tmp_path / "exp.csv"), "--geometry",
                                                    str(tmp_path / "far.toml"), "--out", str(tmp_path / "o")]))
 

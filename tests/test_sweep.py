@@ -246,3 +246,12 @@ distribution = "normal"
         if neg:
             assert r["message"]
     assert any(r["status"] != "ok" for r in rows)
+
+
+def test_controller_axis_takes_the_other_controllers_gains_from_the_base(tmp_path):
+    # paper.toml's [controller.sliding_mode]: P = [100, 200], Ks = [2, 8], phi = 0.2 (> 0: boundary layer).
+    sweep, _ = load_sweep(write(tmp_path, HEAD + '[grid]\ncontroller = ["computed_torque", "sliding_mode"]\n'))
+    ct, smc = sweep.runs
+    assert (ct.controller, ct.gains["Kp"], ct.gains["Kv"]) == ("computed_torque", (50.0, 100.0), (10.0, 40.0))
+    assert (smc.controller, smc.boundary_layer) == ("sliding_mode", True)
+    assert (smc.gains["P"], smc.gains["Ks"], smc.gains["phi"]) == ((100.0, 200.0), (2.0, 8.0), 0.2)

@@ -84,6 +84,7 @@ typedef struct {
     const hmsim_trajectory *traj;
     const hmsim_controller *ctrl;
     const hmsim_load *load; /* NULL: none */
+    const hmsim_actuation *act; /* NULL: ideal actuators, no friction */
     int mode;
     int source; /* set on failure */
 } loop_ctx;
@@ -114,6 +115,32 @@ static int load_ok(const hmsim_load *load)
            2.0 * load->ramp <= load->stop - load->start;
 }
 
+static int actuation_ok(const hmsim_actuation *a)
+{
+    int i, coulomb = 0;
+    for (i = 0; i < NQ; ++i) {
+        if (!(isfinite(a->viscous[i]) && a->viscous[i] >= 0.0 && isfinite(a->coulomb[i]) && a->coulomb[i] >= 0.0 &&
+              isfinite(a->tau_max[i]) && a->tau_max[i] >= 0.0)) {
+            return 0;
+        }
+        coulomb |= a->coulomb[i] != 0.0;
+    }
+    return !coulomb || (isfinite(a->coulomb_eps) && a->coulomb_eps > 0.0);
+}
+
+/* The actuators' limits, in place. */
+static void saturate(const hmsim_actuation *a, double tau[NQ])
+{
+    int i;
+    if (a == NULL) return;
+    for (i = 0; i < NQ; ++i) {
+        if (a->tau_max[i] > 0.0) {
+            if (tau[i] > a->tau_max[i]) tau[i] = a->tau_max[i];
+            if (tau[i] < -a->tau_max[i]) tau[i] = -a->tau_max[i];
+        }
+    }
+}
+
 /* dx/dt at (time, x); tau_hold is used unless the controller is continuous. */
 static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_hold[NQ], double dx[NX])
 {
@@ -126,6 +153,7 @@ static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_ho
             c->source = HMSIM_SOURCE_CONTROLLER;
             return st;
         }
+        saturate(c->act, tau);
         u = tau;
     }
 #ifdef HMPLANT_OUTPUT_FORCE
@@ -141,6 +169,14 @@ static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_ho
         u = tau;
     }
 #endif
+    if (c->act != NULL) {
+        const hmsim_actuation *a = c->act;
+        for (i = 0; i < NQ; ++i) {
+            const double v = x[NQ + i];
+            tau[i] = u[i] - a->viscous[i] * v - (a->coulomb[i] != 0.0 ? a->coulomb[i] * tanh(v / a->coulomb_eps) : 0.0);
+        }
+        u = tau;
+    }
     st = HMPLANT_FORWARD_DYNAMICS(c->p_plant, c->mode, x, x + NQ, u, dx + NQ);
     if (st != HMPLANT_OK) {
         c->source = HMSIM_SOURCE_PLANT;
@@ -197,6 +233,14 @@ int hmsim_run_loaded(const double p_plant[HMPLANT_NP], const double p_model[HMPL
                      const hmsim_load *load, const double x0[NX], double *t, double *x, double *xdes, double *tau,
                      double *qdep, hmsim_result *result)
 {
+    return hmsim_run_actuated(p_plant, p_model, traj, ctrl, timing, load, NULL, x0, t, x, xdes, tau, qdep, result);
+}
+
+int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                       const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
+                       const hmsim_load *load, const hmsim_actuation *act, const double x0[NX], double *t,
+                       double *x, double *xdes, double *tau, double *qdep, hmsim_result *result)
+{
     static const double zero[NX] = {0.0};
     loop_ctx c;
     double xk[NX], xn[NX], h;
@@ -213,7 +257,7 @@ int hmsim_run_loaded(const double p_plant[HMPLANT_NP], const double p_model[HMPL
 #ifndef HMPLANT_OUTPUT_FORCE
         || load != NULL
 #endif
-        || (load != NULL && !load_ok(load))) {
+        || (load != NULL && !load_ok(load)) || (act != NULL && !actuation_ok(act))) {
         return fail(result, HMSIM_ERR_CONFIG, HMSIM_SOURCE_CONFIG, 0, 0, 0.0, x0 != NULL ? x0 : zero);
     }
     c.p_plant = p_plant;
@@ -221,6 +265,7 @@ int hmsim_run_loaded(const double p_plant[HMPLANT_NP], const double p_model[HMPL
     c.traj = traj;
     c.ctrl = ctrl;
     c.load = load;
+    c.act = act;
     c.mode = timing->mode;
     c.source = HMSIM_SOURCE_NONE;
     h = timing->dt / (double)timing->substeps;
@@ -234,6 +279,7 @@ int hmsim_run_loaded(const double p_plant[HMPLANT_NP], const double p_model[HMPL
         if (st != HMSIM_OK) {
             return fail(result, st, HMSIM_SOURCE_CONTROLLER, k, k, tk, xk);
         }
+        saturate(act, uk);
         /* The dependent coordinates feed no later step, only the output, so
          * they are computed at the samples that are kept; the plant's
          * forward dynamics checks the configuration at every step anyway. */

@@ -104,6 +104,19 @@ typedef struct {
     double ramp;     /* [s], > 0 and <= (stop - start) / 2 */
 } hmsim_load;
 
+/* Friction of the plant's independent (actuated) joints and the actuators'
+ * torque limits.  Friction acts on the plant only:
+ *   tau_f,i = viscous[i] dq_i + coulomb[i] tanh(dq_i / coulomb_eps)
+ * (a smooth Coulomb model; coulomb_eps [rad/s] > 0 when any coulomb[i] != 0).
+ * The controller's torque is clipped to [-tau_max[i], tau_max[i]] before it
+ * is applied and recorded (tau_max[i] = 0: no limit). */
+typedef struct {
+    double viscous[HMSIM_NQ]; /* [N m s/rad], >= 0 */
+    double coulomb[HMSIM_NQ]; /* [N m], >= 0 */
+    double coulomb_eps;       /* [rad/s] */
+    double tau_max[HMSIM_NQ]; /* [N m], >= 0, 0 = unlimited */
+} hmsim_actuation;
+
 typedef struct {
     int status;               /* HMSIM_OK, a library HMPLANT_ERR_* or HMSIM_ERR_* code */
     int source;               /* HMSIM_SOURCE_* */
@@ -133,6 +146,15 @@ HMSIM_API int hmsim_run_loaded(const double p_plant[HMPLANT_NP], const double p_
                                const hmsim_timing *timing, const hmsim_load *load, const double x0[HMSIM_NX],
                                double *t, double *x, double *xdes, double *tau, double *qdep,
                                hmsim_result *result);
+
+/* hmsim_run_loaded with joint friction and torque limits (act may be NULL:
+ * ideal actuators, exactly hmsim_run_loaded).  Fails with HMSIM_ERR_CONFIG
+ * on a negative or non-finite coefficient, or coulomb without coulomb_eps. */
+HMSIM_API int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                                 const hmsim_trajectory *traj, const hmsim_controller *ctrl,
+                                 const hmsim_timing *timing, const hmsim_load *load, const hmsim_actuation *act,
+                                 const double x0[HMSIM_NX], double *t, double *x, double *xdes, double *tau,
+                                 double *qdep, hmsim_result *result);
 
 /* The load's force at time t [N] (for tests and plotting); 0 on success. */
 HMSIM_API int hmsim_load_force(const hmsim_load *load, double time, double force[2]);

@@ -6,10 +6,14 @@ filtered tau stay aligned, and the magnitude response is the Butterworth's
 squared (-6 dB at the cut-off).  dq and ddq are central differences of the
 filtered q; the cut-off keeps the noise those differences amplify out.
 
-The cut-off, unless given, is chosen from the data: the highest frequency at
-which the spectrum of q stands :data:`SIGNAL_DB` above its high-frequency
-noise floor, times :data:`CUTOFF_FACTOR`, and at most :data:`MAX_CUTOFF`
-of the sampling rate.  After filtering the signals carry nothing above
+The cut-off, unless given, is chosen from the data: the frequency below which
+all but :data:`RESIDUAL_SHARE` of the energy of the (detrended, Hann
+windowed) q lies, times :data:`CUTOFF_FACTOR`, and at most :data:`MAX_CUTOFF`
+of the sampling rate.  A higher cut-off lets more encoder noise into dq,
+and a noisy dq biases the smooth-Coulomb column near velocity reversals
+(the tanh of a noisy argument is a flattened step): on the shipped
+closed-loop experiment a 51 Hz cut-off put fc_q2 2.5 standard errors low,
+22 Hz leaves no visible bias.  After filtering the signals carry nothing above
 about the cut-off, so they are decimated to about twice the cut-off: the
 residuals of neighbouring kept samples are then nearly uncorrelated, which
 the standard errors of least squares assume.
@@ -30,7 +34,7 @@ import numpy as np
 from scipy import signal
 
 ORDER = 4
-SIGNAL_DB = 40.0
+RESIDUAL_SHARE = 1e-6
 CUTOFF_FACTOR = 5.0
 MAX_CUTOFF = 0.2
 #: Samples dropped at each end after filtering, in cut-off periods: the
@@ -79,12 +83,13 @@ def choose_cutoff(q: np.ndarray, fs: float) -> float:
     for j in range(q.shape[1]):
         x = signal.detrend(q[:, j], type="linear")
         power = np.abs(np.fft.rfft(x * window)) ** 2
-        floor = np.median(power[f > fs / 4]) if np.any(f > fs / 4) else 0.0
-        strong = np.flatnonzero(power[1:] > floor * 10 ** (SIGNAL_DB / 10)) + 1
-        if strong.size:
-            top = max(top, float(f[strong[-1]]))
+        total = float(np.sum(power[1:]))
+        if total <= 0.0:
+            continue
+        share = np.cumsum(power[1:]) / total
+        top = max(top, float(f[1 + np.searchsorted(share, 1.0 - RESIDUAL_SHARE)]))
     if top <= 0.0:
-        raise FilterError("the coordinates show no motion above their noise floor; nothing to identify")
+        raise FilterError("the coordinates do not move; nothing to identify")
     return min(CUTOFF_FACTOR * top, MAX_CUTOFF * fs)
 
 

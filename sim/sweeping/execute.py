@@ -1,8 +1,8 @@
 """Running a sweep's runs on local processes or on Dask, one row per run.
 
-A worker receives :class:`Job` (the base scenario's path and the library
-paths) and a chunk of :class:`~sim.sweeping.spec.RunSpec`; it loads the
-scenario and the verified C loop once per process and returns one row per
+A worker receives :class:`Job` (the base scenario and the library paths)
+and a chunk of :class:`~sim.sweeping.spec.RunSpec`; it opens the verified
+C loop once per process and returns one row per
 run.  Rows depend only on their RunSpec, so the table is the same whatever
 ran them: the driver writes them in run order.
 
@@ -34,7 +34,9 @@ CHUNKS_PER_WORKER = 16
 
 @dataclass(frozen=True)
 class Job:
-    scenario_path: Path
+    # The base scenario travels with the job (it pickles to a few kB): loading
+    # it again in every worker would cost ~1.5 s of parameter-file checks each.
+    scenario: object  # sim.scenario.Scenario
     paths: object  # sim.run.Paths (None: the mechanism's build paths)
     nq: int
     param_names: tuple[str, ...]
@@ -45,15 +47,13 @@ _CACHE: dict = {}
 
 
 def _context(job: Job):
-    """(base scenario, loop), loaded once per worker process."""
-    key = (str(job.scenario_path), repr(job.paths))
+    """(base scenario, loop); the loop is opened once per worker process."""
+    key = (job.scenario.mechanism, repr(job.paths))
     if key not in _CACHE:
         from ..run import open_loop
-        from ..scenario import load_scenario
 
-        scenario = load_scenario(job.scenario_path)
-        _CACHE[key] = (scenario, open_loop(job.paths, mechanism=scenario.mechanism))
-    return _CACHE[key]
+        _CACHE[key] = open_loop(job.paths, mechanism=job.scenario.mechanism)
+    return job.scenario, _CACHE[key]
 
 
 def result_columns(nq: int) -> list[str]:
@@ -71,7 +71,9 @@ def run_one(scenario, loop, r: RunSpec) -> dict:
                        p_model=np.array(r.p_model, dtype=np.float64))
         # The dependent angles feed no metric: record them only at the ends.
         run = loop.run_case(sc, case, raise_on_fault=False, qdep_every=max(1, sc.nsteps))
-        m = case_metrics(sc, case, run)
+        # A run that diverged before its fault has huge samples: inf is its honest RMS.
+        with np.errstate(over="ignore", invalid="ignore"):
+            m = case_metrics(sc, case, run)
     except (HmgenError, ValueError, ArithmeticError) as exc:
         out.update(status="error", message=f"{type(exc).__name__}: {exc}".replace("\n", " "), samples=0)
         return out
@@ -81,7 +83,6 @@ def run_one(scenario, loop, r: RunSpec) -> dict:
         vals = m[s] if m[s] is not None else [None] * nq
         for j in range(nq):
             out[f"{s}_{j + 1}"] = vals[j]
-    out["_wall"] = run.wall_time
     return out
 
 
@@ -91,9 +92,11 @@ def run_chunk(job: Job, chunk: list[RunSpec]) -> list[dict]:
     sweep_like = _SweepCols(job.nq, job.param_names, job.distribution)
     rows = []
     for r in chunk:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = run_one(scenario, loop, r)
-        res["_wall"] = time.perf_counter() - t0
+        # CPU time does not count the time other processes hold the core: the
+        # honest measure of cost on a shared machine.
+        res["_wall"], res["_cpu"] = time.perf_counter() - t0, time.process_time() - c0
         rows.append({**run_inputs(r, sweep_like), **res})
     return rows
 
@@ -107,8 +110,8 @@ class _SweepCols:
     distribution: str | None
 
 
-def job_for(sweep: Sweep, paths=None) -> Job:
-    return Job(sweep.scenario_path, paths, sweep.nq, sweep.param_names, sweep.distribution)
+def job_for(sweep: Sweep, scenario, paths=None) -> Job:
+    return Job(scenario, paths, sweep.nq, sweep.param_names, sweep.distribution)
 
 
 def chunks(runs: list[RunSpec], workers: int) -> list[list[RunSpec]]:

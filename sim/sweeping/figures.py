@@ -1,9 +1,11 @@
 """Figures and a summary of a sweep's table: distributions per case against the uncertainty level.
 
-``fig_sweep_error.png`` and ``fig_sweep_torque.png``: one panel per joint,
-one box per (case, level) over the draws - the box spans the 25-75 %
+``fig_sweep_error.png`` (RMS and peak error) and ``fig_sweep_torque.png``
+(RMS and peak torque, chattering): one panel per joint and statistic, one
+box per (case, level) over the draws - the box spans the 25-75 %
 quantiles, the whiskers 5-95 %, the line is the median; the error on a log
-scale, since the controllers differ by orders of magnitude.  Runs that did
+scale, since the controllers differ by orders of magnitude.  A grid point
+(dt, gains, ...) that varies within a case gets its own boxes and label.  Runs that did
 not complete are left out of the boxes and counted in ``summary.md``.
 """
 
@@ -86,14 +88,15 @@ def _boxes(ax, data: dict, scale: float, log: bool):
     ax.grid(True, which="both", alpha=0.3)
 
 
-def distribution_figure(path: Path, rows: list[dict], stat: str, nq: int, ylabel: str, scale: float, log: bool,
-                        title: str):
-    fig, axes = plt.subplots(1, nq, figsize=(6.2 * nq, 4.6), squeeze=False)
-    for j in range(nq):
-        ax = axes[0][j]
-        _boxes(ax, groups(rows, f"{stat}_{j + 1}"), scale, log)
-        ax.set_ylabel(ylabel.format(j=j + 1))
-        ax.set_title(f"joint {j + 1}")
+def distribution_figure(path: Path, rows: list[dict], panels, nq: int, title: str):
+    """One row of panels (one per joint) per ``(stat, ylabel, scale, log)`` in ``panels``."""
+    fig, axes = plt.subplots(len(panels), nq, figsize=(6.2 * nq, 4.2 * len(panels)), squeeze=False)
+    for i, (stat, ylabel, scale, log) in enumerate(panels):
+        for j in range(nq):
+            ax = axes[i][j]
+            _boxes(ax, groups(rows, f"{stat}_{j + 1}"), scale, log)
+            ax.set_ylabel(ylabel.format(j=j + 1))
+            ax.set_title(f"joint {j + 1}")
     axes[0][0].legend(fontsize=8, loc="best")
     fig.suptitle(title)
     fig.tight_layout()
@@ -133,9 +136,14 @@ def write_all(out: Path, table: Path, sweep) -> list[Path]:
         return []
     nq = sweep.nq
     f1, f2 = out / "fig_sweep_error.png", out / "fig_sweep_torque.png"
-    distribution_figure(f1, rows, "rms_error", nq, "RMS tracking error e{j} (mrad)", 1e3, True,
+    distribution_figure(f1, rows, [("rms_error", "RMS tracking error e{j} (mrad)", 1e3, True),
+                                   ("max_error", "max |e{j}| (mrad)", 1e3, True)], nq,
                         "Tracking error against the estimate's uncertainty")
-    distribution_figure(f2, rows, "rms_torque", nq, "RMS torque tau{j} (N m)", 1.0, True,
+    # RMS torque is mostly the feedforward that every controller shares: a linear
+    # axis; the chattering (mean torque step) is where the laws differ.
+    distribution_figure(f2, rows, [("rms_torque", "RMS torque tau{j} (N m)", 1.0, False),
+                                   ("max_torque", "max |tau{j}| (N m)", 1.0, False),
+                                   ("chattering", "chattering of tau{j} (N m per step)", 1.0, True)], nq,
                         "Torque against the estimate's uncertainty")
     s = out / "summary.md"
     s.write_text(summary(rows, nq), encoding="utf-8")
