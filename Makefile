@@ -22,7 +22,7 @@ STAMP       := build/$(firstword $(MECHANISMS)).verified.json
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
-.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv
+.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness
 
 all: derive lib verify sim
 
@@ -84,3 +84,7 @@ clean:
 -include tests/fuzz/fuzz.mk
 -include mutation/mutate.mk
 -include embedded/embedded.mk
+
+# The robustness study of issue 16 (sim/sweeps/robustness.toml): ~2400 runs.
+robustness: sim
+	$(PY) -m sim sweep sim/sweeps/robustness.toml --out out/robustness

@@ -1,4 +1,6 @@
-"""Command line: ``python -m sim run SCENARIO --out DIR``.
+"""Command line: ``python -m sim run SCENARIO --out DIR``, and the tools
+that parse their own arguments: ``python -m sim sweep``, ``servo-motion``
+(see each one's ``--help``).
 
 Exit status: 0 all cases complete; 2 refused before simulating (unverified
 library, invalid scenario or parameters, missing library, trajectories too
@@ -13,12 +15,25 @@ from __future__ import annotations
 import argparse
 import sys
 
+import importlib
+
 from .run import main_run
+
+# Subcommands implemented by a module's own main(argv) -> exit code.
+TOOLS = {
+    "sweep": ("sim.sweep", "grid or Monte Carlo studies of a scenario, on all cores or Dask"),
+    "servo-motion": ("sim.servo_motion", "the servo motion that gives the output a law (e.g. a dwell)"),
+}
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in TOOLS:
+        return importlib.import_module(TOOLS[argv[0]][0]).main(argv[1:])
     ap = argparse.ArgumentParser(prog="python -m sim", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
+    for name, (_, what) in TOOLS.items():
+        sub.add_parser(name, help=what, add_help=False)
     r = sub.add_parser("run", help="simulate every case of a scenario")
     r.add_argument("scenario", help="scenario TOML (e.g. sim/scenarios/paper.toml)")
     r.add_argument("--out", required=True,

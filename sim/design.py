@@ -32,7 +32,7 @@ import numpy as np
 
 from .binding import library
 from .params import load_params
-from .servo_motion import ServoMotionError, dwell_profile, servo_angles
+from .servo_motion import ServoMotionError, dwell_profile, fourier_fit, servo_angles
 
 AXES = {"x": 0, "y": 1}
 OBJECTIVES = ("rms_torque", "energy")
@@ -142,8 +142,10 @@ def _joint_arrays(spec, q_cv, qs, dqs, us):
     return q, dq, ddq
 
 
-def evaluate(spec, lib, p, t, q_cv, target, qs, dqs, us) -> dict:
-    """Servo torque, output error, limits and defects of a motion, with the C library."""
+def evaluate(spec, lib, p, t, q_cv, target, qs, dqs, us, zoh=True) -> dict:
+    """Servo torque, output error, limits and defects of a motion, with the C
+    library.  ``zoh``: the motion claims to be the transcription's (held
+    acceleration between nodes), so its defects count as violation."""
     q, dq, ddq = _joint_arrays(spec, q_cv, qs, dqs, us)
     servo = 1 - spec.cv_joint
     z = np.zeros(2)
@@ -155,9 +157,10 @@ def evaluate(spec, lib, p, t, q_cv, target, qs, dqs, us) -> dict:
     ts = tau[:, servo]
     return {"tau": tau, "y": y, "rms_torque": float(np.sqrt(np.mean(ts ** 2))), "peak_torque": float(np.max(np.abs(ts))),
             "energy": float(np.sum(np.abs(ts * dqs)) * h), "output_error": float(np.max(np.abs(y - target))),
+            "defect": float(defect),
             "violation": float(max(0.0, np.max(np.abs(y - target)) - spec.tolerance,
                                    np.max(np.abs(ts)) - spec.torque_limit, np.max(np.abs(dqs)) - spec.speed_limit,
-                                   defect))}
+                                   defect if zoh else 0.0))}
 
 
 def baseline(spec, lib, p, t, q_cv, target):
@@ -253,20 +256,43 @@ def _figures(out, spec, t, target, base, opt, ev_b, ev_o):
     return ["design.png"]
 
 
+def trajectory_toml(spec: Spec, t, q_cv, qs, n_harmonics: int) -> tuple[str, float]:
+    """The optimised servo motion as a scenario's [trajectory] tables (the
+    form ``python -m sim run`` takes, for the closed-loop check), and the
+    fit's worst error [rad]."""
+    theta = t * spec.cv_speed
+    c0, a, phi = fourier_fit(theta, qs, n_harmonics)
+    fit = c0 + sum(ak * np.sin((k + 1) * theta + pk) for k, (ak, pk) in enumerate(zip(a, phi)))
+    w = spec.cv_speed
+    cv, sv = f"q{spec.cv_joint + 1}", f"q{2 - spec.cv_joint}"
+
+    def vec(xs):
+        return "[" + ", ".join(repr(float(x)) for x in xs) + "]"
+
+    text = (f"# optimised by python -m sim.design; {n_harmonics}-harmonic fit, worst error "
+            f"{np.max(np.abs(fit - qs)):.3g} rad\n"
+            f"[trajectory.{cv}]\noffset = {spec.cv_phase!r}\nrate = {w!r}\namplitude = []\nomega = []\nphase = []\n\n"
+            f"[trajectory.{sv}]\noffset = {c0!r}\nrate = 0.0\namplitude = {vec(a)}\n"
+            f"omega = {vec((k + 1) * w for k in range(len(a)))}\nphase = {vec(phi)}\n")
+    return text, float(np.max(np.abs(fit - qs)))
+
+
 def run(spec: Spec, out: Path) -> dict:
     lib = library(spec.mechanism)
     p = load_params(spec.params, spec.mechanism)
     t, q_cv, target = problem_data(spec, lib, p)[:3]
     base = baseline(spec, lib, p, t, q_cv, target)
-    ev_b = evaluate(spec, lib, p, t, q_cv, target, *base)
+    ev_b = evaluate(spec, lib, p, t, q_cv, target, *base, zoh=False)
     qs, dqs, us, stats = optimise(spec, t, q_cv, target, p)
     ev_o = evaluate(spec, lib, p, t, q_cv, target, qs, dqs, us)
     figs = _figures(out, spec, t, target, base, (qs, dqs, us), ev_b, ev_o)
+    traj, fit_error = trajectory_toml(spec, t, q_cv, qs, max(1, min(12, spec.nodes // 4)))
+    (out / "trajectory.toml").write_text(traj, encoding="utf-8")
     key = "rms_torque" if spec.objective == "rms_torque" else "energy"
     result = {"solver": stats, "objective": spec.objective,
               "baseline": {k: ev_b[k] for k in ("rms_torque", "peak_torque", "energy", "output_error", "violation")},
               "optimised": {k: ev_o[k] for k in ("rms_torque", "peak_torque", "energy", "output_error", "violation")},
-              "saving": 1 - ev_o[key] / ev_b[key], "figures": figs}
+              "saving": 1 - ev_o[key] / ev_b[key], "figures": figs, "trajectory_fit_error": fit_error}
     (out / "design.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     b, o = result["baseline"], result["optimised"]
     md = [f"# Optimal servo motion: {spec.mechanism}, CV joint q{spec.cv_joint + 1} at {spec.cv_speed:g} rad/s",
@@ -279,7 +305,9 @@ def run(spec: Spec, out: Path) -> dict:
           f"| optimised | {o['rms_torque']:.4g} | {o['peak_torque']:.4g} | {o['energy']:.4g} | "
           f"{o['output_error']:.2e} | {o['violation']:.2e} |", "",
           f"Saving in {key}: {result['saving']:.1%} (tolerance {spec.tolerance:g} m, {spec.nodes} nodes; "
-          "both motions evaluated with the compiled C library).", "", f"Figure: `{figs[0]}`.", ""]
+          "both motions evaluated with the compiled C library).", "", f"Figure: `{figs[0]}`.", "",
+          f"`trajectory.toml`: the optimised motion as a scenario's [trajectory] tables (Fourier fit, worst "
+          f"error {fit_error:.2g} rad), for a closed-loop run with `python -m sim run`.", ""]
     (out / "design.md").write_text("\n".join(md), encoding="utf-8")
     return result
 

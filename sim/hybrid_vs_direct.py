@@ -225,7 +225,7 @@ class SlipRun:
     speed_ripple: float  # (max - min) / mean of the CV speed
 
 
-def slip_run(setup: Setup, stiffness: float, cycles: int = 4, steps: int = 720) -> SlipRun:
+def slip_run(setup: Setup, stiffness: float, cycles: int = 5, steps: int = 720) -> SlipRun:
     """The HM with a real CV motor: tau_cv = k (omega_sync - dq1), the
     linear slip model, on a crank with the setup's flywheel, and the servo
     slaved to the CV angle (q2 = f(q1 - q1_0), an electronic cam, so the ram
@@ -233,8 +233,9 @@ def slip_run(setup: Setup, stiffness: float, cycles: int = 4, steps: int = 720) 
 
     With q2 = f(theta): dq2 = f' dq1, ddq2 = f'' dq1^2 + f' ddq1, so joint
     1's row of D ddq + h = tau gives ddq1, joint 2's the servo torque.
-    omega_sync is set so the mean speed is the nominal one: the mean motor
-    torque is the cycle's net work over 2 pi."""
+    omega_sync starts from the nominal speed plus the mean constant-speed
+    torque over k and is corrected after every cycle by that cycle's mean
+    speed error, so the settled cycle runs at the nominal rate."""
     law = scenario_law(_path(setup.scenario))
     if setup.load is not None:
         law = replace(law, force=setup.load)
@@ -273,7 +274,13 @@ def slip_run(setup: Setup, stiffness: float, cycles: int = 4, steps: int = 720) 
     h_ = dt / sub
     x = np.array([law.q1_0, w])
     rec = []
+    start = x[0]
     for k in range(cycles * steps):
+        if k and k % steps == 0:
+            # the motor's synchronous speed is chosen for the rated cycle
+            # rate: correct it by the last cycle's mean speed error
+            w_sync += w - (x[0] - start) / (steps * dt)
+            start = x[0]
         f0, tc, ts, q, dq = accel(x)
         if k >= (cycles - 1) * steps:
             rec.append((k * dt, q, dq, tc, ts))
@@ -422,13 +429,13 @@ def _peak(run, j):
 
 
 def _slip_table(flywheels) -> str:
-    head = ("| flywheel [kg m^2] | CV speed ripple (max-min)/mean | CV motor peak [N m] | CV motor RMS [N m] | "
-            "servo peak [N m] | servo RMS [N m] | servo energy [J] |\n|---:|---:|---:|---:|---:|---:|---:|\n")
+    head = ("| flywheel [kg m^2] | mean CV speed [rad/s] | CV speed ripple (max-min)/mean | CV motor peak [N m] | CV motor RMS [N m] | "
+            "servo peak [N m] | servo RMS [N m] | servo energy [J] |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n")
     out = []
     for fw, r in flywheels:
         cv = motor_metrics(r.t, r.tau[:, 0], r.dq[:, 0])
         sv = motor_metrics(r.t, r.tau[:, 1], r.dq[:, 1])
-        out.append(f"| {fw:g} | {r.speed_ripple:.3f} | {cv['peak_torque']:.4g} | {cv['rms_torque']:.4g} | "
+        out.append(f"| {fw:g} | {float(np.mean(r.dq[:, 0])):.4g} | {r.speed_ripple:.3f} | {cv['peak_torque']:.4g} | {cv['rms_torque']:.4g} | "
                    f"{sv['peak_torque']:.4g} | {sv['rms_torque']:.4g} | {sv['energy']:.4g} |\n")
     return head + "".join(out)
 
@@ -510,7 +517,8 @@ It matters once the CV motor's speed may droop. The rows below model that
 with a linear slip model tau_cv = k (omega_sync - dq1), k = {SLIP_STIFFNESS:g} N m s, with
 omega_sync set for the nominal mean speed, and the servo slaved to the CV
 angle (an electronic cam, q2 = f(q1)), so the ram keeps its path per CV angle.
-Each row is the last of 4 simulated cycles (RK4).
+Each row is the last of 5 simulated cycles (RK4); omega_sync is corrected
+after each cycle for the nominal mean speed.
 
 {_slip_table(flywheels)}
 Figure: `{figs[3]}`.

@@ -18,11 +18,17 @@ from sim import report
 
 P = [10.0, 20.0]
 KS = [2.0, 8.0]
-PHI = 0.5
+PHI = 0.3
+
+
+def _fresh(s):
+    # An equal string that is not the same object, as every string of a document read from JSON is.
+    return None if s is None else "".join(list(s))
 
 
 def _case(controller, gains, rms, tau, chat, switching=None, control="sampled", model="est", label="x"):
-    return {"controller": controller, "model": model, "control": control, "switching": switching, "gains": gains,
+    return {"controller": _fresh(controller), "model": _fresh(model), "control": _fresh(control),
+            "switching": _fresh(switching), "gains": gains,
             "complete": True, "rms_error": list(rms), "max_error": [3 * x for x in rms], "rms_torque": list(tau),
             "max_torque": [2 * x for x in tau], "chattering": list(chat), "label": label}
 
@@ -32,10 +38,10 @@ def _doc(paper="yu2006"):
         # reference computed torque (the paper's gains): s^2 + 5 s + 6 = (s + 2)(s + 3), s^2 + 10 s + 9 = (s + 1)(s + 9)
         "r": _case("computed_torque", {"Kp": [6.0, 9.0], "Kv": [5.0, 10.0]}, rms=(0.6, 0.09), tau=(0.4, 0.2),
                    chat=(3.3e-5, 4e-5), label="ref CT"),
-        "s": _case("sliding_mode", {"P": P, "Ks": KS, "phi": 0.0}, rms=(0.001, 0.0018), tau=(2.0, 1.5),
-                   chat=(4.0, 30.0), switching="sgn(s)", label="sgn SMC"),
+        "s": _case("sliding_mode", {"P": P, "Ks": KS, "phi": 0.0}, rms=(0.001, 0.0018), tau=(2.2, 1.5),
+                   chat=(2.5e-4, 30.0), switching="sgn(s)", label="sgn SMC"),
         "l": _case("sliding_mode", {"P": P, "Ks": KS, "phi": PHI}, rms=(0.0001, 0.00009), tau=(0.5, 0.3),
-                   chat=(2e-4, 2e-4), switching="sat(s/phi)", label="layer SMC"),
+                   chat=(3e-4, 2e-4), switching="sat(s/phi)", label="layer SMC"),
         # matched: Kp = P^2, Kv = 2 P
         "m": _case("computed_torque", {"Kp": [100.0, 400.0], "Kv": [20.0, 40.0]}, rms=(0.003, 0.0009),
                    tau=(0.5, 0.25), chat=(1e-4, 2e-4), label="matched CT"),
@@ -47,8 +53,8 @@ def _doc(paper="yu2006"):
         "parameter_files": {"plant": {"path": "/x/t1.toml", "sha256": "1" * 64},
                             "est": {"path": "/x/t2.toml", "sha256": "2" * 64}},
         "report": {"paper": paper, "models": {}},
-        "condition_31": {"model": "est", "case": "s", "points": 7, "max_model_error_torque": [0.5, 0.25], "Ks": KS,
-                         "Ks_minus_max_model_error": [1.5, 7.75], "eta": [0.4, 0.4]},
+        "condition_31": {"model": "est", "case": "s", "points": 7, "max_model_error_torque": [0.5, 0.3], "Ks": KS,
+                         "Ks_minus_max_model_error": [1.5, 7.7], "eta": [0.4, 0.4]},
     }
 
 
@@ -72,9 +78,9 @@ def test_sgn_errors_are_compared_joint_by_joint_as_ratios_of_the_larger_to_the_s
 
 def test_torque_and_chattering_are_stated_as_times_those_of_matched_computed_torque():
     p = _para(report.render(_doc()), "sgn(s) against matched")
-    # rms torque 2 / 0.5 = 4, 1.5 / 0.25 = 6; chattering 4 / 1e-4 = 4e4, 30 / 2e-4 = 1.5e5
-    assert "for 4.00 / 6.00 times the rms torque" in p
-    assert "4.00e+04 / 1.5e+05 times the chattering" in p
+    # rms torque 2.2 / 0.5 = 4.4, 1.5 / 0.25 = 6; chattering 2.5e-4 / 1e-4 = 2.5, 30 / 2e-4 = 1.5e5
+    assert "for 4.40 / 6.00 times the rms torque" in p
+    assert "2.50 / 1.5e+05 times the chattering" in p
 
 
 def test_a_chattering_free_reference_gives_an_infinite_factor():
@@ -87,10 +93,10 @@ def test_a_chattering_free_reference_gives_an_infinite_factor():
 def test_boundary_layer_ratios_and_in_layer_gain():
     p = _para(report.render(_doc()), "sat(s/phi) against matched")
     # errors 0.003 / 1e-4 = 30, 9e-4 / 9e-5 = 10; torque 0.5 / 0.5 = 1, 0.3 / 0.25 = 1.2;
-    # chattering 2e-4 / 1e-4 = 2, 2e-4 / 2e-4 = 1; Ks / phi = 2 / 0.5 = 4, 8 / 0.5 = 16
-    assert "phi = 0.5 rad/s the errors are 30x smaller on q1, 10x smaller on q2," in p
-    assert "for 1.00 / 1.20 times the rms torque and 2.00 / 1.00 times the chattering" in p
-    assert "Ks/phi = (4, 16) N m s/rad" in p
+    # chattering 3e-4 / 1e-4 = 3, 2e-4 / 2e-4 = 1; Ks / phi = 2 / 0.3 = 6.667, 8 / 0.3 = 26.67
+    assert "phi = 0.3 rad/s the errors are 30x smaller on q1, 10x smaller on q2," in p
+    assert "for 1.00 / 1.20 times the rms torque and 3.00 / 1.00 times the chattering" in p
+    assert "Ks/phi = (6.66667, 26.6667) N m s/rad" in p
 
 
 @pytest.mark.parametrize("e_smc,words", [
@@ -147,9 +153,9 @@ def test_without_the_paper_the_headline_names_the_scenario():
 # ------------------------------------------------------------------ the conclusion
 def test_conclusion_when_the_gains_dominate_on_every_joint():
     p = _para(report.render(_doc()), "What this changes")
-    # sgn better on q1 (0.001 < 0.003), worse on q2; rms torque of sgn over the layer: 2 / 0.5 = 4, 1.5 / 0.3 = 5
+    # sgn better on q1 (0.001 < 0.003), worse on q2; rms torque of sgn over the layer: 2.2 / 0.5 = 4.4, 1.5 / 0.3 = 5
     assert "sgn(s) sliding mode tracks better than matched computed torque on q1 but worse on q2" in p
-    assert "(rms torque 4 / 5 times that of the boundary-layer law)" in p
+    assert "(rms torque 4.4 / 5 times that of the boundary-layer law)" in p
     assert "the boundary-layer law beats matched computed torque on every coordinate" in p
     # gains 200 > term 3 and 100 > 0.5
     assert "rests mostly on the sliding-mode controller's faster error dynamics" in p
@@ -242,28 +248,29 @@ def test_without_a_reference_case_there_is_no_headline_decomposition():
 # ------------------------------------------------------------------ cost of switching, condition (31)
 def test_cost_of_switching_states_the_torque_rise_and_the_sample_period():
     p = _para(report.render(_doc()), "Cost of the switching term")
-    # rise 2 / 0.4 = 5, 1.5 / 0.2 = 7.5; peak 2 x rms; chattering of CT at two digits
+    # rise 2.2 / 0.4 = 5.5, 1.5 / 0.2 = 7.5; peak 2 x rms; chattering of CT at two digits
     assert "Ks = (2, 8) N m" in p
-    assert "rms torque rises from 0.4 / 0.2 N m (ref CT) to 2 / 1.5 N m (x5 / 7.5)" in p
-    assert "peak torque to 4 / 3 N m" in p
-    assert "the torque changes by 4 / 30 N m per 0.001 s sample on average (computed torque: 3.3e-05 / 4e-05)" in p
+    assert "rms torque rises from 0.4 / 0.2 N m (ref CT) to 2.2 / 1.5 N m (x5.5 / 7.5)" in p
+    assert "peak torque to 4.4 / 3 N m" in p
+    assert ("the torque changes by 0.00025 / 30 N m per 0.001 s sample on average "
+            "(computed torque: 3.3e-05 / 4e-05)") in p
 
 
 def test_ks_is_stated_as_times_the_uncertainty_it_dominates():
     p = _para(report.render(_doc()), "Is Ks large enough?")
-    # 2 / 0.5 = 4, 8 / 0.25 = 32; margins 1.5 and 7.75 are both >= eta 0.4
-    assert "peaks at 0.5 / 0.25 N m (7 points)" in p and "a margin of 1.5 / 7.75 N m" in p
-    assert "with room for eta = (0.4, 0.4) N m: Ks is 4 / 32 times the uncertainty" in p
+    # 2 / 0.5 = 4, 8 / 0.3 = 26.67; margins 1.5 and 7.7 are both >= eta 0.4
+    assert "peaks at 0.5 / 0.3 N m (7 points)" in p and "a margin of 1.5 / 7.7 N m" in p
+    assert "with room for eta = (0.4, 0.4) N m: Ks is 4 / 26.7 times the uncertainty" in p
 
 
 def test_an_exact_model_leaves_infinitely_many_times():
     doc = _doc()
-    doc["condition_31"]["max_model_error_torque"] = [0.0, 0.25]
-    doc["condition_31"]["Ks_minus_max_model_error"] = [2.0, 7.75]
-    assert "Ks is infinitely many / 32 times" in report.render(doc)
+    doc["condition_31"]["max_model_error_torque"] = [0.0, 0.3]
+    doc["condition_31"]["Ks_minus_max_model_error"] = [2.0, 7.7]
+    assert "Ks is infinitely many / 26.7 times" in report.render(doc)
 
 
-@pytest.mark.parametrize("eta,covered", [([1.5, 0.4], True), ([1.5 + 1e-9, 0.4], False), ([0.4, 7.75], True),
+@pytest.mark.parametrize("eta,covered", [([1.5, 0.4], True), ([1.5 + 1e-9, 0.4], False), ([0.4, 7.7], True),
                                          ([0.4, 8.0], False)])
 def test_the_margin_must_reach_eta_on_every_joint(eta, covered):
     doc = _doc()
@@ -272,8 +279,8 @@ def test_the_margin_must_reach_eta_on_every_joint(eta, covered):
     assert ("with room for eta" in p) is covered and ("only partly" in p) is (not covered)
 
 
-@pytest.mark.parametrize("margin,words", [([1.5, 7.75], "the gains cover"), ([0.0, 7.75], "the gains cover"),
-                                          ([-0.1, 7.75], "the gains do not cover")])
+@pytest.mark.parametrize("margin,words", [([1.5, 7.7], "the gains cover"), ([0.0, 7.7], "the gains cover"),
+                                          ([-0.1, 7.7], "the gains do not cover")])
 def test_without_eta_only_the_sign_of_the_margin_is_judged(margin, words):
     doc = _doc()
     del doc["condition_31"]["eta"]
@@ -347,3 +354,56 @@ def test_the_order_of_the_cases_does_not_change_the_comparison():
     a, b = report.render(doc), report.render(rev)
     cut = lambda t: t[t.index("## A like-for-like"):]  # noqa: E731 - the main table follows case order
     assert cut(a) == cut(b)
+
+
+def test_a_gains_factor_just_above_the_term_factor_still_counts_as_the_gains():
+    doc = _doc()
+    # q1: gains 0.0075 / 0.003 = 2.5 > term 0.003 / 0.0015 = 2; q2: gains 100 > term 0.5
+    doc["cases"]["r"]["rms_error"] = [0.0075, 0.09]
+    doc["cases"]["s"]["rms_error"] = [0.0015, 0.0018]
+    p = _para(report.render(doc), "What this changes")
+    assert "rests mostly on the sliding-mode controller's faster error dynamics" in p
+
+
+def test_the_comparison_table_gives_phi_only_for_the_boundary_layer_law():
+    text = report.render(_doc())
+    block = text[text.index("## A like-for-like"):]
+    rows = {r.split("(`")[1].split("`")[0]: r for r in block.splitlines() if r.startswith("| ") and "(`" in r}
+    assert rows["m"].startswith("| matched CT (`m`) | Kp = (100, 400), Kv = (20, 40) | 3 / 0.9 | 9 / 2.7 |")
+    assert rows["s"].startswith("| sgn SMC (`s`) | P = (10, 20), Ks = (2, 8) | 1 / 1.8 |")
+    assert rows["l"].startswith("| layer SMC (`l`) | P = (10, 20), Ks = (2, 8), phi = 0.3 | 0.1 / 0.09 |")
+
+
+def test_computed_torque_on_another_model_is_not_the_reference():
+    doc = _doc()
+    other = _case("computed_torque", {"Kp": [1.0, 1.0], "Kv": [2.0, 2.0]}, rms=(1.0, 1.0), tau=(9.0, 9.0),
+                  chat=(1.0, 1.0), model="zz", label="other-model CT")
+    doc["cases"] = {"o": other, **doc["cases"]}   # first, so only its model can rule it out
+    text = report.render(doc)
+    assert "other-model CT" not in text[text.index("## A like-for-like"):]
+    assert "rms torque rises from 0.4 / 0.2 N m (ref CT)" in text
+
+
+@pytest.mark.parametrize("ratio,words", [(99999.5, "1.00e+05"), (1e5, "1e+05"), (40000.0, "4.00e+04")])
+def test_a_ratio_keeps_three_significant_digits_up_to_a_hundred_thousand(ratio, words):
+    doc = _doc()
+    doc["cases"]["m"]["chattering"] = [1.0, 2e-4]
+    doc["cases"]["s"]["chattering"] = [ratio, 30.0]   # ratio / 1 on q1, 30 / 2e-4 = 1.5e5 on q2
+    p = _para(report.render(doc), "sgn(s) against matched")
+    assert f"{words} / 1.5e+05 times the chattering" in p
+
+
+def test_condition_31_of_a_case_not_in_the_document_is_still_stated():
+    doc = _doc()
+    doc["condition_31"]["case"] = "gone"
+    assert "Is Ks large enough?" in report.render(doc)
+    del doc["condition_31"]["case"]
+    assert "Is Ks large enough?" in report.render(doc)
+
+
+def test_a_term_factor_just_above_the_gains_factor_counts_against_the_gains():
+    doc = _doc()
+    # q1: gains 0.0075 / 0.003 = 2.5 < term 0.003 / 0.00111... = 2.7
+    doc["cases"]["r"]["rms_error"] = [0.0075, 0.09]
+    doc["cases"]["s"]["rms_error"] = [0.003 / 2.7, 0.0018]
+    assert "holds even with the gains matched" in _para(report.render(doc), "What this changes")

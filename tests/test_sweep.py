@@ -39,8 +39,8 @@ def write(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
     return p
 
 
-def quiet_run(path, out, **kw):
-    return run_sweep(path, out, stream=io.StringIO(), **kw)
+def quiet_run(path, out, figures=False, **kw):
+    return run_sweep(path, out, stream=io.StringIO(), figures=figures, **kw)
 
 
 # ------------------------------------------------------------------ the file
@@ -139,7 +139,7 @@ def reference(tmp_path_factory, sim_env):
     root = tmp_path_factory.mktemp("sweep-ref")
     path = write(root, TINY)
     out = root / "one"
-    quiet_run(path, out, workers=1, paths=sim_env().paths)
+    quiet_run(path, out, workers=1, paths=sim_env().paths, figures=True)
     return path, out, (out / "results.csv").read_bytes()
 
 
@@ -153,6 +153,13 @@ def test_rows_hold_inputs_metrics_and_status(reference, sim_env):
         # One sample per control period plus t = 0: the dt column is the one that ran.
         assert int(r["samples"]) == round(0.05 / float(r["dt"])) + 1
     assert (out / "fig_sweep_error.png").stat().st_size > 0 and (out / "summary.md").exists()
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        return
+    t = pq.read_table(out / "results.parquet")
+    assert t.num_rows == len(rows) and t.column_names == list(rows[0])
+    assert t.column("rms_error_1").to_pylist() == [float(r["rms_error_1"]) for r in rows]
 
 
 def test_row_equals_a_direct_run_of_its_inputs(reference, sim_env):
@@ -186,12 +193,12 @@ def test_results_identical_on_dask(reference, tmp_path, sim_env):
     why = dask_available()
     if why:
         pytest.skip(why)
-    from distributed import Client, LocalCluster
+    from distributed import LocalCluster
 
     path, _, want = reference
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
-        quiet_run(path, tmp_path / "dask", dask=client, paths=sim_env().paths)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        # The address, as --dask gets it: the sweep connects its own client.
+        quiet_run(path, tmp_path / "dask", dask=cluster.scheduler_address, paths=sim_env().paths)
     assert (tmp_path / "dask" / "results.csv").read_bytes() == want
 
 
@@ -201,8 +208,8 @@ def test_resume_makes_only_the_missing_runs(reference, tmp_path, sim_env):
     out.mkdir()
     shutil.copy(done / "sweep.json", out / "sweep.json")
     lines = want.decode().splitlines(keepends=True)
-    # Interrupted after 5 rows, in the middle of writing the 6th.
-    (out / PARTIAL).write_text("".join(lines[:6]) + lines[6][:17], encoding="utf-8")
+    # Interrupted after 5 rows, inside the last number of the 6th: every column is there, the value is wrong.
+    (out / PARTIAL).write_text("".join(lines[:6]) + lines[6][:-4], encoding="utf-8")
     timing = quiet_run(path, out, workers=2, paths=sim_env().paths)
     assert timing["made_now"] == len(lines) - 1 - 5
     assert (out / "results.csv").read_bytes() == want
@@ -237,7 +244,7 @@ levels = [3.0]
 draws = 4
 distribution = "normal"
 """)
-    quiet_run(path, tmp_path / "o", workers=1, paths=sim_env().paths, figures=False)
+    quiet_run(path, tmp_path / "o", workers=1, paths=sim_env().paths)
     rows = read_table(tmp_path / "o" / "results.csv")
     assert len(rows) == 4
     for r in rows:

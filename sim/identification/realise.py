@@ -215,7 +215,12 @@ class Realiser:
                 f"no physically consistent parameter set reproduces theta-hat (closest needs "
                 f"{'; '.join(self.violations(z))}); implausible base parameter: "
                 f"{', '.join(culprits) if culprits else 'unknown'} ({what})", culprits)
-        # One Newton step on the equality in full precision, then the check.
+        # A variable no base parameter depends on (a crank's mass: only its
+        # first moment and inertia matter) keeps the prior's value exactly,
+        # not the prior plus round-off.
+        free = np.all(self.A == 0.0, axis=0)
+        z[free] = self.z_prior[free]
+        # Newton steps on the equality in full precision, then the check.
         p = self.to_p(z)
         for _ in range(3):
             err = self.lib.base_parameters(p) - theta_hat

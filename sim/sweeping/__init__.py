@@ -1,0 +1,1 @@
+"""Sweeps: many runs of one scenario (spec), run on processes or Dask (execute), one table (table), figures."""

@@ -209,7 +209,10 @@ def _execute_dask(job: Job, todo: list[RunSpec], address, done, progress):
     from distributed import as_completed as dask_completed
 
     own = not isinstance(address, Client)
-    client = Client(address) if own else address
+    try:
+        client = Client(address, timeout="20s") if own else address
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise HmgenError(f"--dask {address}: cannot reach the scheduler ({type(exc).__name__}: {exc})") from None
     try:
         workers = max(1, sum(client.nthreads().values()))
         parts = chunks(todo, workers)

@@ -18,6 +18,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 DPI = 120
@@ -85,7 +86,11 @@ def _boxes(ax, data: dict, scale: float, log: bool):
     ax.set_xlabel("parameter uncertainty (relative, per parameter)")
     if log:
         ax.set_yscale("log")
-    ax.grid(True, which="both", alpha=0.3)
+        lo, hi = ax.get_ylim()
+        if hi > 100 * lo:
+            # Minor tick labels over decades are dozens of texts to lay out, and say nothing.
+            ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.grid(True, alpha=0.3)
 
 
 def distribution_figure(path: Path, rows: list[dict], panels, nq: int, title: str):
@@ -99,7 +104,9 @@ def distribution_figure(path: Path, rows: list[dict], panels, nq: int, title: st
             ax.set_title(f"joint {j + 1}")
     axes[0][0].legend(fontsize=8, loc="best")
     fig.suptitle(title)
-    fig.tight_layout()
+    # Fixed margins instead of tight_layout, which measures every text twice over.
+    fig.subplots_adjust(left=0.08, right=0.985, top=1 - 0.75 / (4.2 * len(panels)), bottom=0.6 / (4.2 * len(panels)),
+                        hspace=0.42, wspace=0.22)
     fig.savefig(path, dpi=DPI, metadata={"Software": None})
     plt.close(fig)
 
@@ -143,7 +150,7 @@ def write_all(out: Path, table: Path, sweep) -> list[Path]:
     # axis; the chattering (mean torque step) is where the laws differ.
     distribution_figure(f2, rows, [("rms_torque", "RMS torque tau{j} (N m)", 1.0, False),
                                    ("max_torque", "max |tau{j}| (N m)", 1.0, False),
-                                   ("chattering", "chattering of tau{j} (N m per step)", 1.0, True)], nq,
+                                   ("chattering", "chattering of tau{j} (N m per step)", 1.0, False)], nq,
                         "Torque against the estimate's uncertainty")
     s = out / "summary.md"
     s.write_text(summary(rows, nq), encoding="utf-8")

@@ -95,16 +95,12 @@ class Table:
     def append(self, rows: list[dict]):
         p = self.out / PARTIAL
         if self._fh is None:
+            if p.exists():
+                _drop_torn_line(p)
             new = not p.exists() or p.stat().st_size == 0
-            if not new:
-                with open(p, "rb") as fh:
-                    fh.seek(-1, os.SEEK_END)
-                    torn = fh.read(1) != b"\n"
             self._fh = open(p, "a", newline="", encoding="utf-8")
             if new:
                 self._fh.write(",".join(self.columns) + "\n")
-            elif torn:
-                self._fh.write("\n")  # end the torn line so that it is dropped, not merged
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         for r in rows:
@@ -140,6 +136,18 @@ class Table:
             written.append(pq)
         (self.out / PARTIAL).unlink(missing_ok=True)
         return written
+
+
+def _drop_torn_line(path: Path) -> None:
+    """Cut a last line that the interruption left without its newline.
+
+    Cut, not ended: a row torn inside its last number can have every column
+    and would read back as a wrong value.
+    """
+    with open(path, "r+b") as fh:
+        data = fh.read()
+        if data and not data.endswith(b"\n"):
+            fh.truncate(data.rfind(b"\n") + 1)
 
 
 def write_parquet(csv_path: Path) -> Path | None:
