@@ -22,7 +22,7 @@ STAMP       := build/$(firstword $(MECHANISMS)).verified.json
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
-.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness
+.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design
 
 all: derive lib verify sim
 
@@ -88,3 +88,8 @@ clean:
 # The robustness study of issue 16 (sim/sweeps/robustness.toml): ~2400 runs.
 robustness: sim
 	$(PY) -m sim sweep sim/sweeps/robustness.toml --out out/robustness
+
+# Motion design (issue 15): hybrid machine vs direct drive, and an optimal servo motion.
+design: lib
+	$(PY) -m sim hybrid-vs-direct --out docs
+	$(PY) -m sim design sim/designs/fivebar_dwell.toml --out out/design

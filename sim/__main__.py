@@ -1,6 +1,6 @@
 """Command line: ``python -m sim run SCENARIO --out DIR``, and the tools
-that parse their own arguments: ``python -m sim sweep``, ``servo-motion``
-(see each one's ``--help``).
+that parse their own arguments: ``sweep``, ``servo-motion``, ``design``,
+``hybrid-vs-direct``, ``animate`` (see each one's ``--help``).
 
 Exit status: 0 all cases complete; 2 refused before simulating (unverified
 library, invalid scenario or parameters, missing library, trajectories too
@@ -23,6 +23,9 @@ from .run import main_run
 TOOLS = {
     "sweep": ("sim.sweep", "grid or Monte Carlo studies of a scenario, on all cores or Dask"),
     "servo-motion": ("sim.servo_motion", "the servo motion that gives the output a law (e.g. a dwell)"),
+    "design": ("sim.design", "optimal servo motion for a required output motion (CasADi + IPOPT)"),
+    "hybrid-vs-direct": ("sim.hybrid_vs_direct", "servo torque, power and energy: hybrid machine vs direct drive"),
+    "animate": ("sim.animate", "a GIF of a run: links, output path, motor torques"),
 }
 
 
