@@ -1,5 +1,5 @@
 """Command line: ``python -m sim run SCENARIO --out DIR``, and the tools
-that parse their own arguments: ``sweep``, ``servo-motion``, ``design``,
+that parse their own arguments: ``identify``, ``excite``, ``sweep``, ``servo-motion``, ``design``,
 ``hybrid-vs-direct``, ``animate`` (see each one's ``--help``).
 
 Exit status: 0 all cases complete; 2 refused before simulating (unverified
@@ -21,6 +21,8 @@ from .run import main_run
 
 # Subcommands implemented by a module's own main(argv) -> exit code.
 TOOLS = {
+    "identify": ("sim.identify", "base parameters and friction from a measured CSV, with standard errors"),
+    "excite": ("sim.excite", "an excitation trajectory that keeps the regressor well conditioned"),
     "sweep": ("sim.sweep", "grid or Monte Carlo studies of a scenario, on all cores or Dask"),
     "servo-motion": ("sim.servo_motion", "the servo motion that gives the output a law (e.g. a dwell)"),
     "design": ("sim.design", "optimal servo motion for a required output motion (CasADi + IPOPT)"),

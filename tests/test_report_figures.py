@@ -197,6 +197,13 @@ def test_a_boundary_layer_law_that_ties_on_one_joint_does_not_beat():
     assert "in-layer feedback" not in p
 
 
+def test_a_boundary_layer_law_worse_on_one_joint_does_not_beat():
+    doc = _doc()
+    doc["cases"]["l"]["rms_error"] = [0.004, 0.00009]   # worse than matched (0.003) on q1
+    assert "the boundary-layer law does not beat matched computed torque" in _para(report.render(doc),
+                                                                                   "What this changes")
+
+
 def test_without_a_boundary_layer_case_the_conclusion_omits_it():
     doc = _doc()
     del doc["cases"]["l"]
@@ -212,7 +219,8 @@ def test_matching_tolerates_round_off_but_not_a_real_difference():
     assert report.matched_to({"gains": {"Kp": [0.01, 0.09], "Kv": [0.2, 0.6]}}, smc)   # 0.1**2 != 0.01 exactly
     assert not report.matched_to({"gains": {"Kp": [0.01 * (1 + 1e-9), 0.09], "Kv": [0.2, 0.6]}}, smc)
     assert not report.matched_to({"gains": {"Kp": [0.01, 0.09], "Kv": [0.2, 0.6 * (1 - 1e-9)]}}, smc)
-    assert not report.matched_to({"gains": {"Kp": [0.01], "Kv": [0.2]}}, smc)             # another length
+    assert not report.matched_to({"gains": {"Kp": [0.01], "Kv": [0.2]}}, smc)             # shorter
+    assert not report.matched_to({"gains": {"Kp": [0.01, 0.09, 1.0], "Kv": [0.2, 0.6, 2.0]}}, smc)   # longer
     assert not report.matched_to({"gains": {"Kp": None, "Kv": [0.2, 0.6]}}, smc)
 
 
@@ -374,10 +382,11 @@ def test_the_comparison_table_gives_phi_only_for_the_boundary_layer_law():
     assert rows["l"].startswith("| layer SMC (`l`) | P = (10, 20), Ks = (2, 8), phi = 0.3 | 0.1 / 0.09 |")
 
 
-def test_computed_torque_on_another_model_is_not_the_reference():
+@pytest.mark.parametrize("model", ["aa", "zz"])   # sorting before and after "est"
+def test_computed_torque_on_another_model_is_not_the_reference(model):
     doc = _doc()
     other = _case("computed_torque", {"Kp": [1.0, 1.0], "Kv": [2.0, 2.0]}, rms=(1.0, 1.0), tau=(9.0, 9.0),
-                  chat=(1.0, 1.0), model="zz", label="other-model CT")
+                  chat=(1.0, 1.0), model=model, label="other-model CT")
     doc["cases"] = {"o": other, **doc["cases"]}   # first, so only its model can rule it out
     text = report.render(doc)
     assert "other-model CT" not in text[text.index("## A like-for-like"):]
