@@ -135,6 +135,6 @@ def test_gate_accepts_the_unmodified_library(name, tmp_path):
 
 
 def test_gate_cli_refuses_an_unknown_mechanism():
-    r = subprocess.run([sys.executable, "-m", "verify", "--mechanism", "sevenbar"], cwd=REPO,
+    r = subprocess.run([sys.executable, "-m", "verify", "--mechanism", "ninebar"], cwd=REPO,
                        capture_output=True, text=True)
-    assert r.returncode == 2 and "unknown mechanism 'sevenbar'" in r.stderr and not r.stdout
+    assert r.returncode == 2 and "unknown mechanism 'ninebar'" in r.stderr and not r.stdout

@@ -220,6 +220,8 @@ def test_matching_tolerates_round_off_but_not_a_real_difference():
     assert not report.matched_to({"gains": {"Kp": [0.01 * (1 + 1e-9), 0.09], "Kv": [0.2, 0.6]}}, smc)
     assert not report.matched_to({"gains": {"Kp": [0.01, 0.09], "Kv": [0.2, 0.6 * (1 - 1e-9)]}}, smc)
     assert not report.matched_to({"gains": {"Kp": [0.01], "Kv": [0.2]}}, smc)             # shorter
+    # shorter, though it would broadcast against equal gains
+    assert not report.matched_to({"gains": {"Kp": [0.01], "Kv": [0.2]}}, {"gains": {"P": [0.1, 0.1]}})
     assert not report.matched_to({"gains": {"Kp": [0.01, 0.09, 1.0], "Kv": [0.2, 0.6, 2.0]}}, smc)   # longer
     assert not report.matched_to({"gains": {"Kp": None, "Kv": [0.2, 0.6]}}, smc)
 
@@ -382,6 +384,16 @@ def test_the_comparison_table_gives_phi_only_for_the_boundary_layer_law():
     assert rows["l"].startswith("| layer SMC (`l`) | P = (10, 20), Ks = (2, 8), phi = 0.3 | 0.1 / 0.09 |")
 
 
+def test_continuous_computed_torque_is_not_the_reference_of_the_sampled_law():
+    doc = _doc()
+    cont = _case("computed_torque", {"Kp": [1.0, 1.0], "Kv": [2.0, 2.0]}, rms=(1.0, 1.0), tau=(9.0, 9.0),
+                 chat=(1.0, 1.0), control="continuous", label="continuous CT")
+    doc["cases"] = {"c": cont, **doc["cases"]}
+    text = report.render(doc)
+    assert "continuous CT" not in text[text.index("## A like-for-like"):]
+    assert "rms torque rises from 0.4 / 0.2 N m (ref CT)" in text
+
+
 @pytest.mark.parametrize("model", ["aa", "zz"])   # sorting before and after "est"
 def test_computed_torque_on_another_model_is_not_the_reference(model):
     doc = _doc()
@@ -416,3 +428,10 @@ def test_a_term_factor_just_above_the_gains_factor_counts_against_the_gains():
     doc["cases"]["r"]["rms_error"] = [0.0075, 0.09]
     doc["cases"]["s"]["rms_error"] = [0.003 / 2.7, 0.0018]
     assert "holds even with the gains matched" in _para(report.render(doc), "What this changes")
+
+
+def test_equal_errors_held_in_distinct_objects_compare_equal():
+    doc = _doc()
+    # the same values, parsed anew (as from JSON): equal, not identical
+    doc["cases"]["s"]["rms_error"] = [float(repr(x)) for x in doc["cases"]["m"]["rms_error"]]
+    assert "errors are equal on q1, equal on q2," in report.render(doc)

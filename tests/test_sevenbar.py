@@ -73,19 +73,18 @@ class Plant:
 
 
 def simulate(plant, x0, T, dt, tau_of_t, F_of_t):
-    """RK4 on (q, dq, W), W the work done by the motors and the ram force:
-    dW/dt = tau . dq + F . v_ram (v_ram from the output kinematics, not from
-    the generalized force the dynamics uses)."""
+    """RK4 on (q, dq, W_motors, W_load): dW_motors/dt = tau . dq and
+    dW_load/dt = F . v_ram (v_ram from the output kinematics, not from the
+    generalized force the dynamics uses)."""
 
     def f(t, s):
         x = s[:4]
         tau, F = tau_of_t(t), F_of_t(t)
         a = plant.accel(x, tau, F)
         v = plant.ram_velocity(x)
-        power = tau[0] * x[2] + tau[1] * x[3] + F[0] * v[0] + F[1] * v[1]
-        return (x[2], x[3], a[0], a[1], power)
+        return (x[2], x[3], a[0], a[1], tau[0] * x[2] + tau[1] * x[3], F[0] * v[0] + F[1] * v[1])
 
-    s = (*x0, 0.0)
+    s = (*x0, 0.0, 0.0)
     t = 0.0
     for _ in range(int(round(T / dt))):
         k1 = f(t, s)
@@ -107,11 +106,14 @@ def _no_force(t):
 
 def _check_free_motion(lib, p, T):
     plant = Plant(lib, p)
-    x0 = (0.4, 0.1, 1.0, 0.0)  # released with the CV crank turning; gravity then whirls both cranks
+    # released with the flywheel crank at the CV speed; gravity then whirls the servo crank
+    x0 = (0.4, 0.1, 3.0, 0.0)
     E0 = plant.energy(x0)
     s = simulate(plant, x0, T, 1e-4, _no_torque, _no_force)
     drift = abs(plant.energy(s[:4]) - E0) / abs(E0)
-    assert abs(s[0] - x0[0]) > 2.0, "the test motion should move the CV crank through a large angle"
+    # the flywheel at 3 rad/s cannot lift the ram over its top (0.22 J against
+    # ~1.3 J), so the crank rocks; the servo crank whirls: a large motion
+    assert abs(s[1] - x0[1]) + abs(s[3] - x0[3]) > 1.0, "the test motion should be large"
     return drift
 
 
@@ -140,25 +142,29 @@ def _motor_torques(t):
 
 
 def test_power_balance_with_ram_force(lib, p):
-    """E(T) - E(0) = work of the motors + work of the load on the ram."""
+    """E(T) - E(0) = work of the motors + work of the load on the ram, and the
+    load's share is real work (the force is not silently ignored)."""
     plant = Plant(lib, p)
     x0 = (0.4, 0.1, 2.0, 0.0)
     E0 = plant.energy(x0)
     s = simulate(plant, x0, 1.0, 1e-4, _motor_torques, _stamping_force)
-    dE, W = plant.energy(s[:4]) - E0, s[4]
-    # both terms are O(1 J); RK4 at dt = 1e-4 leaves ~1e-10 J
-    assert abs(W) > 0.1, "the load and the motors should do real work in this test"
-    assert abs(dE - W) <= 1e-8 * (abs(E0) + abs(W)), (dE, W)
+    dE, W_motor, W_load = plant.energy(s[:4]) - E0, s[4], s[5]
+    assert abs(W_load) > 0.1, f"the load should do real work in this test, did {W_load} J"
+    # every term is O(1 J); RK4 at dt = 1e-4 leaves ~1e-10 J
+    assert abs(dE - W_motor - W_load) <= 1e-8 * (abs(E0) + abs(W_motor) + abs(W_load)), (dE, W_motor, W_load)
 
 
-def test_ram_force_does_the_work_that_ends_up_missing(lib, p):
-    """The same motion without the load ends with more energy by exactly the
-    (negative) work the load did - the load is not silently ignored."""
+def test_ram_force_changes_the_motion(lib, p):
+    """The same torques without the load end elsewhere, with an energy that
+    differs by the load's work (to RK4 accuracy)."""
     plant = Plant(lib, p)
     x0 = (0.4, 0.1, 2.0, 0.0)
     loaded = simulate(plant, x0, 1.0, 1e-4, _motor_torques, _stamping_force)
     free = simulate(plant, x0, 1.0, 1e-4, _motor_torques, _no_force)
-    assert plant.energy(loaded[:4]) < plant.energy(free[:4]) - 0.5
+    assert abs(loaded[1] - free[1]) > 1e-3
+    dE = plant.energy(loaded[:4]) - plant.energy(free[:4])
+    scale = plant.energy(loaded[:4]) + abs(loaded[4]) + abs(loaded[5]) + abs(free[4])
+    assert abs(dE - (loaded[4] + loaded[5] - free[4])) < 1e-8 * scale
 
 
 def _dep(lib, p, mode, q):
