@@ -237,3 +237,20 @@ def machine(request, verified):
 @pytest.fixture
 def approx():
     return assert_approx
+
+
+# The seven-bar costs about five times the other descriptions to derive and
+# compile; the tests that run for every registered description run it in
+# `make test-slow` (CI runs both), except the files written for it.
+_SEVENBAR_FAST = {"test_sevenbar.py", "test_sim_load.py", "test_every_description_under_asan.py"}
+
+
+@pytest.hookimpl(tryfirst=True)  # before pytest's own -m deselection reads the marks
+def pytest_collection_modifyitems(config, items):
+    slow = pytest.mark.slow
+    for item in items:
+        callspec = getattr(item, "callspec", None)
+        if callspec is None or Path(str(item.fspath)).name in _SEVENBAR_FAST:
+            continue
+        if any(isinstance(v, str) and v == "sevenbar" for v in callspec.params.values()) or "sevenbar" in callspec.id:
+            item.add_marker(slow)
