@@ -18,6 +18,9 @@ import pytest
 from codegen import cbuild
 from tests.conftest import LIB, REPO
 
+# Slow (a quick benchmark run, ~1 min): `make test-slow`, which CI runs.
+pytestmark = pytest.mark.slow
+
 
 def _mujoco_importable() -> bool:
     try:

@@ -18,6 +18,10 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 
+# Slow (every consumer build: static, CMake, pkg-config, g++; ~30 s): `make test-slow`,
+# which CI runs, as it runs embedded/ci.sh.
+pytestmark = pytest.mark.slow
+
 
 def _make_args() -> list[str]:
     top = (REPO / "Makefile").read_text()

@@ -40,9 +40,11 @@ HOST_CC = shutil.which("cc") or shutil.which("gcc")
 TOL_F64 = 1e-12
 TOL_F32 = 2e-4
 
-pytestmark = pytest.mark.skipif(
+# Slow (a cross build and QEMU runs, ~1 min): `make test-slow`, which CI runs
+# after installing the toolchain; `make embedded` does the same work.
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(
     not (shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm") and HOST_CC),
-    reason=f"cross toolchain or QEMU missing: {APT}")
+    reason=f"cross toolchain or QEMU missing: {APT}")]
 
 
 def _make_args() -> list[str]:
