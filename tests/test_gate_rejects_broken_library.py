@@ -25,7 +25,7 @@ from tests.conftest import parameter_files
 
 REPO = Path(__file__).resolve().parent.parent
 CC = shutil.which(cbuild.cc())
-MUTATED = ("fivebar", "slidercrank")
+MUTATED = ("fivebar", "slidercrank", "sevenbar")  # the seven-bar runs in make test-slow
 
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
 
@@ -102,9 +102,18 @@ def _run_gate(name: str, lib: Path, paths: cbuild.Paths, stamp: Path):
                           cwd=REPO, capture_output=True, text=True, timeout=600)
 
 
+# A known gap, kept visible: the seven-bar's middle literal falls in the
+# regressor's body, and scaling it by 1e-6 moves Y theta by less than the
+# gate's tolerance at the few states this test samples.  strict: the day the
+# gate catches it, this xfail fails and must go.
+_KNOWN_GAPS = {("constant-1e-6", "sevenbar"): "a 1e-6 change of one regressor constant is below the gate's resolution"}
+
+
 @pytest.mark.parametrize("name", MUTATED)
 @pytest.mark.parametrize("kind", ["sign-first", "sign-middle", "constant-1e-6", "mode-swapped"])
-def test_gate_rejects_broken_library(name, kind, tmp_path):
+def test_gate_rejects_broken_library(name, kind, tmp_path, request):
+    if (kind, name) in _KNOWN_GAPS:
+        request.applymarker(pytest.mark.xfail(reason=_KNOWN_GAPS[(kind, name)], strict=True))
     paths = _copy(name, tmp_path)
     if kind == "mode-swapped":
         lib, what = _build_mode_swapped(paths, tmp_path), "wrapper passing -mode"

@@ -286,7 +286,12 @@ def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
                     Jn[:, c] = (4 * fine - coarse) / 3
                     est = max(est, float(np.max(np.abs(Jn[:, c] - fine))))
                 jscale = float(np.max(np.abs(Jn))) or 1.0
-                tally.add(f"{jname} vs central differences", J, Jn, jscale, w, rtol=1e-6 + 10 * est / jscale)
+                tally.add(f"{jname} vs central differences", J, Jn, jscale, w, rtol=1e-8 + 10 * est / jscale)
+                # The velocity block is exact: C(q, dq) dq is quadratic in dq with the symmetric
+                # Christoffel symbols, so d(C dq)/d dq = 2 C (and FD's block is -D^-1 2 C).
+                twoC = 2 * S.C if base_fn == "inverse_dynamics" else -np.linalg.solve(S.D, 2 * S.C)
+                tally.add(f"prop: {jname}'s velocity block = " + ("2C" if base_fn == "inverse_dynamics" else "-D^-1 2C"),
+                          J[:, nq:2 * nq], twoC, max(float(np.max(np.abs(twoC))), 1e-300), w)
                 blk = S.D if base_fn == "inverse_dynamics" else np.linalg.inv(S.D)
                 tally.add(f"prop: {jname}'s last block = " + ("D" if base_fn == "inverse_dynamics" else "D^-1"),
                           J[:, 2 * nq:], blk, float(np.max(np.abs(blk))), w)
