@@ -20,7 +20,7 @@ WORK=${1:-$(mktemp -d)}
 mkdir -p "$WORK"
 CC=${CC:-cc}
 CXX=${CXX:-g++}
-STRICT="-std=c99 -O2 -Wall -Wextra -Werror -pedantic"
+STRICT=$(python3 -m codegen.cbuild flags strict)  # the one flag list, codegen/cbuild.py
 MAKE_ARGS=()
 grep -q "embedded/embedded.mk" Makefile || MAKE_ARGS=(-f Makefile -f embedded/embedded.mk)
 

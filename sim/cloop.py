@@ -144,11 +144,6 @@ class Run:
         return self.q - self.q_des
 
     @property
-    def q34(self):
-        """Deprecated name of :attr:`qdep` (the five-bar's q3, q4), kept for one round."""
-        return self.qdep
-
-    @property
     def qdep_recorded(self) -> np.ndarray:
         return np.all(np.isfinite(self.qdep), axis=1)
 

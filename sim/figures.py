@@ -301,7 +301,7 @@ def mechanism(path: Path, scenario, run, instants, meta: dict | None = None) -> 
     qn, dn = scenario.q_names, scenario.q_dep_names
     label = next((c.label for c in scenario.cases if c.name == run.case), run.case)
 
-    dep = run.qdep if hasattr(run, "qdep") else run.q34
+    dep = run.qdep
     # The loop may record the dependent coordinates only every few samples.
     rows = np.flatnonzero(np.all(np.isfinite(dep), axis=1))
     if len(rows) == 0:

@@ -271,8 +271,7 @@ def model_error_bound(fb: Library, scenario: Scenario, n: int = 2001) -> dict | 
 # ------------------------------------------------------------------ trajectories
 def dependent(run: Run) -> np.ndarray:
     """The plant's dependent coordinates of ``run``, shape (n, ndep)."""
-    # sim.cloop names them qdep since it became generic; q34 is the five-bar's older name.
-    return run.qdep if hasattr(run, "qdep") else run.q34
+    return run.qdep
 
 
 @dataclass
@@ -306,9 +305,7 @@ def desired_path(fb: Library, scenario: Scenario, n: int = 2001) -> DesiredPath:
 def write_npz(path: Path, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath):
     every = scenario.output_every
     arrays = {"dt": np.array(scenario.dt), "output_every": np.array(every),
-              "desired.time": desired.t, "desired.q_dep": desired.q_dep,
-              # the five-bar's historical name for q_dep
-              "desired.q34": desired.q_dep}
+              "desired.time": desired.t, "desired.q_dep": desired.q_dep}
     for name, r in runs.items():
         s = slice(None, None, every)
         arrays.update({
