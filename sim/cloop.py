@@ -23,6 +23,7 @@ import numpy as np
 from codegen import cbuild
 
 from .binding import dimensions, load_meta
+from .cv_motor import HmsimCvMotor, cv_struct
 from .errors import SimulationFault
 from .scenario import MAX_SINES, Case, Scenario
 
@@ -267,6 +268,13 @@ class Loop:
         f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
                       ctypes.POINTER(S.timing), ctypes.POINTER(HmsimLoad), ctypes.POINTER(S.actuation), _DP, _DP,
                       _DP, _DP, _DP, _DP, ctypes.POINTER(S.result)]
+        f = self.lib.hmsim_run_cv
+        f.restype = ctypes.c_int
+        f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
+                      ctypes.POINTER(S.timing), ctypes.POINTER(HmsimLoad), ctypes.POINTER(S.actuation),
+                      ctypes.POINTER(HmsimCvMotor), _DP, _DP, _DP, _DP, _DP, _DP, ctypes.POINTER(S.result)]
+        self.lib.hmsim_cv_torque.restype = _D
+        self.lib.hmsim_cv_torque.argtypes = [ctypes.POINTER(HmsimCvMotor), _D]
         self.lib.hmsim_load_force.restype = ctypes.c_int
         self.lib.hmsim_load_force.argtypes = [ctypes.POINTER(HmsimLoad), _D, _DP]
         self.lib.hmsim_desired.restype = ctypes.c_int
@@ -336,7 +344,13 @@ class Loop:
         t0 = time.perf_counter()
         load = load_struct(getattr(scenario, "load", None))
         act = actuation_struct(getattr(scenario, "actuation", None), S)
-        if act is not None:
+        cv = cv_struct(getattr(scenario, "cv_motor", None))
+        if cv is not None:
+            st = self.lib.hmsim_run_cv(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
+                                       ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
+                                       ctypes.byref(act) if act is not None else None, ctypes.byref(cv), ptr(x0),
+                                       ptr(t), ptr(x), ptr(xdes), ptr(tau), ptr(qdep), ctypes.byref(res))
+        elif act is not None:
             st = self.lib.hmsim_run_actuated(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
                                              ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
                                              ctypes.byref(act), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau),

@@ -38,6 +38,8 @@ A scenario (see ``sim/scenarios/paper.toml`` for a commented example) holds
                   none), torque_sigma [N m] per joint (Gaussian noise on the
                   logged torque), delay_samples, seed; the controllers see
                   the true state;
+``[cv_motor]``    optional: the CV joint driven by an induction motor with a
+                  flywheel instead of the controller (sim/cv_motor.py);
 ``[report]``      optional: ``paper`` (``"yu2006"``: the scenario reproduces
                   that paper, which unlocks the report's sentences about it)
                   and ``[report.models]``, a description per model key.
@@ -59,6 +61,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InvalidParametersError, InvalidScenarioError
+from .cv_motor import parse_cv_motor
 from .params import load_params
 
 CONTROLLERS = ("computed_torque", "sliding_mode")
@@ -187,6 +190,7 @@ class Scenario:
     mode_encoding: str = "sign"                 # the meta's: "sign" (+-1) or "bitmask" (one bit per dyad)
     actuation: "Actuation | None" = None        # [actuators]: plant friction, torque limits
     sensors: "Sensors | None" = None            # [sensors]: measurement channel for CSV export
+    cv_motor: "object | None" = None            # [cv_motor]: sim.cv_motor.CvMotor
 
     @property
     def ndep(self) -> int:
@@ -403,7 +407,7 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     base_dir = Path(base_dir)
     overridden = frozenset(overridden)
     _no_unknown(doc, ("mechanism", "simulation", "models", "trajectory", "initial", "controller", "case", "study",
-                      "load", "report", "actuators", "sensors"), "")
+                      "load", "report", "actuators", "sensors", "cv_motor"), "")
     mech_name = _str(doc, "mechanism", "mechanism", "") or None
     if meta is None:
         mech_name, meta, _ = mechanism_meta(mech_name)
@@ -572,7 +576,8 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
                     mechanism=mech_name, nq=nq, q_names=q_names, q_dep_names=q_dep_names, models=model_files,
                     eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve(), load=load,
                     mode_encoding=meta.get("modes", {}).get("encoding", "sign"),
-                    actuation=_actuation(doc, nq), sensors=_sensors(doc, nq))
+                    actuation=_actuation(doc, nq), sensors=_sensors(doc, nq),
+                    cv_motor=parse_cv_motor(doc, meta, q_names, traj))
 
 
 def _nonneg(vec, name):

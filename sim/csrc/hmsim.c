@@ -85,6 +85,7 @@ typedef struct {
     const hmsim_controller *ctrl;
     const hmsim_load *load; /* NULL: none */
     const hmsim_actuation *act; /* NULL: ideal actuators, no friction */
+    const hmsim_cv_motor *cv; /* NULL: every joint driven by the controller */
     int mode;
     int source; /* set on failure */
 } loop_ctx;
@@ -141,6 +142,36 @@ static void saturate(const hmsim_actuation *a, double tau[NQ])
     }
 }
 
+double hmsim_cv_torque(const hmsim_cv_motor *cv, double dq_cv)
+{
+    double tq;
+    if (cv == NULL) return 0.0;
+    tq = cv->k * (cv->omega_sync - dq_cv);
+    if (cv->tau_breakdown > 0.0) {
+        if (tq > cv->tau_breakdown) tq = cv->tau_breakdown;
+        if (tq < -cv->tau_breakdown) tq = -cv->tau_breakdown;
+    }
+    return tq;
+}
+
+static int cv_ok(const hmsim_cv_motor *cv, const hmsim_trajectory *traj)
+{
+    if (cv->joint < 0 || cv->joint >= NQ || cv->inertia_index < -1 || cv->inertia_index >= HMPLANT_NP ||
+        !(isfinite(cv->J) && cv->J >= 0.0) || (cv->inertia_index < 0 && cv->J != 0.0) ||
+        !(isfinite(cv->k) && cv->k > 0.0) || !isfinite(cv->omega_sync) ||
+        !(isfinite(cv->tau_breakdown) && cv->tau_breakdown >= 0.0) || (cv->phase_lock != 0 && cv->phase_lock != 1)) {
+        return 0;
+    }
+    return !cv->phase_lock || (traj->rate[cv->joint] != 0.0 && traj->nsines[cv->joint] == 0);
+}
+
+/* The time the controllers read their reference at (see hmsim_cv_motor.phase_lock). */
+static double reference_time(const loop_ctx *c, double time, const double x[NX])
+{
+    if (c->cv == NULL || !c->cv->phase_lock) return time;
+    return (x[c->cv->joint] - c->traj->offset[c->cv->joint]) / c->traj->rate[c->cv->joint];
+}
+
 /* dx/dt at (time, x); tau_hold is used unless the controller is continuous. */
 static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_hold[NQ], double dx[NX])
 {
@@ -148,12 +179,17 @@ static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_ho
     const double *u = tau_hold;
     int i, st;
     if (c->ctrl->continuous) {
-        st = control(c->p_model, c->traj, c->ctrl, c->mode, time, x, tau, NULL);
+        st = control(c->p_model, c->traj, c->ctrl, c->mode, reference_time(c, time, x), x, tau, NULL);
         if (st != HMSIM_OK) {
             c->source = HMSIM_SOURCE_CONTROLLER;
             return st;
         }
         saturate(c->act, tau);
+        u = tau;
+    }
+    if (c->cv != NULL) {
+        for (i = 0; i < NQ; ++i) tau[i] = u[i];
+        tau[c->cv->joint] = hmsim_cv_torque(c->cv, x[NQ + c->cv->joint]);
         u = tau;
     }
 #ifdef HMPLANT_OUTPUT_FORCE
@@ -241,9 +277,18 @@ int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HM
                        const hmsim_load *load, const hmsim_actuation *act, const double x0[NX], double *t,
                        double *x, double *xdes, double *tau, double *qdep, hmsim_result *result)
 {
+    return hmsim_run_cv(p_plant, p_model, traj, ctrl, timing, load, act, NULL, x0, t, x, xdes, tau, qdep, result);
+}
+
+int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                 const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
+                 const hmsim_load *load, const hmsim_actuation *act, const hmsim_cv_motor *cv, const double x0[NX],
+                 double *t, double *x, double *xdes, double *tau, double *qdep, hmsim_result *result)
+{
     static const double zero[NX] = {0.0};
     loop_ctx c;
     double xk[NX], xn[NX], h;
+    double p_fly[HMPLANT_NP]; /* the plant with the flywheel */
     long k;
     int i, j, st;
 
@@ -257,15 +302,19 @@ int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HM
 #ifndef HMPLANT_OUTPUT_FORCE
         || load != NULL
 #endif
-        || (load != NULL && !load_ok(load)) || (act != NULL && !actuation_ok(act))) {
+        || (load != NULL && !load_ok(load)) || (act != NULL && !actuation_ok(act)) ||
+        (cv != NULL && !cv_ok(cv, traj))) {
         return fail(result, HMSIM_ERR_CONFIG, HMSIM_SOURCE_CONFIG, 0, 0, 0.0, x0 != NULL ? x0 : zero);
     }
-    c.p_plant = p_plant;
+    for (i = 0; i < HMPLANT_NP; ++i) p_fly[i] = p_plant[i];
+    if (cv != NULL && cv->inertia_index >= 0) p_fly[cv->inertia_index] += cv->J;
+    c.p_plant = p_fly;
     c.p_model = p_model;
     c.traj = traj;
     c.ctrl = ctrl;
     c.load = load;
     c.act = act;
+    c.cv = cv;
     c.mode = timing->mode;
     c.source = HMSIM_SOURCE_NONE;
     h = timing->dt / (double)timing->substeps;
@@ -275,11 +324,12 @@ int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HM
         /* Time from the index, not by accumulation, so long runs do not drift. */
         const double tk = (double)k * timing->dt;
         double uk[NQ], dk[3 * NQ];
-        st = control(p_model, traj, ctrl, c.mode, tk, xk, uk, dk);
+        st = control(p_model, traj, ctrl, c.mode, reference_time(&c, tk, xk), xk, uk, dk);
         if (st != HMSIM_OK) {
             return fail(result, st, HMSIM_SOURCE_CONTROLLER, k, k, tk, xk);
         }
         saturate(act, uk);
+        if (cv != NULL) uk[cv->joint] = hmsim_cv_torque(cv, xk[NQ + cv->joint]);
         /* The dependent coordinates feed no later step, only the output, so
          * they are computed at the samples that are kept; the plant's
          * forward dynamics checks the configuration at every step anyway. */

@@ -117,6 +117,34 @@ typedef struct {
     double tau_max[HMSIM_NQ]; /* [N m], >= 0, 0 = unlimited */
 } hmsim_actuation;
 
+/* The CV joint's drive (hmsim_run_cv): an induction motor with a flywheel.
+ * The flywheel turns with the CV joint about the joint's ground pivot, so to
+ * the plant it is pure added rotational inertia about that axis: the caller
+ * names the plant parameter that carries it (inertia_index: the inertia of
+ * the CV joint's link about its mass centre, which adds to the inertia about
+ * the pivot unchanged, by the parallel-axis theorem) and the loop adds J to
+ * that parameter of the plant only (the controllers' models are the
+ * caller's).  The motor's torque is a linear slip law clipped at the
+ * breakdown torque,
+ *   tau_cv = clip(k (omega_sync - dq_cv), -tau_breakdown, tau_breakdown)
+ * (tau_breakdown 0: not clipped), evaluated at every RK4 stage (a motor is
+ * not sampled).  It replaces the controller's torque on the CV joint, and is
+ * what tau[k][joint] records; the controller drives the other joints.
+ * With phase_lock the controllers' reference is read at the CV joint's phase
+ * time t' = (q_cv - offset_cv) / rate_cv instead of t (an electronic cam, as
+ * a hybrid machine's servo follows its CV crank), so the drift of the CV
+ * angle that slip causes is not a tracking error of the servo; it needs
+ * rate_cv != 0 and no sine terms on the CV joint. */
+typedef struct {
+    int joint;            /* the CV joint's index in q, 0 .. HMSIM_NQ - 1 */
+    int inertia_index;    /* index in p[] the flywheel adds to; -1: none (then J must be 0) */
+    double J;             /* flywheel inertia [kg m^2], >= 0 */
+    double k;             /* slip slope [N m s/rad], > 0 */
+    double omega_sync;    /* synchronous speed [rad/s] */
+    double tau_breakdown; /* [N m], >= 0, 0 = unlimited */
+    int phase_lock;       /* 0 or 1, see above */
+} hmsim_cv_motor;
+
 typedef struct {
     int status;               /* HMSIM_OK, a library HMPLANT_ERR_* or HMSIM_ERR_* code */
     int source;               /* HMSIM_SOURCE_* */
@@ -155,6 +183,20 @@ HMSIM_API int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double 
                                  const hmsim_timing *timing, const hmsim_load *load, const hmsim_actuation *act,
                                  const double x0[HMSIM_NX], double *t, double *x, double *xdes, double *tau,
                                  double *qdep, hmsim_result *result);
+
+/* hmsim_run_actuated with the CV joint driven by an induction motor and a
+ * flywheel (cv may be NULL: exactly hmsim_run_actuated).  Fails with
+ * HMSIM_ERR_CONFIG on a joint or parameter index out of range, a negative
+ * or non-finite J, k <= 0, a negative tau_breakdown, or phase_lock on a CV
+ * joint whose desired motion is not offset + rate t with rate != 0. */
+HMSIM_API int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                           const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
+                           const hmsim_load *load, const hmsim_actuation *act, const hmsim_cv_motor *cv,
+                           const double x0[HMSIM_NX], double *t, double *x, double *xdes, double *tau, double *qdep,
+                           hmsim_result *result);
+
+/* The CV motor's torque at speed dq_cv [N m] (for tests and plotting). */
+HMSIM_API double hmsim_cv_torque(const hmsim_cv_motor *cv, double dq_cv);
 
 /* The load's force at time t [N] (for tests and plotting); 0 on success. */
 HMSIM_API int hmsim_load_force(const hmsim_load *load, double time, double force[2]);
