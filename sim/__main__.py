@@ -1,6 +1,6 @@
 """Command line: ``python -m sim run SCENARIO --out DIR``, and the tools
 that parse their own arguments: ``identify``, ``excite``, ``sweep``, ``servo-motion``, ``design``,
-``hybrid-vs-direct``, ``animate`` (see each one's ``--help``).
+``hybrid-vs-direct``, ``animate``, ``cv-fluctuation`` (see each one's ``--help``).
 
 Exit status: 0 all cases complete; 2 refused before simulating (unverified
 library, invalid scenario or parameters, missing library, trajectories too
@@ -28,6 +28,7 @@ TOOLS = {
     "design": ("sim.design", "optimal servo motion for a required output motion (CasADi + IPOPT)"),
     "hybrid-vs-direct": ("sim.hybrid_vs_direct", "servo torque, power and energy: hybrid machine vs direct drive"),
     "animate": ("sim.animate", "a GIF of a run: links, output path, motor torques"),
+    "cv-fluctuation": ("sim.cv_fluctuation", "the CV motor's speed fluctuation against flywheel inertia"),
 }
 
 

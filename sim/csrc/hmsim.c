@@ -165,11 +165,31 @@ static int cv_ok(const hmsim_cv_motor *cv, const hmsim_trajectory *traj)
     return !cv->phase_lock || (traj->rate[cv->joint] != 0.0 && traj->nsines[cv->joint] == 0);
 }
 
-/* The time the controllers read their reference at (see hmsim_cv_motor.phase_lock). */
-static double reference_time(const loop_ctx *c, double time, const double x[NX])
+/* The reference the controllers read, and the time they read it at.
+ * Phase lock (hmsim_cv_motor.phase_lock): the reference is q_d(t') at the CV
+ * phase time t' = (q_cv - offset_cv) / rate_cv, with its derivatives taken
+ * along the CV joint's actual speed, dq_d = q_d'(t') r and ddq_d = q_d''(t') r^2
+ * for r = dq_cv / rate_cv (the CV joint's acceleration is not measured, so
+ * its term q_d'(t') ddq_cv / rate_cv is left out).  That is the nominal
+ * trajectory with every rate and frequency scaled by r, read at t' / r; the
+ * CV joint's own reference is then its measured state. */
+static const hmsim_trajectory *reference(const loop_ctx *c, double time, const double x[NX],
+                                         hmsim_trajectory *scaled, double *tref)
 {
-    if (c->cv == NULL || !c->cv->phase_lock) return time;
-    return (x[c->cv->joint] - c->traj->offset[c->cv->joint]) / c->traj->rate[c->cv->joint];
+    int i, k;
+    double r;
+    const int j = c->cv != NULL ? c->cv->joint : 0;
+    *tref = time;
+    if (c->cv == NULL || !c->cv->phase_lock) return c->traj;
+    r = x[NQ + j] / c->traj->rate[j];
+    if (r == 0.0) r = 1.0; /* a stalled CV joint: the unscaled reference at t' */
+    *scaled = *c->traj;
+    for (i = 0; i < NQ; ++i) {
+        scaled->rate[i] *= r;
+        for (k = 0; k < scaled->nsines[i] && k < HMSIM_MAX_SINES; ++k) scaled->omega[i][k] *= r;
+    }
+    *tref = (x[j] - c->traj->offset[j]) / c->traj->rate[j] / r;
+    return scaled;
 }
 
 /* dx/dt at (time, x); tau_hold is used unless the controller is continuous. */
@@ -179,7 +199,10 @@ static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_ho
     const double *u = tau_hold;
     int i, st;
     if (c->ctrl->continuous) {
-        st = control(c->p_model, c->traj, c->ctrl, c->mode, reference_time(c, time, x), x, tau, NULL);
+        hmsim_trajectory scaled;
+        double tr;
+        const hmsim_trajectory *ref = reference(c, time, x, &scaled, &tr);
+        st = control(c->p_model, ref, c->ctrl, c->mode, tr, x, tau, NULL);
         if (st != HMSIM_OK) {
             c->source = HMSIM_SOURCE_CONTROLLER;
             return st;
@@ -323,8 +346,10 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
     for (k = 0; k <= timing->nsteps; ++k) {
         /* Time from the index, not by accumulation, so long runs do not drift. */
         const double tk = (double)k * timing->dt;
-        double uk[NQ], dk[3 * NQ];
-        st = control(p_model, traj, ctrl, c.mode, reference_time(&c, tk, xk), xk, uk, dk);
+        double uk[NQ], dk[3 * NQ], tr;
+        hmsim_trajectory scaled;
+        const hmsim_trajectory *ref = reference(&c, tk, xk, &scaled, &tr);
+        st = control(p_model, ref, ctrl, c.mode, tr, xk, uk, dk);
         if (st != HMSIM_OK) {
             return fail(result, st, HMSIM_SOURCE_CONTROLLER, k, k, tk, xk);
         }

@@ -131,10 +131,11 @@ typedef struct {
  * not sampled).  It replaces the controller's torque on the CV joint, and is
  * what tau[k][joint] records; the controller drives the other joints.
  * With phase_lock the controllers' reference is read at the CV joint's phase
- * time t' = (q_cv - offset_cv) / rate_cv instead of t (an electronic cam, as
- * a hybrid machine's servo follows its CV crank), so the drift of the CV
- * angle that slip causes is not a tracking error of the servo; it needs
- * rate_cv != 0 and no sine terms on the CV joint. */
+ * time t' = (q_cv - offset_cv) / rate_cv instead of t, its derivatives along
+ * the CV joint's measured speed (an electronic cam, as a hybrid machine's
+ * servo follows its CV crank), so the CV angle's drift and fluctuation that
+ * slip causes are not tracking errors of the servo, and xdes records that
+ * reference; it needs rate_cv != 0 and no sine terms on the CV joint. */
 typedef struct {
     int joint;            /* the CV joint's index in q, 0 .. HMSIM_NQ - 1 */
     int inertia_index;    /* index in p[] the flywheel adds to; -1: none (then J must be 0) */
