@@ -13,7 +13,7 @@ Both take a :class:`crosscheck.context.Context` (``context.build()``).
 
 from __future__ import annotations
 
-from . import control, dynamics, kinematics, properties  # noqa: F401  (each registers its checks)
+from . import control, dynamics, kinematics, properties, roles  # noqa: F401  (each registers its checks)
 from .core import CHECKS, Check
 from .sampling import run_states
 from .verdict import DISAGREES

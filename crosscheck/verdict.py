@@ -132,3 +132,17 @@ def citation_verdict(cited: str, actual: str, hypothesis_status: str) -> str:
 def passivity_verdict(work: float) -> str:
     """The claim int qdot^T tau >= 0 against the work of one simulated motion."""
     return DISAGREES if work < 0 else AGREES
+
+
+def roles_verdict(named: dict, speed_range: dict, tol: float = TOL) -> str:
+    """Whether a joint named the CV motor's turns at a constant speed.
+
+    ``named`` maps a joint to its role as printed (``"CV motor"`` or
+    ``"servo"``), ``speed_range`` to (max - min) of its prescribed speed
+    divided by the largest speed of any joint.  The naming holds only if
+    every CV joint's range is within ``tol``.
+    """
+    cv = [j for j, role in named.items() if role == "CV motor"]
+    if not cv:
+        return DISAGREES
+    return AGREES if all(speed_range[j] <= tol for j in cv) else DISAGREES

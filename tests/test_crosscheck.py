@@ -29,7 +29,8 @@ REPORT = REPO / "docs" / "paper_crosscheck.json"
 REQUIRED_IDS = ([f"({i})" for i in range(1, 32)] + ["(A1)", "(A2)"] + [
     "loop-velocity-x", "loop-velocity-y", "singularity-remark", "mass-centre-velocities", "A-matrices", "dy-list",
     "kinetic-energy-matrix-form", "Ddot", "Adot12", "Adot-s", "Adot-c", "Adot-s34", "Adot-c34", "Adot34",
-    "Ddot-dq", "dK-dQ", "procedure"] + [f"property-{c}" for c in "abcdef"] + ["theorem-1", "proof-theorem-1"])
+    "Ddot-dq", "dK-dQ", "procedure"] + [f"property-{c}" for c in "abcdef"] + ["theorem-1", "proof-theorem-1",
+                                                                            "motor-roles"])
 
 
 @pytest.fixture(scope="module")
