@@ -16,11 +16,20 @@ motion prescribed.  IPOPT solves it from a naive start (servo at rest).
 The baseline is plain inverse kinematics (sim/servo_motion.py: Newton on
 the output for the exact law).  Both are re-evaluated with the compiled C
 library, which also gives the reported constraint violation.
+
+Closed loop (sim/design_closed_loop.py): the optimised motion, as the
+Fourier fit written to ``trajectory.toml``, is run on the plant in the C
+loop with the paper's sliding-mode controller (30) (``[closed_loop]``:
+its gains, the controller's model, and optionally the CV motor of
+sim/cv_motor.py on the CV joint), and the output's deviation from the
+required law is reported against the tolerance.  ``[closed_loop] margin``
+[m] is kept free for it: the optimiser meets ``tolerance - margin``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -32,6 +41,7 @@ import numpy as np
 
 from .binding import library
 from .params import load_params
+from .scenario import MAX_SINES
 from .servo_motion import ServoMotionError, dwell_profile, fourier_fit, servo_angles
 
 AXES = {"x": 0, "y": 1}
@@ -59,6 +69,8 @@ class Spec:
     nodes: int
     objective: str
     max_iter: int
+    closed_loop: dict | None = None  # [closed_loop], validated by sim.design_closed_loop
+    margin: float = 0.0              # m, of the tolerance kept for the closed loop
 
 
 def _get(doc, table, key, kind, path, default=None):
@@ -114,6 +126,14 @@ def load_spec(path) -> Spec:
         raise SpecError(f"{path}: [cv] joint must be 1 or 2, got {spec.cv_joint + 1}")
     if spec.nodes < 8:
         raise SpecError(f"{path}: [solver] nodes must be at least 8, got {spec.nodes}")
+    if "closed_loop" in doc:
+        from .design_closed_loop import check_table
+
+        cl = check_table(doc["closed_loop"], path, spec.params.parent, path.parent)
+        if not 0 <= cl["margin"] < spec.tolerance:
+            raise SpecError(f"{path}: [closed_loop] margin must be >= 0 and below [output] tolerance "
+                            f"({spec.tolerance:g} m), got {cl['margin']}")
+        spec = dataclasses.replace(spec, closed_loop=cl, margin=cl["margin"])
     return spec
 
 
@@ -210,8 +230,9 @@ def optimise(spec, t, q_cv, target, p, start=None):
     else:  # energy, |P| smoothed so IPOPT sees a differentiable objective
         f = ca.sum1(ca.sqrt((tau * dqs) ** 2 + 1e-6)) * h
     g = ca.vertcat(defects, y - ca.DM(target), tau)
-    lbg = np.concatenate([np.zeros(2 * n), -spec.tolerance * np.ones(n), -spec.torque_limit * np.ones(n)])
-    ubg = np.concatenate([np.zeros(2 * n), spec.tolerance * np.ones(n), spec.torque_limit * np.ones(n)])
+    band = spec.tolerance - spec.margin
+    lbg = np.concatenate([np.zeros(2 * n), -band * np.ones(n), -spec.torque_limit * np.ones(n)])
+    ubg = np.concatenate([np.zeros(2 * n), band * np.ones(n), spec.torque_limit * np.ones(n)])
     big = 1e3
     lbx = np.concatenate([-big * np.ones(n), -spec.speed_limit * np.ones(n), -big * np.ones(n)])
     ubx = -lbx
@@ -286,13 +307,22 @@ def run(spec: Spec, out: Path) -> dict:
     qs, dqs, us, stats = optimise(spec, t, q_cv, target, p)
     ev_o = evaluate(spec, lib, p, t, q_cv, target, qs, dqs, us)
     figs = _figures(out, spec, t, target, base, (qs, dqs, us), ev_b, ev_o)
-    traj, fit_error = trajectory_toml(spec, t, q_cv, qs, max(1, min(12, spec.nodes // 4)))
+    # at most MAX_SINES terms: the C loop's trajectory holds no more, and
+    # trajectory.toml is meant for `python -m sim run`
+    traj, fit_error = trajectory_toml(spec, t, q_cv, qs, max(1, min(MAX_SINES, spec.nodes // 4)))
     (out / "trajectory.toml").write_text(traj, encoding="utf-8")
     key = "rms_torque" if spec.objective == "rms_torque" else "energy"
     result = {"solver": stats, "objective": spec.objective,
               "baseline": {k: ev_b[k] for k in ("rms_torque", "peak_torque", "energy", "output_error", "violation")},
               "optimised": {k: ev_o[k] for k in ("rms_torque", "peak_torque", "energy", "output_error", "violation")},
               "saving": 1 - ev_o[key] / ev_b[key], "figures": figs, "trajectory_fit_error": fit_error}
+    cl_md = []
+    if spec.closed_loop is not None:
+        from .design_closed_loop import closed_loop, markdown
+
+        result["closed_loop"] = closed_loop(spec, lib, p, traj, out)
+        figs.append(result["closed_loop"]["figure"])
+        cl_md = markdown(spec, result["closed_loop"])
     (out / "design.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     b, o = result["baseline"], result["optimised"]
     md = [f"# Optimal servo motion: {spec.mechanism}, CV joint q{spec.cv_joint + 1} at {spec.cv_speed:g} rad/s",
@@ -307,7 +337,7 @@ def run(spec: Spec, out: Path) -> dict:
           f"Saving in {key}: {result['saving']:.1%} (tolerance {spec.tolerance:g} m, {spec.nodes} nodes; "
           "both motions evaluated with the compiled C library).", "", f"Figure: `{figs[0]}`.", "",
           f"`trajectory.toml`: the optimised motion as a scenario's [trajectory] tables (Fourier fit, worst "
-          f"error {fit_error:.2g} rad), for a closed-loop run with `python -m sim run`.", ""]
+          f"error {fit_error:.2g} rad), for a closed-loop run with `python -m sim run`.", "", *cl_md]
     (out / "design.md").write_text("\n".join(md), encoding="utf-8")
     return result
 
@@ -326,8 +356,11 @@ def main(argv=None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     s = result["solver"]
+    cl = result.get("closed_loop")
+    tail = "" if cl is None else (f"; closed loop: output error {cl['output_error_max']:.3g} m "
+                                  f"({'within' if cl['within_tolerance'] else 'OUTSIDE'} {spec.tolerance:g} m)")
     print(f"{s['status']} in {s['iterations']} iterations; saving {result['saving']:.1%}; "
-          f"violation {result['optimised']['violation']:.2e}; wrote {Path(args.out) / 'design.md'}")
+          f"violation {result['optimised']['violation']:.2e}{tail}; wrote {Path(args.out) / 'design.md'}")
     return 0 if s["success"] else 1
 
 

@@ -68,7 +68,7 @@ CONTROLLERS = ("computed_torque", "sliding_mode")
 CONTROL_MODES = ("sampled", "continuous")
 GAIN_KEYS = {"computed_torque": ("Kp", "Kv"), "sliding_mode": ("P", "Ks", "phi")}
 PAPERS = ("yu2006",)
-MAX_SINES = 8  # HMSIM_MAX_SINES in sim/csrc/hmsim.h
+MAX_SINES = 32  # HMSIM_MAX_SINES in sim/csrc/hmsim.h
 
 
 @dataclass(frozen=True)

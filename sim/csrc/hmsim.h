@@ -40,7 +40,7 @@
 
 #define HMSIM_NQ HMPLANT_NQ         /* independent coordinates */
 #define HMSIM_NX (2 * HMPLANT_NQ)   /* state [q, dq] */
-#define HMSIM_MAX_SINES 8 /* sine terms per joint in the desired trajectory */
+#define HMSIM_MAX_SINES 32 /* sine terms per joint in the desired trajectory (a designed cam motion needs ~30) */
 
 /* Laws (hmsim_controller.law). */
 #define HMSIM_COMPUTED_TORQUE 0
