@@ -93,3 +93,5 @@ robustness: sim
 design: lib
 	$(PY) -m sim hybrid-vs-direct --out docs
 	$(PY) -m sim design sim/designs/fivebar_dwell.toml --out out/design
+	$(PY) -m sim design sim/designs/sevenbar_dwell.toml --out out/design_sevenbar
+	$(PY) -m sim cv-fluctuation sim/scenarios/cv_motor.toml --out out/cv_fluctuation
