@@ -14,7 +14,7 @@ SPEC = REPO / "sim/designs/fivebar_dwell.toml"
 
 
 def _small_spec(tmp_path, **changes):
-    text = SPEC.read_text().replace('"../../params/table1.toml"', f'"{REPO / "params/table1.toml"}"')
+    text = SPEC.read_text().replace('"../../params/', f'"{REPO / "params"}/')
     text = text.replace("nodes = 120", "nodes = 30")
     for old, new in changes.items():
         text = text.replace(old, new)
