@@ -393,13 +393,12 @@ _add("(A1)", "eq. (A1), Appendix",
 _add("(A2)", "eq. (A2), Appendix", "Qd^T tau12 = Qd^T (D Qdd + C Qd + dP/dQ12)")
 
 # ----------------------------------------------------------------- which motor drives which joint
-# Sec. 2.1 (the sentence after (2); line 78 of the paper's markdown) names
-# Q12 = [q1 q2]^T the inputs "from the server and CV motor respectively";
-# Sec. 4 (line 364) prescribes the simulated motion, Table 1 (lines 366-374)
-# the links.  The parts record the roles as named and the motion as printed.
+# Sec. 2.1 (after (2); line 78 of the paper's markdown) gives q1 to the
+# servo and q2 to the CV motor; Sec. 4 (line 364) prescribes the simulated
+# motion, Table 1 (lines 366-374) the links.  The parts record the roles as named and the motion as printed.
 t_sym = sp.Symbol("t", real=True)
 _add("motor-roles", "Sec. 2.1 (after eq. (2)) against Sec. 4 (the simulated motion) and Table 1",
-     "Sec. 2.1: Q12 = [q1 q2]^T are the inputs from the servo and the CV motor respectively (q1 servo, q2 CV); "
+     "Sec. 2.1: Q12 = [q1 q2]^T, q1 the servo's input, q2 the CV motor's; "
      "Sec. 4: q_d1 = pi/8 + 1.5 t, q_d2 = 0.6 sin(0.5 pi t) + 0.3 sin(1.5 pi t) + 0.1 sin(3 pi t)",
      reading="a CV motor turns its joint at a constant speed; the servo's joint carries the programmed motion",
      roles={"q1": "servo", "q2": "CV motor"},

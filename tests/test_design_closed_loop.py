@@ -112,3 +112,21 @@ def test_bad_closed_loop_table_is_refused_naming_the_key(tmp_path, capsys, old, 
     assert design.main([str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0] and "closed_loop" in err[0]
+
+
+def test_sevenbar_spec_is_valid():
+    spec = design.load_spec(REPO / "sim/designs/sevenbar_dwell.toml")
+    assert spec.mechanism == "sevenbar" and spec.closed_loop["model"].name == "sevenbar_estimated.toml"
+    assert spec.margin < spec.tolerance
+
+
+@pytest.mark.slow
+def test_sevenbar_design_converges_and_tracks_within_tolerance(tmp_path, sim_env):
+    sim_env("sevenbar")  # a gate-verified seven-bar library exists
+    text = (REPO / "sim/designs/sevenbar_dwell.toml").read_text().replace('"../../params/', f'"{REPO / "params"}/')
+    path = tmp_path / "spec.toml"
+    path.write_text(text)
+    assert design.main([str(path), "--out", str(tmp_path / "out")]) == 0
+    r = json.loads((tmp_path / "out" / "design.json").read_text())
+    assert r["solver"]["success"] and r["optimised"]["violation"] < 1e-6
+    assert r["closed_loop"]["within_tolerance"], r["closed_loop"]
