@@ -17,7 +17,9 @@ inverse dynamics along the desired motion, plus the load and the friction
 the plant has).  The estimate holds when the motor torque is nearly
 constant over a turn, i.e. when the flywheel's time constant J_total / k is
 long against the load's period; for small J the motor's slip stiffness k
-carries the load instead and delta stays below the estimate.
+carries the load instead, and delta tends to the slip limit
+(max tau_L - min tau_L) / (k omega), the speed swing of a motor that meets
+every load torque on its characteristic.
 
 Each run starts on the periodic orbit that the linearised shaft equation
 ``J_total d(dw)/dt + k dw = -(tau_L - mean tau_L)`` predicts, and
@@ -159,7 +161,8 @@ def study(scenario, J_values=DEFAULT_J, case: str | None = None, lib=None, loop=
                      "ratio": delta / d_est, "mean_speed": float(w.mean()), "min_speed": float(w.min()),
                      "max_speed": float(w.max()), "time_constant": J_total / cv.k,
                      "servo_error_max": servo_err})
-    return {"scenario": scenario.source, "case": the_case.name, "cv_joint": cv.joint,
+    slip_limit = float(np.ptp(tau_L)) / (cv.k * abs(omega))
+    return {"scenario": scenario.source, "slip_limit": slip_limit, "case": the_case.name, "cv_joint": cv.joint,
             "flywheel_parameter": cv.inertia_param, "k": cv.k, "omega": omega, "omega_sync": omega_sync,
             "period": T, "E_fluct": e_fluct,
             "linkage_inertia_mean": d_mean, "load_torque_mean": float(tau_L.mean()),
@@ -176,6 +179,7 @@ def _figure(res, path: Path):
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     ax.loglog(J, [r["delta"] for r in rows], "o-", label="simulated (C loop)")
     ax.loglog(J, [r["delta_estimate"] for r in rows], "k--", label=r"$E_{fluct} / (J_{total}\,\omega^2)$")
+    ax.axhline(res["slip_limit"], color="k", ls=":", lw=0.8, label=r"slip limit $\Delta\tau_L / (k\,\omega)$")
     ax.set_xlabel(r"flywheel inertia $J_{cv}$ [kg m$^2$]")
     ax.set_ylabel(r"CV speed fluctuation $(\omega_{max}-\omega_{min})/\bar\omega$")
     ax.set_title(f"{res['cv_joint']} on an induction motor, k = {res['k']:g} N m s/rad", fontsize=10)
@@ -199,7 +203,8 @@ def write(res, out: Path) -> list[str]:
           f"CV joint {res['cv_joint']} (the flywheel adds to {res['flywheel_parameter']}) at {res['omega']:g} rad/s, "
           f"slip slope k = {res['k']:g} N m s/rad, omega_sync = {res['omega_sync']:.6g} rad/s; case "
           f"`{res['case']}`; the linkage's own inertia at the CV joint averages "
-          f"{res['linkage_inertia_mean']:.4g} kg m^2; load energy swing E_fluct = {res['E_fluct']:.4g} J per turn.",
+          f"{res['linkage_inertia_mean']:.4g} kg m^2; load energy swing E_fluct = {res['E_fluct']:.4g} J per turn; "
+          f"slip limit (max - min tau_L) / (k omega) = {res['slip_limit']:.4g}, which delta tends to for small J.",
           "", "| J_cv [kg m^2] | J_total/k [s] | delta (simulated) | delta estimate | ratio | servo error [rad] |",
           "|---:|---:|---:|---:|---:|---:|"]
     for r in res["rows"]:

@@ -16,7 +16,7 @@ from sim import cv_fluctuation
 from sim.scenario import load_scenario
 
 SCENARIO = REPO / "sim" / "scenarios" / "cv_motor.toml"
-J_VALUES = (0.3, 1.0, 3.0, 10.0, 30.0)
+J_VALUES = (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)
 
 
 @pytest.fixture(scope="module")
@@ -46,6 +46,14 @@ def test_fluctuation_approaches_the_coefficient_of_fluctuation_estimate(result):
     assert gaps[-1] < 0.01, gaps
     # below the estimate: the motor's torque helps, it never hurts
     assert all(r["ratio"] < 1 for r in res["rows"])
+
+
+def test_without_flywheel_fluctuation_is_the_slip_limit(result):
+    # J_total / k is 1.6 ms against a 4.2 s turn: the motor follows its
+    # characteristic, so the speed swing is the load torque's swing over k
+    res, _, _ = result
+    assert res["rows"][0]["J"] == 0.0
+    assert res["rows"][0]["delta"] == pytest.approx(res["slip_limit"], rel=0.02)
 
 
 def test_mean_speed_is_the_nominal_one(result):
