@@ -244,7 +244,8 @@ def main(argv=None) -> int:
         return 2
     last = res["rows"][-1]
     print(f"delta {res['rows'][0]['delta']:.3g} at J = {res['rows'][0]['J']:g} .. {last['delta']:.3g} at "
-          f"J = {last['J']:g} kg m^2 (estimate {last['delta_estimate']:.3g}); wrote {Path(args.out) / 'cv_fluctuation.md'}")
+          f"J = {last['J']:g} kg m^2 (estimate {last['delta_estimate']:.3g}); "
+          f"wrote {Path(args.out) / 'cv_fluctuation.md'}")
     return 0
 
 
