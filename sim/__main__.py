@@ -55,6 +55,11 @@ def main(argv=None) -> int:
                    help="replace --out even if it holds files that are not a previous run's")
     r.add_argument("--params", action="append", metavar="KEY=FILE",
                    help="replace the parameter file of [models] KEY (plant, true, estimated, ...); repeatable")
+    r.add_argument("--measured-csv", metavar="FILE",
+                   help="also write what the sensors log for one case (t,<q>,tau1.. with [sensors]' quantisation, "
+                        "noise and delay), the CSV `python -m sim identify --data` reads")
+    r.add_argument("--measured-case", metavar="NAME",
+                   help="the case --measured-csv writes (default: the scenario's only case)")
     args = ap.parse_args(argv)
     return main_run(args)
 

@@ -32,7 +32,7 @@ CSRC = Path(__file__).resolve().parent / "csrc"
 CSTD = cbuild.FLAGS["strict"]
 
 # Must match sim/csrc/hmsim.h.
-COMPUTED_TORQUE, SLIDING_MODE = 0, 1
+COMPUTED_TORQUE, SLIDING_MODE, ADAPTIVE = 0, 1, 2
 HMSIM_ERR_CONFIG, HMSIM_ERR_NONFINITE_STATE = -100, -101
 SOURCES = {0: "none", 1: "controller", 2: "plant (forward dynamics)", 3: "kinematics (dependent coordinates)",
            4: "integrator (non-finite state)", 5: "configuration"}
@@ -43,16 +43,17 @@ _DP = ctypes.POINTER(ctypes.c_double)
 
 @dataclass(frozen=True)
 class Structs:
-    """ctypes mirrors of hmsim.h's structs for one ``nq``."""
+    """ctypes mirrors of hmsim.h's structs for one ``nq`` (and ``ntheta``:
+    ``controller`` is None when the base-parameter count was not given)."""
 
     trajectory: type
-    controller: type
+    controller: type | None
     timing: type
     result: type
     actuation: type | None = None
 
 
-_STRUCTS: dict[tuple[int, int], Structs] = {}
+_STRUCTS: dict[tuple, Structs] = {}
 
 
 class HmsimLoad(ctypes.Structure):
@@ -77,9 +78,10 @@ def actuation_struct(act, s: Structs):
                        act.coulomb_eps, s.actuation._fields_[3][1](*act.tau_max))
 
 
-def structs(nq: int, max_sines: int = MAX_SINES) -> Structs:
-    """The struct classes for ``nq`` independent coordinates (cached)."""
-    key = (nq, max_sines)
+def structs(nq: int, max_sines: int = MAX_SINES, ntheta: int | None = None) -> Structs:
+    """The struct classes for ``nq`` independent coordinates and ``ntheta``
+    base parameters (the controller's adaptive fields; cached)."""
+    key = (nq, max_sines, ntheta)
     if key not in _STRUCTS:
         class Trajectory(ctypes.Structure):
             _fields_ = [("offset", _D * nq), ("rate", _D * nq), ("nsines", ctypes.c_int * nq),
@@ -88,7 +90,8 @@ def structs(nq: int, max_sines: int = MAX_SINES) -> Structs:
 
         class Controller(ctypes.Structure):
             _fields_ = [("law", ctypes.c_int), ("continuous", ctypes.c_int), ("Kp", _D * nq), ("Kv", _D * nq),
-                        ("P", _D * nq), ("Ks", _D * nq), ("phi", _D)]
+                        ("P", _D * nq), ("Ks", _D * nq), ("phi", _D),
+                        ("KD", _D * nq), ("Gamma", _D * (ntheta or 0)), ("theta_hat0", _D * (ntheta or 0))]
 
         class Timing(ctypes.Structure):
             _fields_ = [("dt", _D), ("substeps", ctypes.c_int), ("nsteps", ctypes.c_long), ("mode", ctypes.c_int),
@@ -101,7 +104,7 @@ def structs(nq: int, max_sines: int = MAX_SINES) -> Structs:
         class Actuation(ctypes.Structure):
             _fields_ = [("viscous", _D * nq), ("coulomb", _D * nq), ("coulomb_eps", _D), ("tau_max", _D * nq)]
 
-        _STRUCTS[key] = Structs(Trajectory, Controller, Timing, Result, Actuation)
+        _STRUCTS[key] = Structs(Trajectory, Controller if ntheta is not None else None, Timing, Result, Actuation)
     return _STRUCTS[key]
 
 
@@ -110,7 +113,9 @@ class Run:
     """One simulated case; arrays have one row per sample ``t_k = k dt``.
 
     ``qdep`` rows that the loop did not record (``qdep_every`` > 1) are NaN;
-    ``qdep_recorded`` marks the others.
+    ``qdep_recorded`` marks the others.  ``theta_hat`` (adaptive cases only)
+    is the estimate the controller used at each sample, ``theta_hat0`` the
+    one it started from.
     """
 
     case: str
@@ -122,6 +127,7 @@ class Run:
     complete: bool
     fault: SimulationFault | None = None
     wall_time: float = 0.0  # s, the C call alone
+    theta_hat: np.ndarray | None = None   # (n, ntheta), adaptive cases only
 
     @property
     def nq(self) -> int:
@@ -243,6 +249,7 @@ class Loop:
         self.meta = load_meta(gen / f"{name}_meta.json")
         dims = dimensions(self.meta)
         self.nq, self.ndep, self.np = dims["nq"], dims["ndep"], dims["np"]
+        self.ntheta = int(dims.get("ntheta", 0))
         self.lib = ctypes.CDLL(str(self.path))
         got = (ctypes.c_int * 4)()
         self.lib.hmsim_dimensions.restype = None
@@ -251,7 +258,20 @@ class Loop:
         if tuple(got) != want:
             raise FileNotFoundError(f"{self.path} was compiled for (nq, ndep, np, max sines) = {tuple(got)}, but "
                                     f"{name}_meta.json and sim.scenario say {want}; rebuild it with `make sim`")
-        self.structs = structs(self.nq, MAX_SINES)
+        try:
+            ad = self.lib.hmsim_adaptive_dimensions
+        except AttributeError:
+            raise FileNotFoundError(f"{self.path} predates the adaptive law (no hmsim_adaptive_dimensions); "
+                                    "rebuild it with `make sim`") from None
+        got2 = (ctypes.c_int * 2)()
+        ad.restype = None
+        ad(got2)
+        if got2[0] != self.ntheta:
+            raise FileNotFoundError(f"{self.path} was compiled for ntheta = {got2[0]}, but {name}_meta.json says "
+                                    f"{self.ntheta}; rebuild it with `make sim`")
+        #: Whether the plant header exports the adaptive law (HMPLANT_ADAPTIVE).
+        self.has_adaptive = bool(got2[1])
+        self.structs = structs(self.nq, MAX_SINES, self.ntheta)
         S = self.structs
         f = self.lib.hmsim_run
         f.restype = ctypes.c_int
@@ -267,6 +287,13 @@ class Loop:
         f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
                       ctypes.POINTER(S.timing), ctypes.POINTER(HmsimLoad), ctypes.POINTER(S.actuation), _DP, _DP,
                       _DP, _DP, _DP, _DP, ctypes.POINTER(S.result)]
+        f = self.lib.hmsim_run_adaptive
+        f.restype = ctypes.c_int
+        f.argtypes = [_DP, _DP, ctypes.POINTER(S.trajectory), ctypes.POINTER(S.controller),
+                      ctypes.POINTER(S.timing), ctypes.POINTER(HmsimLoad), ctypes.POINTER(S.actuation), _DP, _DP,
+                      _DP, _DP, _DP, _DP, _DP, ctypes.POINTER(S.result)]
+        self.lib.hmsim_base_parameters.restype = ctypes.c_int
+        self.lib.hmsim_base_parameters.argtypes = [_DP, _DP]
         self.lib.hmsim_load_force.restype = ctypes.c_int
         self.lib.hmsim_load_force.argtypes = [ctypes.POINTER(HmsimLoad), _D, _DP]
         self.lib.hmsim_desired.restype = ctypes.c_int
@@ -283,6 +310,17 @@ class Loop:
 
     def trajectory_struct(self, scenario: Scenario):
         return trajectory_struct(scenario, self.structs)
+
+    def base_parameters(self, p) -> np.ndarray:
+        """The base parameters theta (ntheta,) of parameter vector ``p`` (the library's own map)."""
+        p = np.ascontiguousarray(p, dtype=np.float64)
+        if p.shape != (self.np,):
+            raise ValueError(f"p has shape {p.shape}, {self.name} needs ({self.np},)")
+        theta = np.zeros(self.ntheta)
+        st = self.lib.hmsim_base_parameters(p.ctypes.data_as(_DP), theta.ctypes.data_as(_DP))
+        if st != 0:
+            raise SimulationFault(st, f"base parameters: {self.status_message(st)}", 0.0, 0, [])
+        return theta
 
     def load_force(self, load, times) -> np.ndarray:
         """The process load's force (len(times), 2) [N], as the loop applies it."""
@@ -321,8 +359,11 @@ class Loop:
         tau = np.zeros((n, nq))
         qdep = np.full((n, self.ndep), np.nan)
         S = self.structs
+        adaptive = case.controller == "adaptive"
+        if adaptive and not self.has_adaptive:
+            raise ValueError(f"case {case.name!r}: {self.name}'s library has no adaptive law (no HMPLANT_ADAPTIVE "
+                             "in its plant header); regenerate it with `make derive`")
         traj = trajectory_struct(scenario, S)
-        ctrl = controller_struct(case, S)
         every = 1 if qdep_every is None else int(qdep_every)
         timing = S.timing(scenario.dt, scenario.substeps, scenario.nsteps, scenario.mode, every)
         p_plant = np.ascontiguousarray(scenario.p_plant, dtype=np.float64)
@@ -330,13 +371,29 @@ class Loop:
         for what, p in (("plant", p_plant), (f"case {case.name!r} model", p_model)):
             if p.shape != (self.np,):
                 raise ValueError(f"{what}: p has shape {p.shape}, {self.name} needs ({self.np},)")
+        theta = None
+        if adaptive:
+            # The law's p gives only the geometry and g; the inertial model
+            # is the estimate, which starts at the case's model's theta.
+            theta0 = self.base_parameters(p_model) if case.theta_hat0 is None else np.asarray(case.theta_hat0, float)
+            if case.p_geometry is not None:
+                p_model = np.ascontiguousarray(case.p_geometry, dtype=np.float64)
+            theta = np.zeros((n, self.ntheta))
+            ctrl = controller_struct(case, S, theta0)
+        else:
+            ctrl = controller_struct(case, S)
         x0 = np.ascontiguousarray(scenario.initial_state(), dtype=np.float64)
         res = S.result()
         ptr = lambda a: a.ctypes.data_as(_DP)  # noqa: E731
         t0 = time.perf_counter()
         load = load_struct(getattr(scenario, "load", None))
         act = actuation_struct(getattr(scenario, "actuation", None), S)
-        if act is not None:
+        if adaptive:
+            st = self.lib.hmsim_run_adaptive(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
+                                             ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
+                                             ctypes.byref(act) if act is not None else None, ptr(x0), ptr(t),
+                                             ptr(x), ptr(xdes), ptr(tau), ptr(qdep), ptr(theta), ctypes.byref(res))
+        elif act is not None:
             st = self.lib.hmsim_run_actuated(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
                                              ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
                                              ctypes.byref(act), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau),
@@ -351,7 +408,7 @@ class Loop:
                                            ptr(xdes), ptr(tau), ptr(qdep), ctypes.byref(res))
         wall = time.perf_counter() - t0
         if st == 0:
-            return Run(case.name, t, x, xdes, tau, qdep, True, None, wall)
+            return Run(case.name, t, x, xdes, tau, qdep, True, None, wall, theta)
         where = SOURCES.get(res.source, "unknown")
         fault = SimulationFault(st, f"{self.status_message(st)} in {where}, case {case.name!r}",
                                 res.time, res.step, list(res.state))
@@ -360,7 +417,8 @@ class Loop:
         if raise_on_fault:
             raise fault
         k = res.nrows
-        return Run(case.name, t[:k], x[:k], xdes[:k], tau[:k], qdep[:k], False, fault, wall)
+        return Run(case.name, t[:k], x[:k], xdes[:k], tau[:k], qdep[:k], False, fault, wall,
+                   None if theta is None else theta[:k])
 
 
 def trajectory_struct(scenario: Scenario, s: Structs | None = None):
@@ -377,13 +435,20 @@ def trajectory_struct(scenario: Scenario, s: Structs | None = None):
     return out
 
 
-def controller_struct(case: Case, s: Structs):
+def controller_struct(case: Case, s: Structs, theta_hat0=None):
+    """hmsim_controller of ``case``; ``theta_hat0`` (ntheta,) is the adaptive law's initial estimate."""
+    if s.controller is None:
+        raise ValueError("controller_struct needs structs(nq, max_sines, ntheta)")
     c = s.controller()
     c.continuous = 1 if case.control == "continuous" else 0
     g = case.gains
     if case.controller == "computed_torque":
         c.law = COMPUTED_TORQUE
         c.Kp[:], c.Kv[:] = g["Kp"], g["Kv"]
+    elif case.controller == "adaptive":
+        c.law = ADAPTIVE
+        c.P[:], c.KD[:], c.Gamma[:] = g["P"], g["KD"], g["Gamma"]
+        c.theta_hat0[:] = [float(v) for v in theta_hat0]
     else:
         c.law = SLIDING_MODE
         c.P[:], c.Ks[:], c.phi = g["P"], g["Ks"], g["phi"]

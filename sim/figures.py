@@ -30,8 +30,12 @@ from .output import atomic_path  # noqa: E402
 DPI = 120
 #: Bins per trace: about the width of a panel in pixels at DPI.
 MAX_POINTS = 1500
-ERROR_FIGURES = {"computed_torque": "fig4_computed_torque.png", "sliding_mode": "fig5_sliding_mode.png"}
-TITLES = {"computed_torque": "Computed torque", "sliding_mode": "Computed torque + sliding mode"}
+ERROR_FIGURES = {"computed_torque": "fig4_computed_torque.png", "sliding_mode": "fig5_sliding_mode.png",
+                 "adaptive": "fig6_adaptive.png"}
+TITLES = {"computed_torque": "Computed torque", "sliding_mode": "Computed torque + sliding mode",
+          "adaptive": "Adaptive (Slotine-Li)"}
+#: The adaptive cases' estimates against the plant's base parameters.
+THETA_FIGURE = "fig7_theta_hat.png"
 
 
 def _save(fig, path: Path, tight: bool = False) -> None:
@@ -193,6 +197,47 @@ def torques(path: Path, pairs, zoom: tuple[float, float] | None = None) -> None:
         axs[-1, nq + j].set_xlabel("time [s] (every sample, ZOH)")
     fig.suptitle("Joint torques, each case on its own scale", fontsize=10)
     _margins(fig, wspace=0.4)
+    _save(fig, path)
+
+
+def theta_hat(path: Path, pairs, theta_true, names) -> None:
+    """One panel per base parameter: each adaptive case's estimate over time and the plant's value (dashed).
+
+    The last panel is every case's relative error norm ``|theta_hat - theta| / |theta|`` on a log scale.
+    """
+    theta_true = np.asarray(theta_true, float)
+    n = len(names)
+    cols = 2
+    rows = (n + 1 + cols - 1) // cols
+    fig, axs = plt.subplots(rows, cols, figsize=(10.5, 1.9 * rows + 1.2), sharex=True, squeeze=False)
+    flat = axs.ravel()
+    colors = _colors(len(pairs))
+    k = 1
+    for i, name in enumerate(names):
+        ax = flat[i]
+        for (case, r), color in zip(pairs, colors):
+            k = max(k, _trace(ax, r.t, r.theta_hat[:, i], color, label=case.label if i == 0 else None))
+            _mark_stop(ax, r, note=False)
+        ax.axhline(theta_true[i], color="k", ls="--", lw=0.9, label="plant" if i == 0 else None)
+        ax.set_title(name, fontsize=8)
+        ax.grid(True, alpha=0.3)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+    ax = flat[n]
+    scale = np.linalg.norm(theta_true)
+    for (case, r), color in zip(pairs, colors):
+        rel = np.linalg.norm(r.theta_hat - theta_true, axis=1) / scale
+        # A frozen estimate (Gamma = 0) is a flat line; a zero would break the log axis.
+        ax.semilogy(r.t, np.maximum(rel, 1e-300), color=color, lw=1.0)
+    ax.set_title("|theta_hat - theta| / |theta|", fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    for a in flat[n + 1:]:
+        a.set_visible(False)
+    for a in axs[-1]:
+        a.set_xlabel(f"time [s] ({_bins_note(k)})")
+    flat[0].legend(fontsize=7, loc="best")
+    fig.suptitle("Adaptive law: estimated base parameters (units of each) against the plant's (dashed)",
+                 fontsize=10)
+    _margins(fig, left=0.9, wspace=0.3, hspace=0.5)
     _save(fig, path)
 
 

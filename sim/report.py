@@ -317,6 +317,151 @@ def _sampling_alone(doc: dict) -> list[str]:
     return []
 
 
+def _frozen(m: dict) -> bool:
+    return all(g == 0 for g in m["gains"]["Gamma"])
+
+
+def _twin(cases: dict, m: dict):
+    """The frozen-estimate case (Gamma = 0) with the same model, geometry, sampling, P and KD, if any."""
+    for n, o in cases.items():
+        if (o["controller"] == "adaptive" and _frozen(o) and o["complete"] and o["model"] == m["model"]
+                and o["control"] == m["control"] and o["adaptive"]["geometry"] == m["adaptive"]["geometry"]
+                and _close(o["gains"]["P"], m["gains"]["P"]) and _close(o["gains"]["KD"], m["gains"]["KD"])):
+            return n, o
+    return None, None
+
+
+def _first_last(m: dict):
+    tenths = [w for w in m["adaptive"]["rms_error_by_tenth"] if w is not None]
+    return (tenths[0], tenths[-1]) if tenths else (None, None)
+
+
+def _adaptive(doc: dict, names) -> list[str]:
+    cases = doc["cases"]
+    ad = [(n, m) for n, m in cases.items() if m["controller"] == "adaptive" and "adaptive" in m]
+    if not ad:
+        return []
+    learning = [(n, m) for n, m in ad if not _frozen(m) and m["complete"]]
+    first = (learning or ad)[0][1]
+    rec = first["adaptive"]
+    lines = [
+        "## Adaptive control (Slotine-Li)",
+        "",
+        "The law is tau = Y(q, dq, v, dv) theta_hat - KD s with theta_hat' = -Gamma Y^T s, where e = q - q_des, "
+        "s = de + P e, v = dq_des - P e, dv = ddq_des - P de, and Y theta = D dv + C(q, dq) v + G with the "
+        "Christoffel C, so that with V = s^T D s / 2 + theta~^T Gamma^-1 theta~ / 2 the closed loop has "
+        "dV/dt = -s^T KD s <= 0 in continuous time. It adapts only the base parameters: it takes the lengths and "
+        f"g from {_model_name(doc, rec['geometry'])} and starts theta_hat at the base parameters of "
+        f"{_model_name(doc, first['model'])}. Sampled, theta_hat is updated once per sample by explicit Euler "
+        "from that sample alone, as a digital controller would; continuous, it is integrated with the plant by "
+        "the same RK4 stages.",
+        "",
+        "| case | gains | rms e [mrad] | rms e, first / last tenth of the horizon [mrad] | rms tau [N m] | "
+        "max tau [N m] | chattering [N m/step] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for n, m in ad:
+        a, b = _first_last(m)
+        gains = (f"P = {_vec(m['gains']['P'])}, KD = {_vec(m['gains']['KD'])}, "
+                 + ("Gamma = 0" if _frozen(m) else f"Gamma = {_vec(m['gains']['Gamma'])}"))
+        lines.append(f"| {m['label']} (`{n}`) | {gains} | {_pair(m['rms_error'], _mrad)} | "
+                     f"{_pair(a, _mrad)} -> {_pair(b, _mrad)} | {_pair(m['rms_torque'], _nm)} | "
+                     f"{_pair(m['max_torque'], _nm)} | {_pair(m['chattering'], _g)} |")
+    lines.append("")
+    for n, m in learning:
+        tn, tw = _twin(cases, m)
+        if tw is None:
+            continue
+        a, b = _first_last(m)
+        ta, tb = _first_last(tw)
+        lines += [
+            f"**What adaptation adds** ({m['label']}). Against the same law and geometry with theta_hat frozen at "
+            f"its start ({tw['label']}), the rms errors are {_compare(m['rms_error'], tw['rms_error'], names)} over "
+            f"the whole horizon and {_compare(b, tb, names)} over its last tenth, at "
+            f"{_pair([x / y for x, y in zip(m['rms_torque'], tw['rms_torque'])], _r)} times the rms torque.",
+            "",
+        ]
+    smc_n, smc = _find(cases, controller="sliding_mode", switching="sat(s/phi)", control="sampled")
+    if learning and smc is not None:
+        n, m = learning[0]
+        lines += [
+            f"**Against the fixed-model laws.** The rms errors of {m['label']} are "
+            f"{_compare(m['rms_error'], smc['rms_error'], names)} than those of {smc['label']}, at {_pair([x / y for x, y in zip(m['rms_torque'], smc['rms_torque'])], _r)} times "
+            f"its rms torque and {_pair([x / y if y else float('inf') for x, y in zip(m['chattering'], smc['chattering'])], _r)} "
+            "times its chattering. This is not like for like in what the controller is told: the adaptive law has "
+            f"the geometry of {_model_name(doc, rec['geometry'])}, the fixed-model laws the lengths of their own "
+            "model file as well as its inertial values.",
+            "",
+        ]
+    lines += _estimate_table(doc, ad, learning)
+    lines += _excitation_caveat(learning[0][1] if learning else first)
+    return lines
+
+
+def _estimate_table(doc: dict, ad, learning) -> list[str]:
+    rec = (learning or ad)[0][1]["adaptive"]
+    if "theta_hat0" not in rec:
+        return []
+    head = "| base parameter | plant | start | relative error at the start |" + "".join(
+        f" relative error at the end, `{n}` |" for n, _ in learning)
+    lines = ["**The estimate** (units of each base parameter; relative errors divided by the plant's value):", "",
+             head, "|---" * (4 + len(learning)) + "|"]
+    for i, name in enumerate(rec["theta_names"]):
+        row = (f"| {name} | {rec['theta_true'][i]:.6g} | {rec['theta_hat0'][i]:.6g} | "
+               f"{rec['relative_error_initial'][i]:+.3g} |")
+        row += "".join(f" {m['adaptive']['relative_error_final'][i]:+.3g} |" for _, m in learning)
+        lines.append(row)
+    lines.append("")
+    for n, m in learning:
+        a = m["adaptive"]
+        ratio = [mx / max(abs(x), abs(y)) for mx, x, y in zip(a["theta_hat_max_abs"], a["theta_hat0"], a["theta_true"])]
+        worst = int(np.argmax(ratio))
+        lines.append(f"In `{n}` every estimate stays bounded: the largest |theta_hat_i| reached is at most "
+                     f"{max(ratio):.3g} times the larger of |start| and |plant| ({a['theta_names'][worst]}).")
+    lines.append("")
+    return lines
+
+
+def _excitation_caveat(m: dict) -> list[str]:
+    ex = m["adaptive"].get("excitation") or {}
+    text = ("**Persistent excitation.** The Lyapunov argument drives s, and with it the tracking error, to zero "
+            "whatever the path; it says nothing about theta_hat, which tends to the plant's theta only along the "
+            "combinations of base parameters that the path excites persistently, and stays wherever the transient "
+            "left it along the others.")
+    lines = [text, ""]
+    if "diagonal_rates" not in ex:
+        return lines
+    names = m["adaptive"]["theta_names"]
+    dead = ex.get("not_excited") or []
+    if dead:
+        rel = dict(zip(names, m["adaptive"].get("relative_error_final", [None] * len(names))))
+        lines += [
+            f"On this path the regressor column of {', '.join(dead)} is zero at every point (Y at v = dq_des, "
+            f"dv = ddq_des, {ex['points']} points): its estimate moves only while the tracking error is not zero, "
+            "so it is not learned, and its final relative error ("
+            + ", ".join(f"{d}: {rel[d]:+.3g}" if rel.get(d) is not None else d for d in dead)
+            + ") says only where the transient left it; a path that accelerates that joint would teach it.",
+            "",
+        ]
+    text = ("With s fast next to the adaptation, s ~ KD^-1 Y theta~, and on average theta~' ~ -Gamma W theta~ with "
+            "W = mean(Y^T KD^-1 Y) over the desired path; the rates Gamma_i W_ii are "
+            + ", ".join(f"{n} {r:.3g}" for n, r in zip(names, ex["diagonal_rates"]))
+            + " 1/s, and the eigen-rates of Gamma^1/2 W Gamma^1/2 are "
+            + ", ".join(f"{r:.3g}" for r in ex["eigen_rates"]) + " 1/s.")
+    period = ex.get("path_period")
+    if period:
+        fast = [r for r in ex["eigen_rates"] if r > 1.0 / period]
+        text += (f" The average describes the estimate only for rates well below 1 / T = {1.0 / period:.3g} 1/s, "
+                 f"T = {period:.3g} s being the desired path's slowest period; ")
+        if fast:
+            text += (f"{len(fast)} of these are above it, so the path teaches one combination after another as it "
+                     "passes through the configurations that excite it, and the estimate converges in steps "
+                     "(fig7_theta_hat.png) rather than at these rates.")
+        else:
+            text += "all of these are below it, so they are the estimate's convergence rates, to first order."
+    return lines + [text, ""]
+
+
 def _mode_text(mode: int, doc: dict) -> str:
     """+1 / -1 for one dyad; a bit mask over the dyads is printed as such."""
     if doc["plant"].get("mode_encoding") == "bitmask":
@@ -369,4 +514,5 @@ def render(doc: dict) -> str:
     extra = _sgn_cost(doc) + _condition_31(doc) + _sweep(doc) + _sampling_alone(doc)
     if extra:
         lines += ["## More on the sliding-mode law" if not paper else "## What the paper does not say", ""] + extra
+    lines += _adaptive(doc, names)
     return "\n".join(lines)

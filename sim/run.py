@@ -3,7 +3,8 @@
 Outputs in ``out_dir``: metrics.json, metrics.csv, trajectories.npz,
 report.md, fig*.png, optionally ``trajectories/<case>.csv``, and timing.json
 (wall times; the only output that differs between two runs of the same
-scenario).  The folder is written aside and renamed into place whole
+scenario).  ``measured_csv`` also writes one case's sensor signals (what
+``python -m sim identify`` reads) to a file of its own.  The folder is written aside and renamed into place whole
 (:class:`sim.output.StagedDir`), so a run that fails while writing leaves
 ``out_dir`` as it was.
 
@@ -28,12 +29,14 @@ import numpy as np
 
 from codegen import cbuild
 
-from . import figures, report
+from . import adaptive, figures, report
 from .binding import Library
 from .cloop import Loop, Run
-from .errors import InsufficientMemoryError, LibraryStatusError, OutputDirectoryError, OutputWriteError
+from .errors import (InsufficientMemoryError, InvalidScenarioError, LibraryStatusError, OutputDirectoryError,
+                     OutputWriteError)
+from .identification.measure import write_measured_csv
 from .metrics import case_metrics, rounded
-from .output import StagedDir, write_json, write_text
+from .output import StagedDir, atomic_path, write_json, write_text
 from .scenario import Scenario, load_scenario
 from .stamp import generated_hash, require_verified
 
@@ -92,14 +95,16 @@ def memory_needed(scenario: Scenario) -> int:
 
     The C loop fills preallocated float64 arrays with one row per sample:
     t, the state (2 nq), the desired q, dq, ddq (3 nq), the torque (nq) and
-    the dependent angles (ndep) (see ``Loop.run_case``); all runs stay in
-    memory until the outputs are written.  Metrics add about 4 nq columns of
-    temporaries for one run at a time.
+    the dependent angles (ndep) (see ``Loop.run_case``), and an adaptive
+    case its estimate (ntheta); all runs stay in memory until the outputs
+    are written.  Metrics add about 4 nq columns of temporaries for one run
+    at a time.
     """
     rows = scenario.nsteps + 1
     per_row = 8 * (1 + 6 * scenario.nq + scenario.ndep)
     nruns = len(scenario.cases) + len(scenario.phi_sweep)
-    return rows * (per_row * nruns + 8 * 4 * scenario.nq)
+    estimates = sum(len(c.gains["Gamma"]) for c in scenario.cases if c.controller == "adaptive")
+    return rows * (per_row * nruns + 8 * estimates + 8 * 4 * scenario.nq)
 
 
 def available_memory() -> int | None:
@@ -239,6 +244,22 @@ def metrics_csv(doc: dict) -> str:
     return buf.getvalue()
 
 
+def add_adaptive(doc: dict, fb: Library, scenario: Scenario, runs: dict[str, Run]) -> None:
+    """Each adaptive case's estimate against the plant's base parameters and the path's excitation,
+    under ``cases.<name>.adaptive`` (rounded like the rest)."""
+    cases = [c for c in scenario.cases if c.controller == "adaptive"]
+    if not cases:
+        return
+    truth = fb.base_parameters(scenario.p_plant)
+    for c in cases:
+        rec = adaptive.estimate_metrics(scenario, c, runs[c.name], truth, fb.theta_names)
+        try:
+            rec["excitation"] = adaptive.excitation(fb, scenario, c)
+        except LibraryStatusError as exc:
+            rec["excitation"] = {"error": str(exc)}
+        doc["cases"][c.name]["adaptive"] = rounded(rec)
+
+
 def model_error_bound(fb: Library, scenario: Scenario, n: int = 2001) -> dict | None:
     """Left side of the paper's condition (31) on the desired path.
 
@@ -312,6 +333,8 @@ def write_npz(path: Path, scenario: Scenario, runs: dict[str, Run], desired: Des
             f"{name}.time": r.t[s], f"{name}.q": r.q[s], f"{name}.dq": r.dq[s], f"{name}.q_des": r.q_des[s],
             f"{name}.tau": r.tau[s], f"{name}.complete": np.array(r.complete),
         })
+        if r.theta_hat is not None:
+            arrays[f"{name}.theta_hat"] = r.theta_hat[s]
         for j, qn in enumerate(scenario.q_dep_names):
             arrays[f"{name}.{qn}"] = dependent(r)[s, j]
     with open(path, "wb") as fh:
@@ -336,7 +359,7 @@ def trajectory_csv(scenario: Scenario, run: Run) -> str:
 
 
 def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath, meta: dict | None,
-                 fb=None):
+                 fb=None, doc: dict | None = None):
     figures.desired_joints(out / "fig3_desired_joints.png", desired, scenario)
     for controller, fname in figures.ERROR_FIGURES.items():
         group = [(c, runs[c.name]) for c in scenario.cases if c.controller == controller]
@@ -350,6 +373,9 @@ def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], desired: D
     figures.mechanism(out / "fig_mechanism.png", scenario, base, np.linspace(0.0, span, 7)[:-1], meta)
     if fb is not None and meta and meta.get("output"):
         output_figure(out / "fig_output.png", fb, scenario, runs, desired, meta["output"]["point"])
+    ad = [(c, runs[c.name]) for c in scenario.cases if c.controller == "adaptive" and runs[c.name].theta_hat is not None]
+    if ad and fb is not None:
+        figures.theta_hat(out / figures.THETA_FIGURE, ad, fb.base_parameters(scenario.p_plant), fb.theta_names)
 
 
 def _output_samples(fb, scenario: Scenario, t, q, dq, n_max: int = 2000):
@@ -389,9 +415,35 @@ def output_figure(path: Path, fb, scenario: Scenario, runs: dict[str, Run], desi
 
 
 # ------------------------------------------------------------------ run
+def measured_case(scenario: Scenario, name: str | None) -> str:
+    """The case whose sensor signals ``--measured-csv`` writes: ``name``, or the only case.
+
+    Raises InvalidScenarioError naming ``--measured-case`` for an unknown
+    name, or when the scenario has several cases and none is named.
+    """
+    names = [c.name for c in scenario.cases]
+    if name is None:
+        if len(names) == 1:
+            return names[0]
+        raise InvalidScenarioError(f"--measured-csv: the scenario has {len(names)} cases; name one with "
+                                   f"--measured-case ({', '.join(names)})")
+    if name not in names:
+        raise InvalidScenarioError(f"--measured-case: unknown case {name!r} (the scenario's cases: "
+                                   f"{', '.join(names)})")
+    return name
+
+
+def write_measured(path: str | Path, scenario: Scenario, run_: Run) -> Path:
+    """Write the sensors' view of ``run_`` (``[sensors]``: quantisation, noise, delay) as the identify CSV."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        write_measured_csv(run_, scenario, tmp)
+    return path
+
+
 def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = None, figs: bool = True,
         log=print, model_overrides: dict | None = None, force: bool = False, csv_out: bool = False,
-        warn=None) -> Result:
+        warn=None, measured_csv: str | Path | None = None, measured_case_name: str | None = None) -> Result:
     """Verify, check, simulate every case, write every output; return the :class:`Result`.
 
     Everything that can be refused is refused before the first case runs:
@@ -402,10 +454,15 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
     writing raises OutputWriteError and leaves ``out_dir`` as it was.  A
     faulting case does not raise: it is written marked incomplete (see
     ``Result.complete``).  ``warn(text)`` reports a problem found before the
-    run (default: ``log``).
+    run (default: ``log``).  ``measured_csv``: also write the sensor signals
+    of case ``measured_case_name`` (default: the only case; an unknown name
+    is refused before the run) to that file, after the outputs.
     """
     warn = warn or log
+    if measured_case_name is not None and measured_csv is None:
+        raise InvalidScenarioError("--measured-case: only with --measured-csv FILE")
     scenario = load_scenario(scenario_path, model_overrides)
+    which = measured_case(scenario, measured_case_name) if measured_csv is not None else None
     paths = (paths or Paths()).for_mechanism(scenario.mechanism)
     require_verified(paths.generated, paths.stamp)
     check_memory(scenario)
@@ -424,6 +481,7 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
         bound = model_error_bound(fb, scenario)
         if bound is not None:
             doc["condition_31"] = rounded(bound)
+        add_adaptive(doc, fb, scenario, runs)
     except BaseException:
         stage.abort()
         raise
@@ -437,7 +495,7 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
         write_text(tmp / "metrics.csv", metrics_csv(doc))
         write_text(tmp / "report.md", report.render(doc))
         if figs:
-            make_figures(tmp, scenario, runs, desired, getattr(fb, "meta", None), fb)
+            make_figures(tmp, scenario, runs, desired, getattr(fb, "meta", None), fb, doc)
         write_text(tmp / "timing.json", json.dumps({k: round(v, 6) for k, v in timing.items()}, indent=2) + "\n")
         stage.commit()
     except OSError as exc:
@@ -450,6 +508,12 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
     except BaseException:
         stage.abort()
         raise
+    if which is not None:
+        try:
+            write_measured(measured_csv, scenario, runs[which])
+        except OSError as exc:
+            raise OutputWriteError(f"--measured-csv {measured_csv}: writing failed: {exc.strerror or exc} "
+                                   f"(--out {out_dir} was written)") from None
     return Result(scenario, runs, doc, timing)
 
 
@@ -480,7 +544,9 @@ def main_run(args) -> int:
         try:
             res = run(args.scenario, args.out, paths, figs=not args.no_figures, model_overrides=overrides,
                       force=getattr(args, "force", False), csv_out=getattr(args, "csv", False),
-                      warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+                      warn=lambda text: print(f"warning: {text}", file=sys.stderr),
+                      measured_csv=getattr(args, "measured_csv", None),
+                      measured_case_name=getattr(args, "measured_case", None))
         except UnverifiedLibraryError as exc:
             _error(f"refusing to simulate on an unverified library: {exc}")
             return 2

@@ -19,10 +19,18 @@ A scenario (see ``sim/scenarios/paper.toml`` for a commented example) holds
 ``[controller.sliding_mode]``     P [1/s], Ks [N m], phi [rad/s], and eta
                   [N m], the margin of the paper's condition (31) (used by
                   the report only, not by the law);
+``[controller.adaptive]``  Slotine-Li: P [1/s] (surface s = de + P e), KD
+                  [N m s/rad] (damping on s), per independent joint, and
+                  Gamma, the adaptation gain per base parameter (the meta's
+                  ``theta``, [theta_i^2 / J], >= 0);
 ``[[case]]``      name, label (for figures and the report), controller,
                   model, control, boundary_layer, and optionally the
-                  controller's gains (Kp, Kv or P, Ks, phi) to override
-                  its ``[controller.*]`` table for this case alone;
+                  controller's gains (Kp, Kv or P, Ks, phi or P, KD, Gamma)
+                  to override its ``[controller.*]`` table for this case
+                  alone; an adaptive case starts its estimate at the base
+                  parameters of ``model`` and takes the geometry and g
+                  from ``geometry`` (a key of [models], default ``model``):
+                  it adapts the inertial parameters only;
 ``[study]``       optional: model and phi_sweep [rad/s], sampled sliding mode
                   re-run at each boundary layer (0 = sgn) for the report;
 ``[load]``        optional: a process force on the mechanism's output point
@@ -61,9 +69,12 @@ import numpy as np
 from .errors import InvalidParametersError, InvalidScenarioError
 from .params import load_params
 
-CONTROLLERS = ("computed_torque", "sliding_mode")
+CONTROLLERS = ("computed_torque", "sliding_mode", "adaptive")
 CONTROL_MODES = ("sampled", "continuous")
+#: The gains of the fixed-model laws (sim.sweeping tabulates these).
 GAIN_KEYS = {"computed_torque": ("Kp", "Kv"), "sliding_mode": ("P", "Ks", "phi")}
+#: Every law's gains; Gamma has one entry per base parameter, the others one per joint.
+CASE_GAIN_KEYS = {**GAIN_KEYS, "adaptive": ("P", "KD", "Gamma")}
 PAPERS = ("yu2006",)
 MAX_SINES = 8  # HMSIM_MAX_SINES in sim/csrc/hmsim.h
 
@@ -121,8 +132,11 @@ class Case:
     p_model: np.ndarray      # (np,)
     control: str             # one of CONTROL_MODES
     boundary_layer: bool     # sliding mode: sat(s/phi) instead of sgn(s)
-    gains: dict              # Kp, Kv or P, Ks, phi (phi = 0 when boundary_layer is false)
+    gains: dict              # Kp, Kv or P, Ks, phi (phi = 0 when boundary_layer is false) or P, KD, Gamma
     label: str = ""          # for people: figures and the report (default: name)
+    geometry: str = ""       # adaptive: key of [models] whose lengths and g the law uses ("" = model)
+    p_geometry: np.ndarray | None = None  # (np,) adaptive: that file's values (None = p_model)
+    theta_hat0: tuple | None = None       # adaptive: initial estimate (None: base parameters of p_model)
 
 
 @dataclass(frozen=True)
@@ -357,14 +371,15 @@ def _model_files(models: dict, base_dir: Path, overridden, mechanism: str, meta:
     return files, values
 
 
-def _case_gains(c: dict, controller: str, gains: dict, nq: int, pre: str) -> dict:
+def _case_gains(c: dict, controller: str, gains: dict, nq: int, pre: str, ntheta: int = 0) -> dict:
     """The controller table's gains with this case's own overrides applied."""
-    for other, keys in GAIN_KEYS.items():
-        for k in keys:
-            if k in c and other != controller:
-                _err(f"{pre}.{k}", f"only a {other} case takes {k} (this case's controller is {controller!r})")
+    for k in dict.fromkeys(k for ks in CASE_GAIN_KEYS.values() for k in ks):
+        if k in c and k not in CASE_GAIN_KEYS[controller]:
+            first, *more = [o for o, ks in CASE_GAIN_KEYS.items() if k in ks]
+            also = "".join(f"so does an {o} case; " for o in more)
+            _err(f"{pre}.{k}", f"only a {first} case takes {k} ({also}this case's controller is {controller!r})")
     g = dict(gains.get(controller, {}))
-    for k in GAIN_KEYS[controller]:
+    for k in CASE_GAIN_KEYS[controller]:
         if k not in c:
             continue
         if k == "phi":
@@ -372,8 +387,8 @@ def _case_gains(c: dict, controller: str, gains: dict, nq: int, pre: str) -> dic
             if g[k] < 0.0:
                 _err(f"{pre}.{k}", f"negative gain {g[k]!r} (boundary layer must be >= 0 rad/s)")
         else:
-            g[k] = _gains(_vector(c, k, f"{pre}.{k}", nq), f"{pre}.{k}")
-    missing = [k for k in GAIN_KEYS[controller] if k not in g and k != "phi"]
+            g[k] = _gains(_vector(c, k, f"{pre}.{k}", ntheta if k == "Gamma" else nq), f"{pre}.{k}")
+    missing = [k for k in CASE_GAIN_KEYS[controller] if k not in g and k != "phi"]
     if missing:
         _err(f"controller.{controller}", f"missing (gains {', '.join(missing)} for {pre}, controller {controller!r})")
     if controller == "sliding_mode":
@@ -493,6 +508,16 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
         }
         if "eta" in g:
             eta = _gains(_vector(g, "eta", f"{pre}.eta", nq), f"{pre}.eta")
+    ntheta = int((meta.get("dimensions") or meta).get("ntheta", len(meta.get("theta", ()))))
+    if "adaptive" in ctrl:
+        pre = "controller.adaptive"
+        g = _table(ctrl, "adaptive", pre)
+        _no_unknown(g, CASE_GAIN_KEYS["adaptive"], pre)
+        gains["adaptive"] = {
+            "P": _gains(_vector(g, "P", f"{pre}.P", nq), f"{pre}.P"),
+            "KD": _gains(_vector(g, "KD", f"{pre}.KD", nq), f"{pre}.KD"),
+            "Gamma": _gains(_vector(g, "Gamma", f"{pre}.Gamma", ntheta), f"{pre}.Gamma"),
+        }
 
     raw_cases = doc.get("case")
     if raw_cases is None:
@@ -500,8 +525,8 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     if not isinstance(raw_cases, list) or not raw_cases or not all(isinstance(c, dict) for c in raw_cases):
         _err("case", "wrong type: must be an array of tables [[case]]")
     cases: list[Case] = []
-    case_keys = ("name", "label", "controller", "model", "control", "boundary_layer") + tuple(
-        k for ks in GAIN_KEYS.values() for k in ks)
+    case_keys = ("name", "label", "controller", "model", "control", "boundary_layer", "geometry") + tuple(
+        dict.fromkeys(k for ks in CASE_GAIN_KEYS.values() for k in ks))
     for j, c in enumerate(raw_cases):
         pre = f"case[{j}]"
         _no_unknown(c, case_keys, pre)
@@ -527,14 +552,23 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
             _err(f"{pre}.boundary_layer", f"wrong type: must be true or false, got {bl!r}")
         if bl and controller != "sliding_mode":
             _err(f"{pre}.boundary_layer", "only a sliding_mode case has a boundary layer")
-        g = _case_gains(c, controller, gains, nq, pre)
+        g = _case_gains(c, controller, gains, nq, pre, ntheta)
+        geometry = _str(c, "geometry", f"{pre}.geometry", "")
+        if geometry and controller != "adaptive":
+            _err(f"{pre}.geometry", "only an adaptive case takes a separate geometry")
+        if geometry and geometry not in model_paths:
+            _err(f"{pre}.geometry",
+                 f"unknown model {geometry!r} (expected a key of [models]: {', '.join(model_paths)})")
         if controller == "sliding_mode":
             if bl and not g["phi"] > 0.0:
                 where = f"{pre}.phi" if "phi" in c else "controller.sliding_mode.phi"
                 _err(where, f"must be > 0 rad/s for {pre} (boundary_layer = true)")
             if not bl:
                 g["phi"] = 0.0
-        cases.append(Case(name, controller, model, model_paths[model], model_p[model], control, bl, g, label))
+        extra = {}
+        if controller == "adaptive":
+            extra = {"geometry": geometry or model, "p_geometry": model_p[geometry or model]}
+        cases.append(Case(name, controller, model, model_paths[model], model_p[model], control, bl, g, label, **extra))
 
     study = _table(doc, "study", "study", required=False)
     sweep: tuple[Case, ...] = ()

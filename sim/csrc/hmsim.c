@@ -7,6 +7,15 @@
 
 #define NQ HMSIM_NQ
 #define NX HMSIM_NX
+#define NTH HMSIM_NTHETA
+/* The integrated state: [q, dq] and, for the continuous adaptive law, theta_hat. */
+#define NZ (HMSIM_NX + HMSIM_NTHETA)
+
+#ifdef HMPLANT_ADAPTIVE
+#define HAS_ADAPTIVE 1
+#else
+#define HAS_ADAPTIVE 0
+#endif
 
 int hmsim_desired(const hmsim_trajectory *traj, double time, double q[NQ], double dq[NQ], double ddq[NQ])
 {
@@ -49,15 +58,31 @@ void hmsim_dimensions(int dims[4])
     dims[3] = HMSIM_MAX_SINES;
 }
 
+void hmsim_adaptive_dimensions(int dims[2])
+{
+    if (dims == NULL) {
+        return;
+    }
+    dims[0] = HMSIM_NTHETA;
+    dims[1] = HAS_ADAPTIVE;
+}
+
+int hmsim_base_parameters(const double p[HMPLANT_NP], double theta[NTH])
+{
+    return HMPLANT_BASE_PARAMETERS(p, theta);
+}
+
 const char *hmsim_status_message(int status)
 {
     return HMPLANT_STATUS_MESSAGE(status);
 }
 
 /* Torque of the control law at (time, x); des (if not NULL) receives
- * [q_des, dq_des, ddq_des]. */
+ * [q_des, dq_des, ddq_des].  The adaptive law reads the estimate theta and
+ * writes its rate to theta_dot; the other laws touch neither. */
 static int control(const double p_model[], const hmsim_trajectory *traj, const hmsim_controller *ctrl, int mode,
-                   double time, const double x[NX], double tau[NQ], double des[3 * NQ])
+                   double time, const double x[NX], const double theta[NTH], double tau[NQ], double theta_dot[NTH],
+                   double des[3 * NQ])
 {
     double qd[NQ], dqd[NQ], ddqd[NQ];
     int i;
@@ -75,6 +100,15 @@ static int control(const double p_model[], const hmsim_trajectory *traj, const h
     if (ctrl->law == HMSIM_COMPUTED_TORQUE) {
         return HMPLANT_COMPUTED_TORQUE(p_model, mode, ctrl->Kp, ctrl->Kv, x, x + NQ, qd, dqd, ddqd, tau);
     }
+#ifdef HMPLANT_ADAPTIVE
+    if (ctrl->law == HMSIM_ADAPTIVE) {
+        return HMPLANT_ADAPTIVE(p_model, mode, ctrl->P, ctrl->KD, ctrl->Gamma, theta, x, x + NQ, qd, dqd, ddqd, tau,
+                                theta_dot);
+    }
+#else
+    (void)theta;
+    (void)theta_dot;
+#endif
     return HMPLANT_SLIDING_MODE(p_model, mode, ctrl->P, ctrl->Ks, ctrl->phi, x, x + NQ, qd, dqd, ddqd, tau);
 }
 
@@ -86,6 +120,7 @@ typedef struct {
     const hmsim_load *load; /* NULL: none */
     const hmsim_actuation *act; /* NULL: ideal actuators, no friction */
     int mode;
+    int nz;     /* integrated entries: NX, or NZ for the continuous adaptive law */
     int source; /* set on failure */
 } loop_ctx;
 
@@ -141,14 +176,16 @@ static void saturate(const hmsim_actuation *a, double tau[NQ])
     }
 }
 
-/* dx/dt at (time, x); tau_hold is used unless the controller is continuous. */
-static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_hold[NQ], double dx[NX])
+/* dx/dt at (time, x); tau_hold is used unless the controller is continuous.
+ * x and dx hold c->nz entries: for the continuous adaptive law dx's last
+ * NTH are theta_hat_dot at the stage's (x, theta_hat). */
+static int rhs(loop_ctx *c, double time, const double x[NZ], const double tau_hold[NQ], double dx[NZ])
 {
     double tau[NQ];
     const double *u = tau_hold;
     int i, st;
     if (c->ctrl->continuous) {
-        st = control(c->p_model, c->traj, c->ctrl, c->mode, time, x, tau, NULL);
+        st = control(c->p_model, c->traj, c->ctrl, c->mode, time, x, x + NX, tau, dx + NX, NULL);
         if (st != HMSIM_OK) {
             c->source = HMSIM_SOURCE_CONTROLLER;
             return st;
@@ -187,18 +224,22 @@ static int rhs(loop_ctx *c, double time, const double x[NX], const double tau_ho
 }
 
 /* One classical RK4 step of length h from (time, x) into xn. */
-static int rk4(loop_ctx *c, double time, double h, const double x[NX], const double tau[NQ], double xn[NX])
+static int rk4(loop_ctx *c, double time, double h, const double x[NZ], const double tau[NQ], double xn[NZ])
 {
-    double k1[NX], k2[NX], k3[NX], k4[NX], xs[NX];
+    double k1[NZ], k2[NZ], k3[NZ], k4[NZ], xs[NZ];
+    const int n = c->nz;
     int i, st;
+    /* The estimate rides along unchanged when it is not integrated here. */
+    for (i = n; i < NZ; ++i) xs[i] = x[i];
     if ((st = rhs(c, time, x, tau, k1)) != HMSIM_OK) return st;
-    for (i = 0; i < NX; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
+    for (i = 0; i < n; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
     if ((st = rhs(c, time + 0.5 * h, xs, tau, k2)) != HMSIM_OK) return st;
-    for (i = 0; i < NX; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
+    for (i = 0; i < n; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
     if ((st = rhs(c, time + 0.5 * h, xs, tau, k3)) != HMSIM_OK) return st;
-    for (i = 0; i < NX; ++i) xs[i] = x[i] + h * k3[i];
+    for (i = 0; i < n; ++i) xs[i] = x[i] + h * k3[i];
     if ((st = rhs(c, time + h, xs, tau, k4)) != HMSIM_OK) return st;
-    for (i = 0; i < NX; ++i) {
+    for (i = n; i < NZ; ++i) xn[i] = x[i];
+    for (i = 0; i < n; ++i) {
         xn[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         if (!isfinite(xn[i])) {
             c->source = HMSIM_SOURCE_INTEGRATOR;
@@ -241,11 +282,31 @@ int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HM
                        const hmsim_load *load, const hmsim_actuation *act, const double x0[NX], double *t,
                        double *x, double *xdes, double *tau, double *qdep, hmsim_result *result)
 {
+    return hmsim_run_adaptive(p_plant, p_model, traj, ctrl, timing, load, act, x0, t, x, xdes, tau, qdep, NULL,
+                              result);
+}
+
+static int adaptive_ok(const hmsim_controller *ctrl)
+{
+    int i;
+    if (!HAS_ADAPTIVE) return 0;
+    for (i = 0; i < NTH; ++i) {
+        if (!isfinite(ctrl->theta_hat0[i])) return 0;
+    }
+    return 1;
+}
+
+int hmsim_run_adaptive(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                       const hmsim_trajectory *traj, const hmsim_controller *ctrl, const hmsim_timing *timing,
+                       const hmsim_load *load, const hmsim_actuation *act, const double x0[NX], double *t,
+                       double *x, double *xdes, double *tau, double *qdep, double *theta_hat, hmsim_result *result)
+{
     static const double zero[NX] = {0.0};
     loop_ctx c;
-    double xk[NX], xn[NX], h;
+    /* xk[NX..NZ) is theta_hat for the adaptive law (unused by the others). */
+    double xk[NZ], xn[NZ], h;
     long k;
-    int i, j, st;
+    int i, j, st, adaptive;
 
     if (result == NULL) {
         return HMSIM_ERR_CONFIG;
@@ -253,7 +314,8 @@ int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HM
     if (p_plant == NULL || p_model == NULL || traj == NULL || ctrl == NULL || timing == NULL || x0 == NULL ||
         t == NULL || x == NULL || xdes == NULL || tau == NULL || qdep == NULL || !(timing->dt > 0.0) ||
         !isfinite(timing->dt) || timing->substeps < 1 || timing->nsteps < 1 || timing->qdep_every < 1 ||
-        (ctrl->law != HMSIM_COMPUTED_TORQUE && ctrl->law != HMSIM_SLIDING_MODE)
+        (ctrl->law != HMSIM_COMPUTED_TORQUE && ctrl->law != HMSIM_SLIDING_MODE && ctrl->law != HMSIM_ADAPTIVE) ||
+        (ctrl->law == HMSIM_ADAPTIVE && !adaptive_ok(ctrl))
 #ifndef HMPLANT_OUTPUT_FORCE
         || load != NULL
 #endif
@@ -268,14 +330,17 @@ int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HM
     c.act = act;
     c.mode = timing->mode;
     c.source = HMSIM_SOURCE_NONE;
+    adaptive = ctrl->law == HMSIM_ADAPTIVE;
+    c.nz = adaptive && ctrl->continuous ? NZ : NX;
     h = timing->dt / (double)timing->substeps;
     for (i = 0; i < NX; ++i) xk[i] = x0[i];
+    for (i = 0; i < NTH; ++i) xk[NX + i] = adaptive ? ctrl->theta_hat0[i] : 0.0;
 
     for (k = 0; k <= timing->nsteps; ++k) {
         /* Time from the index, not by accumulation, so long runs do not drift. */
         const double tk = (double)k * timing->dt;
-        double uk[NQ], dk[3 * NQ];
-        st = control(p_model, traj, ctrl, c.mode, tk, xk, uk, dk);
+        double uk[NQ], dk[3 * NQ], rk[NTH];
+        st = control(p_model, traj, ctrl, c.mode, tk, xk, xk + NX, uk, rk, dk);
         if (st != HMSIM_OK) {
             return fail(result, st, HMSIM_SOURCE_CONTROLLER, k, k, tk, xk);
         }
@@ -295,6 +360,9 @@ int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HM
         for (i = 0; i < NX; ++i) x[NX * k + i] = xk[i];
         for (i = 0; i < 3 * NQ; ++i) xdes[3 * NQ * k + i] = dk[i];
         for (i = 0; i < NQ; ++i) tau[NQ * k + i] = uk[i];
+        if (adaptive && theta_hat != NULL) {
+            for (i = 0; i < NTH; ++i) theta_hat[NTH * k + i] = xk[NX + i];
+        }
         if (k == timing->nsteps) {
             break;
         }
@@ -305,7 +373,16 @@ int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double p_model[HM
                 /* The sample k was recorded; the step from it failed. */
                 return fail(result, st, c.source, k, k + 1, ts, xk);
             }
-            for (i = 0; i < NX; ++i) xk[i] = xn[i];
+            for (i = 0; i < c.nz; ++i) xk[i] = xn[i];
+        }
+        if (adaptive && !ctrl->continuous) {
+            /* The digital controller's own update, from the sample at t_k alone. */
+            for (i = 0; i < NTH; ++i) {
+                xk[NX + i] += timing->dt * rk[i];
+                if (!isfinite(xk[NX + i])) {
+                    return fail(result, HMSIM_ERR_NONFINITE_STATE, HMSIM_SOURCE_INTEGRATOR, k, k + 1, tk, xk);
+                }
+            }
         }
     }
     result->status = HMSIM_OK;

@@ -19,6 +19,17 @@
  *   With `continuous` set, the control law is instead re-evaluated at every
  *   RK4 stage (a continuous-time controller, for comparison).
  *
+ * Adaptive control (HMSIM_ADAPTIVE, Slotine-Li, HMPLANT_ADAPTIVE)
+ *   The estimate theta_hat of the base parameters is part of the loop state.
+ *   Sampled: the controller is a digital one; at t_k it computes tau_k and
+ *   the rate theta_hat_dot_k from the sample alone and updates
+ *   theta_hat_{k+1} = theta_hat_k + dt theta_hat_dot_k (explicit Euler, as
+ *   firmware would), so the estimate, like the torque, changes only at the
+ *   samples.  Continuous: theta_hat is integrated with the plant by the same
+ *   RK4 stages, so the law's Lyapunov function
+ *   V = s^T D s / 2 + theta~^T Gamma^-1 theta~ / 2 decreases as in continuous
+ *   time, up to the RK4 truncation error.
+ *
  * Storage: every output is row-major, one row per sample k = 0..nsteps,
  *   at time t_k = k*dt.  tau[k] is the torque the controller computes at t_k
  *   (applied over [t_k, t_k+dt) in sampled mode; tau[nsteps] is evaluated
@@ -40,11 +51,13 @@
 
 #define HMSIM_NQ HMPLANT_NQ         /* independent coordinates */
 #define HMSIM_NX (2 * HMPLANT_NQ)   /* state [q, dq] */
+#define HMSIM_NTHETA HMPLANT_NTHETA /* base parameters (the adaptive law's estimate) */
 #define HMSIM_MAX_SINES 8 /* sine terms per joint in the desired trajectory */
 
 /* Laws (hmsim_controller.law). */
 #define HMSIM_COMPUTED_TORQUE 0
 #define HMSIM_SLIDING_MODE 1
+#define HMSIM_ADAPTIVE 2 /* Slotine-Li; needs HMPLANT_ADAPTIVE in the plant header */
 
 /* Statuses of hmsim itself; library statuses are passed through unchanged. */
 #define HMSIM_OK 0
@@ -53,7 +66,7 @@
 
 /* Which call stopped the run (hmsim_result.source). */
 #define HMSIM_SOURCE_NONE 0
-#define HMSIM_SOURCE_CONTROLLER 1 /* HMPLANT_COMPUTED_TORQUE / HMPLANT_SLIDING_MODE */
+#define HMSIM_SOURCE_CONTROLLER 1 /* HMPLANT_COMPUTED_TORQUE / HMPLANT_SLIDING_MODE / HMPLANT_ADAPTIVE */
 #define HMSIM_SOURCE_PLANT 2      /* HMPLANT_FORWARD_DYNAMICS */
 #define HMSIM_SOURCE_KINEMATICS 3 /* HMPLANT_DEPENDENT_ANGLES (q_dep output) */
 #define HMSIM_SOURCE_INTEGRATOR 4 /* non-finite state after a step */
@@ -72,13 +85,17 @@ typedef struct {
 } hmsim_trajectory;
 
 typedef struct {
-    int law;               /* HMSIM_COMPUTED_TORQUE or HMSIM_SLIDING_MODE */
+    int law;               /* HMSIM_COMPUTED_TORQUE, HMSIM_SLIDING_MODE or HMSIM_ADAPTIVE */
     int continuous;        /* 0: sampled + ZOH, 1: law at every RK4 stage */
     double Kp[HMSIM_NQ];   /* computed torque, diagonal [1/s^2] */
     double Kv[HMSIM_NQ];   /* computed torque, diagonal [1/s] */
-    double P[HMSIM_NQ];    /* sliding surface, diagonal [1/s] */
+    double P[HMSIM_NQ];    /* sliding surface (sliding mode and adaptive), diagonal [1/s] */
     double Ks[HMSIM_NQ];   /* switching gain, diagonal [N m] */
     double phi;            /* boundary layer [rad/s]; 0 -> sgn(s) */
+    /* Adaptive only (after the others, so their offsets do not move): */
+    double KD[HMSIM_NQ];              /* damping on s, diagonal [N m s/rad] */
+    double Gamma[HMSIM_NTHETA];       /* adaptation gain, diagonal [theta_i^2 / J], >= 0 */
+    double theta_hat0[HMSIM_NTHETA];  /* estimate at t = 0 (units of each base parameter) */
 } hmsim_controller;
 
 typedef struct {
@@ -156,6 +173,24 @@ HMSIM_API int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double 
                                  const double x0[HMSIM_NX], double *t, double *x, double *xdes, double *tau,
                                  double *qdep, hmsim_result *result);
 
+/* hmsim_run_actuated that also records the adaptive law's estimate:
+ * theta_hat[n][HMSIM_NTHETA] (row-major, (nsteps + 1) rows), theta_hat[k]
+ * the estimate the controller used at t_k; may be NULL (not recorded), and
+ * is untouched for the other laws.  With the adaptive law, p_model supplies
+ * only the geometry and g (HMPLANT_ADAPTIVE's p) and ctrl->theta_hat0 the
+ * inertial model.  Fails with HMSIM_ERR_CONFIG for the adaptive law when
+ * the plant header has no HMPLANT_ADAPTIVE. */
+HMSIM_API int hmsim_run_adaptive(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
+                                 const hmsim_trajectory *traj, const hmsim_controller *ctrl,
+                                 const hmsim_timing *timing, const hmsim_load *load, const hmsim_actuation *act,
+                                 const double x0[HMSIM_NX], double *t, double *x, double *xdes, double *tau,
+                                 double *qdep, double *theta_hat, hmsim_result *result);
+
+/* The base parameters of p (HMPLANT_BASE_PARAMETERS), so that a caller of
+ * the loop alone can start theta_hat0 from a parameter file and compare the
+ * estimate with the plant's; returns the library's status. */
+HMSIM_API int hmsim_base_parameters(const double p[HMPLANT_NP], double theta[HMSIM_NTHETA]);
+
 /* The load's force at time t [N] (for tests and plotting); 0 on success. */
 HMSIM_API int hmsim_load_force(const hmsim_load *load, double time, double force[2]);
 
@@ -166,6 +201,9 @@ HMSIM_API int hmsim_desired(const hmsim_trajectory *traj, double time, double q[
 /* The sizes this loop was compiled with, so a caller can check them against
  * the meta.json it sizes its arrays from: nq, ndep, np, max sines. */
 HMSIM_API void hmsim_dimensions(int dims[4]);
+
+/* HMSIM_NTHETA, and whether the adaptive law is available (1) or not (0). */
+HMSIM_API void hmsim_adaptive_dimensions(int dims[2]);
 
 /* The embedded library's status message (HMPLANT_STATUS_MESSAGE). */
 HMSIM_API const char *hmsim_status_message(int status);
