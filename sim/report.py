@@ -35,7 +35,8 @@ def _r(x):
 
 
 def _pair(vals, fmt):
-    return "-" if vals is None else " / ".join(fmt(v) for v in vals)
+    # None inside: a statistic that overflowed (metrics.json writes it as null).
+    return "-" if vals is None else " / ".join("overflow" if v is None else fmt(v) for v in vals)
 
 
 def _vec(vals, fmt=lambda v: f"{v:g}"):

@@ -227,7 +227,24 @@ def metrics_document(scenario: Scenario, runs: dict[str, Run], sweep: dict[str, 
                                                   "max_torque", "chattering")}}
             for c in scenario.phi_sweep
         ]
-    return rounded(doc)
+    return finite_or_none(rounded(doc))
+
+
+def finite_or_none(obj):
+    """Copy of ``obj`` with every non-finite float replaced by None (JSON null).
+
+    A run that diverged before its fault (an adaptive estimate drifting near
+    a singularity) can square its torques past the largest double; its
+    statistics are then written as null rather than refused by the JSON
+    writer.
+    """
+    if isinstance(obj, float):
+        return obj if np.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_or_none(v) for v in obj]
+    return obj
 
 
 def metrics_csv(doc: dict) -> str:
@@ -240,7 +257,7 @@ def metrics_csv(doc: dict) -> str:
     for name, m in doc["cases"].items():
         w.writerow([name, m["label"], m["controller"], m["model"], m["control"], m["switching"] or "",
                     repr(m["dt"]), str(m["complete"]).lower()]
-                   + [repr(x) for c in cols for x in (m[c] or [""] * nq)])
+                   + ["" if x is None else repr(x) for c in cols for x in (m[c] or [""] * nq)])
     return buf.getvalue()
 
 
@@ -257,7 +274,7 @@ def add_adaptive(doc: dict, fb: Library, scenario: Scenario, runs: dict[str, Run
             rec["excitation"] = adaptive.excitation(fb, scenario, c)
         except LibraryStatusError as exc:
             rec["excitation"] = {"error": str(exc)}
-        doc["cases"][c.name]["adaptive"] = rounded(rec)
+        doc["cases"][c.name]["adaptive"] = finite_or_none(rounded(rec))
 
 
 def model_error_bound(fb: Library, scenario: Scenario, n: int = 2001) -> dict | None:
