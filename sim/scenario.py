@@ -371,13 +371,18 @@ def _model_files(models: dict, base_dir: Path, overridden, mechanism: str, meta:
     return files, values
 
 
+def _article(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
+
+
 def _case_gains(c: dict, controller: str, gains: dict, nq: int, pre: str, ntheta: int = 0) -> dict:
     """The controller table's gains with this case's own overrides applied."""
     for k in dict.fromkeys(k for ks in CASE_GAIN_KEYS.values() for k in ks):
         if k in c and k not in CASE_GAIN_KEYS[controller]:
             first, *more = [o for o, ks in CASE_GAIN_KEYS.items() if k in ks]
-            also = "".join(f"so does an {o} case; " for o in more)
-            _err(f"{pre}.{k}", f"only a {first} case takes {k} ({also}this case's controller is {controller!r})")
+            also = "".join(f"so does {_article(o)} {o} case; " for o in more)
+            _err(f"{pre}.{k}",
+                 f"only {_article(first)} {first} case takes {k} ({also}this case's controller is {controller!r})")
     g = dict(gains.get(controller, {}))
     for k in CASE_GAIN_KEYS[controller]:
         if k not in c:
