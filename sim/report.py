@@ -385,10 +385,12 @@ def _adaptive(doc: dict, names) -> list[str]:
     smc_n, smc = _find(cases, controller="sliding_mode", switching="sat(s/phi)", control="sampled")
     if learning and smc is not None:
         n, m = learning[0]
+        torque = [x / y for x, y in zip(m["rms_torque"], smc["rms_torque"])]
+        chatter = [x / y if y else float("inf") for x, y in zip(m["chattering"], smc["chattering"])]
         lines += [
             f"**Against the fixed-model laws.** The rms errors of {m['label']} are "
-            f"{_compare(m['rms_error'], smc['rms_error'], names)} than those of {smc['label']}, at {_pair([x / y for x, y in zip(m['rms_torque'], smc['rms_torque'])], _r)} times "
-            f"its rms torque and {_pair([x / y if y else float('inf') for x, y in zip(m['chattering'], smc['chattering'])], _r)} "
+            f"{_compare(m['rms_error'], smc['rms_error'], names)} than those of {smc['label']}, at "
+            f"{_pair(torque, _r)} times its rms torque and {_pair(chatter, _r)} "
             "times its chattering. This is not like for like in what the controller is told: the adaptive law has "
             f"the geometry of {_model_name(doc, rec['geometry'])}, the fixed-model laws the lengths of their own "
             "model file as well as its inertial values.",

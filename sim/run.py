@@ -390,7 +390,8 @@ def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], desired: D
     figures.mechanism(out / "fig_mechanism.png", scenario, base, np.linspace(0.0, span, 7)[:-1], meta)
     if fb is not None and meta and meta.get("output"):
         output_figure(out / "fig_output.png", fb, scenario, runs, desired, meta["output"]["point"])
-    ad = [(c, runs[c.name]) for c in scenario.cases if c.controller == "adaptive" and runs[c.name].theta_hat is not None]
+    ad = [(c, runs[c.name]) for c in scenario.cases
+          if c.controller == "adaptive" and runs[c.name].theta_hat is not None]
     if ad and fb is not None:
         figures.theta_hat(out / figures.THETA_FIGURE, ad, fb.base_parameters(scenario.p_plant), fb.theta_names)
 
