@@ -91,7 +91,9 @@ def structs(nq: int, max_sines: int = MAX_SINES, ntheta: int | None = None) -> S
         class Controller(ctypes.Structure):
             _fields_ = [("law", ctypes.c_int), ("continuous", ctypes.c_int), ("Kp", _D * nq), ("Kv", _D * nq),
                         ("P", _D * nq), ("Ks", _D * nq), ("phi", _D),
-                        ("KD", _D * nq), ("Gamma", _D * (ntheta or 0)), ("theta_hat0", _D * (ntheta or 0))]
+                        ("KD", _D * nq), ("Gamma", _D * (ntheta or 0)), ("theta_hat0", _D * (ntheta or 0)),
+                        ("project", ctypes.c_int), ("theta_min", _D * (ntheta or 0)),
+                        ("theta_max", _D * (ntheta or 0))]
 
         class Timing(ctypes.Structure):
             _fields_ = [("dt", _D), ("substeps", ctypes.c_int), ("nsteps", ctypes.c_long), ("mode", ctypes.c_int),
@@ -376,6 +378,11 @@ class Loop:
             # The law's p gives only the geometry and g; the inertial model
             # is the estimate, which starts at the case's model's theta.
             theta0 = self.base_parameters(p_model) if case.theta_hat0 is None else np.asarray(case.theta_hat0, float)
+            lo, hi = case.gains.get("theta_min"), case.gains.get("theta_max")
+            if lo is not None and not np.all((np.asarray(lo) <= theta0) & (theta0 <= np.asarray(hi))):
+                i = int(np.flatnonzero((theta0 < np.asarray(lo)) | (theta0 > np.asarray(hi)))[0])
+                raise ValueError(f"case {case.name!r}: the initial estimate theta_hat0[{i}] = {theta0[i]:.6g} lies "
+                                 f"outside its projection box [{lo[i]:.6g}, {hi[i]:.6g}] (theta_min, theta_max)")
             if case.p_geometry is not None:
                 p_model = np.ascontiguousarray(case.p_geometry, dtype=np.float64)
             theta = np.zeros((n, self.ntheta))
@@ -449,6 +456,9 @@ def controller_struct(case: Case, s: Structs, theta_hat0=None):
         c.law = ADAPTIVE
         c.P[:], c.KD[:], c.Gamma[:] = g["P"], g["KD"], g["Gamma"]
         c.theta_hat0[:] = [float(v) for v in theta_hat0]
+        if g.get("theta_min") is not None:
+            c.project = 1
+            c.theta_min[:], c.theta_max[:] = g["theta_min"], g["theta_max"]
     else:
         c.law = SLIDING_MODE
         c.P[:], c.Ks[:], c.phi = g["P"], g["Ks"], g["phi"]

@@ -355,7 +355,9 @@ def _adaptive(doc: dict, names) -> list[str]:
         f"g from {_model_name(doc, rec['geometry'])} and starts theta_hat at the base parameters of "
         f"{_model_name(doc, first['model'])}. Sampled, theta_hat is updated once per sample by explicit Euler "
         "from that sample alone, as a digital controller would; continuous, it is integrated with the plant by "
-        "the same RK4 stages.",
+        "the same RK4 stages. A case with theta_min and theta_max keeps its estimate in that box: each sampled "
+        "update is clipped to it, and in continuous time a rate pushing a component out through its bound is "
+        "zeroed, which keeps dV/dt <= -s^T KD s while the plant's theta is inside the box.",
         "",
         "| case | gains | rms e [mrad] | rms e, first / last tenth of the horizon [mrad] | rms tau [N m] | "
         "max tau [N m] | chattering [N m/step] |",
@@ -364,7 +366,8 @@ def _adaptive(doc: dict, names) -> list[str]:
     for n, m in ad:
         a, b = _first_last(m)
         gains = (f"P = {_vec(m['gains']['P'])}, KD = {_vec(m['gains']['KD'])}, "
-                 + ("Gamma = 0" if _frozen(m) else f"Gamma = {_vec(m['gains']['Gamma'])}"))
+                 + ("Gamma = 0" if _frozen(m) else f"Gamma = {_vec(m['gains']['Gamma'])}")
+                 + (", projected onto [theta_min, theta_max]" if m["gains"].get("theta_min") else ""))
         lines.append(f"| {m['label']} (`{n}`) | {gains} | {_pair(m['rms_error'], _mrad)} | "
                      f"{_pair(a, _mrad)} -> {_pair(b, _mrad)} | {_pair(m['rms_torque'], _nm)} | "
                      f"{_pair(m['max_torque'], _nm)} | {_pair(m['chattering'], _g)} |")

@@ -22,7 +22,9 @@ A scenario (see ``sim/scenarios/paper.toml`` for a commented example) holds
 ``[controller.adaptive]``  Slotine-Li: P [1/s] (surface s = de + P e), KD
                   [N m s/rad] (damping on s), per independent joint, and
                   Gamma, the adaptation gain per base parameter (the meta's
-                  ``theta``, [theta_i^2 / J], >= 0);
+                  ``theta``, [theta_i^2 / J], >= 0); optionally theta_min
+                  and theta_max (both, per base parameter, in its units):
+                  the estimate is projected onto that box;
 ``[[case]]``      name, label (for figures and the report), controller,
                   model, control, boundary_layer, and optionally the
                   controller's gains (Kp, Kv or P, Ks, phi or P, KD, Gamma)
@@ -75,6 +77,8 @@ CONTROL_MODES = ("sampled", "continuous")
 GAIN_KEYS = {"computed_torque": ("Kp", "Kv"), "sliding_mode": ("P", "Ks", "phi")}
 #: Every law's gains; Gamma has one entry per base parameter, the others one per joint.
 CASE_GAIN_KEYS = {**GAIN_KEYS, "adaptive": ("P", "KD", "Gamma")}
+#: The adaptive law's optional projection box (both or neither), per base parameter.
+BOUND_KEYS = ("theta_min", "theta_max")
 PAPERS = ("yu2006",)
 MAX_SINES = 8  # HMSIM_MAX_SINES in sim/csrc/hmsim.h
 
@@ -517,11 +521,12 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     if "adaptive" in ctrl:
         pre = "controller.adaptive"
         g = _table(ctrl, "adaptive", pre)
-        _no_unknown(g, CASE_GAIN_KEYS["adaptive"], pre)
+        _no_unknown(g, CASE_GAIN_KEYS["adaptive"] + BOUND_KEYS, pre)
         gains["adaptive"] = {
             "P": _gains(_vector(g, "P", f"{pre}.P", nq), f"{pre}.P"),
             "KD": _gains(_vector(g, "KD", f"{pre}.KD", nq), f"{pre}.KD"),
             "Gamma": _gains(_vector(g, "Gamma", f"{pre}.Gamma", ntheta), f"{pre}.Gamma"),
+            **_bounds(g, pre, ntheta),
         }
 
     raw_cases = doc.get("case")
@@ -531,7 +536,7 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
         _err("case", "wrong type: must be an array of tables [[case]]")
     cases: list[Case] = []
     case_keys = ("name", "label", "controller", "model", "control", "boundary_layer", "geometry") + tuple(
-        dict.fromkeys(k for ks in CASE_GAIN_KEYS.values() for k in ks))
+        dict.fromkeys(k for ks in CASE_GAIN_KEYS.values() for k in ks)) + BOUND_KEYS
     for j, c in enumerate(raw_cases):
         pre = f"case[{j}]"
         _no_unknown(c, case_keys, pre)
@@ -558,6 +563,10 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
         if bl and controller != "sliding_mode":
             _err(f"{pre}.boundary_layer", "only a sliding_mode case has a boundary layer")
         g = _case_gains(c, controller, gains, nq, pre, ntheta)
+        if any(k in c for k in BOUND_KEYS):
+            if controller != "adaptive":
+                _err(f"{pre}.{next(k for k in BOUND_KEYS if k in c)}", "only an adaptive case takes bounds")
+            g.update(_bounds(c, pre, ntheta))
         geometry = _str(c, "geometry", f"{pre}.geometry", "")
         if geometry and controller != "adaptive":
             _err(f"{pre}.geometry", "only an adaptive case takes a separate geometry")
@@ -612,6 +621,22 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
                     eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve(), load=load,
                     mode_encoding=meta.get("modes", {}).get("encoding", "sign"),
                     actuation=_actuation(doc, nq), sensors=_sensors(doc, nq))
+
+
+def _bounds(tab: dict, pre: str, ntheta: int) -> dict:
+    """theta_min / theta_max of a table: both or neither, theta_min <= theta_max."""
+    given = [k for k in BOUND_KEYS if k in tab]
+    if not given:
+        return {}
+    if len(given) == 1:
+        other = next(k for k in BOUND_KEYS if k not in tab)
+        _err(f"{pre}.{other}", f"missing (the projection box needs both {' and '.join(BOUND_KEYS)})")
+    lo = _vector(tab, "theta_min", f"{pre}.theta_min", ntheta)
+    hi = _vector(tab, "theta_max", f"{pre}.theta_max", ntheta)
+    for i, (a, b) in enumerate(zip(lo, hi)):
+        if not a <= b:
+            _err(f"{pre}.theta_max[{i}]", f"must be >= theta_min[{i}] = {a!r}, got {b!r}")
+    return {"theta_min": lo, "theta_max": hi}
 
 
 def _nonneg(vec, name):

@@ -190,6 +190,14 @@ static int rhs(loop_ctx *c, double time, const double x[NZ], const double tau_ho
             c->source = HMSIM_SOURCE_CONTROLLER;
             return st;
         }
+        if (c->nz == NZ && c->ctrl->project) {
+            for (i = 0; i < NTH; ++i) {
+                const double th = x[NX + i], r = dx[NX + i];
+                if ((th >= c->ctrl->theta_max[i] && r > 0.0) || (th <= c->ctrl->theta_min[i] && r < 0.0)) {
+                    dx[NX + i] = 0.0;
+                }
+            }
+        }
         saturate(c->act, tau);
         u = tau;
     }
@@ -292,8 +300,23 @@ static int adaptive_ok(const hmsim_controller *ctrl)
     if (!HAS_ADAPTIVE) return 0;
     for (i = 0; i < NTH; ++i) {
         if (!isfinite(ctrl->theta_hat0[i])) return 0;
+        if (ctrl->project && !(isfinite(ctrl->theta_min[i]) && isfinite(ctrl->theta_max[i]) &&
+                               ctrl->theta_min[i] <= ctrl->theta_hat0[i] && ctrl->theta_hat0[i] <= ctrl->theta_max[i])) {
+            return 0;
+        }
     }
     return 1;
+}
+
+/* The estimate clipped onto the projection box, in place. */
+static void clip_estimate(const hmsim_controller *ctrl, double theta[NTH])
+{
+    int i;
+    if (!ctrl->project) return;
+    for (i = 0; i < NTH; ++i) {
+        if (theta[i] > ctrl->theta_max[i]) theta[i] = ctrl->theta_max[i];
+        if (theta[i] < ctrl->theta_min[i]) theta[i] = ctrl->theta_min[i];
+    }
 }
 
 int hmsim_run_adaptive(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
@@ -374,6 +397,7 @@ int hmsim_run_adaptive(const double p_plant[HMPLANT_NP], const double p_model[HM
                 return fail(result, st, c.source, k, k + 1, ts, xk);
             }
             for (i = 0; i < c.nz; ++i) xk[i] = xn[i];
+            if (c.nz == NZ) clip_estimate(ctrl, xk + NX);
         }
         if (adaptive && !ctrl->continuous) {
             /* The digital controller's own update, from the sample at t_k alone. */
@@ -383,6 +407,7 @@ int hmsim_run_adaptive(const double p_plant[HMPLANT_NP], const double p_model[HM
                     return fail(result, HMSIM_ERR_NONFINITE_STATE, HMSIM_SOURCE_INTEGRATOR, k, k + 1, tk, xk);
                 }
             }
+            clip_estimate(ctrl, xk + NX);
         }
     }
     result->status = HMSIM_OK;

@@ -29,6 +29,12 @@
  *   RK4 stages, so the law's Lyapunov function
  *   V = s^T D s / 2 + theta~^T Gamma^-1 theta~ / 2 decreases as in continuous
  *   time, up to the RK4 truncation error.
+ *   With `project` set the estimate is kept in the box [theta_min, theta_max]:
+ *   sampled, each update is clipped to it; continuous, a rate that would push
+ *   a component out through its bound is zeroed (the projection operator,
+ *   which keeps dV/dt <= -s^T KD s when the plant's theta is in the box) and
+ *   each RK4 step is clipped back onto it.  The library's law has no bounds;
+ *   the loop applies them.
  *
  * Storage: every output is row-major, one row per sample k = 0..nsteps,
  *   at time t_k = k*dt.  tau[k] is the torque the controller computes at t_k
@@ -96,6 +102,9 @@ typedef struct {
     double KD[HMSIM_NQ];              /* damping on s, diagonal [N m s/rad] */
     double Gamma[HMSIM_NTHETA];       /* adaptation gain, diagonal [theta_i^2 / J], >= 0 */
     double theta_hat0[HMSIM_NTHETA];  /* estimate at t = 0 (units of each base parameter) */
+    int project;                      /* 1: keep theta_hat in [theta_min, theta_max] (projection) */
+    double theta_min[HMSIM_NTHETA];   /* lower bounds, <= theta_hat0 */
+    double theta_max[HMSIM_NTHETA];   /* upper bounds, >= theta_hat0 */
 } hmsim_controller;
 
 typedef struct {
@@ -179,7 +188,8 @@ HMSIM_API int hmsim_run_actuated(const double p_plant[HMPLANT_NP], const double 
  * is untouched for the other laws.  With the adaptive law, p_model supplies
  * only the geometry and g (HMPLANT_ADAPTIVE's p) and ctrl->theta_hat0 the
  * inertial model.  Fails with HMSIM_ERR_CONFIG for the adaptive law when
- * the plant header has no HMPLANT_ADAPTIVE. */
+ * the plant header has no HMPLANT_ADAPTIVE, theta_hat0 is not finite, or
+ * (project) the bounds are not finite or do not hold theta_hat0. */
 HMSIM_API int hmsim_run_adaptive(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_NP],
                                  const hmsim_trajectory *traj, const hmsim_controller *ctrl,
                                  const hmsim_timing *timing, const hmsim_load *load, const hmsim_actuation *act,
