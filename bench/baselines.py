@@ -190,47 +190,100 @@ def time_mujoco(lib, st: States, repeats, calls) -> dict:
             "agreement": agree, "nefc": int(d.nefc), "version": mujoco.__version__}
 
 
+def _stale(out: Path, inputs) -> bool:
+    return not out.exists() or any(Path(f).stat().st_mtime > out.stat().st_mtime for f in inputs)
+
+
+def _ours_build_args():
+    """Compiler arguments that give a peer harness our plant header and library."""
+    from codegen import cbuild
+
+    paths = cbuild.paths()
+    return ([f"-I{paths.generated}", f"-I{CSRC}", f'-DHM_PLANT_HEADER="{paths.name}_plant.h"'],
+            [f"-L{paths.lib.parent}", f"-l{paths.name}", f"-Wl,-rpath,{paths.lib.parent}"],
+            [paths.header, paths.plant_header, CSRC / "peer_ours.h"])
+
+
 def build_mujoco_harness(out=None) -> Path:
-    """Compile bench/csrc/bench_mujoco.c against the wheel's libmujoco.so."""
+    """Compile bench/csrc/bench_mujoco.c against the importable wheel's
+    libmujoco.so and our library (one binary per MuJoCo version)."""
     import mujoco
+
+    from codegen import cbuild
 
     pkg = Path(mujoco.__file__).resolve().parent
     so = sorted(pkg.glob("libmujoco.so*"))
     if not so:
         raise FileNotFoundError(f"no libmujoco.so in {pkg}")
-    out = Path(out or BUILD / "bench_mujoco")
+    out = Path(out or BUILD / f"bench_mujoco_{mujoco.__version__}")
     src = CSRC / "bench_mujoco.c"
-    if out.exists() and out.stat().st_mtime > src.stat().st_mtime:
+    inc, link, deps = _ours_build_args()
+    if not _stale(out, [src, *deps]):
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
     # MuJoCo's headers need C11 and are not -pedantic clean: the strict set
     # with its standard swapped and -pedantic dropped.
-    from codegen import cbuild
-
     flags = ["-std=c11" if f.startswith("-std=") else f for f in cbuild.FLAGS["strict"] if f != "-pedantic"]
-    cmd = [cbuild.cc(), *flags, f"-I{pkg / 'include'}", "-o", str(out), str(src),
-           f"-L{pkg}", f"-l:{so[0].name}", f"-Wl,-rpath,{pkg}", *cbuild.FLAGS["libs"]]
+    tmp = out.with_name(out.name + ".tmp")
+    cmd = [cbuild.cc(), *flags, *inc, f"-I{pkg / 'include'}", "-o", str(tmp), str(src),
+           f"-L{pkg}", f"-l:{so[0].name}", f"-Wl,-rpath,{pkg}", *link, *cbuild.FLAGS["libs"]]
     subprocess.run(cmd, check=True)
+    tmp.replace(out)
     return out
 
 
-def time_mujoco_c(st: States, repeats, calls) -> dict:
-    """mj_inverse and mj_forward timed in C (no Python in the loop)."""
-    from .mujoco_fivebar import MjFiveBar, mjcf
+# The MuJoCo model variants the per-call rows time (bench/mujoco_fivebar.py):
+# "defaults" leaves timestep, integrator, solver and constraint softness to
+# MuJoCo, as a user's MJCF does; "stiff" is the model the agreement check
+# and the closed loop use.
+MJ_VARIANTS = {"defaults": dict(timestep=None, integrator=None), "stiff": dict(timestep=1e-4, integrator="RK4")}
+
+
+def time_mujoco_c(lib, st: States, repeats, calls, settings: str = "stiff", mode: str = "cycle") -> dict:
+    """mj_inverse and mj_forward timed in C next to our library's calls,
+    in one process (bench/csrc/bench_mujoco.c), after checking the model
+    agrees with our library on a few states.
+
+    Returns per-call stats for "inverse_dynamics"/"forward_dynamics"
+    (MuJoCo) and "ours" {"inverse"/"forward"/"model_inverse"/"model_forward"},
+    the same-process ratios and the mean solver iterations per mj_forward.
+    """
+    import mujoco
+
+    from .mujoco_fivebar import MjFiveBar, agreement, mjcf
 
     exe = build_mujoco_harness()
-    mj = MjFiveBar(st.p)
+    kw = MJ_VARIANTS[settings]
+    mj = MjFiveBar(st.p, settings=settings, **kw)
+    agree = agreement(mj, lib, st.p, [(st.q(i), st.q34[i], st.dq(i), st.ddq(i), st.tau(i)) for i in range(8)])
     m, d = mj.model, mj.data
     rows = []
     for i in range(st.n):
         mj.set_state(st.q(i), st.q34[i], st.dq(i), st.ddq(i))
-        rows.append(np.concatenate([d.qpos, d.qvel, d.qacc, st.tau(i)]))
+        rows.append(np.concatenate([d.qpos, d.qvel, d.qacc, st.tau(i), st.q(i), st.dq(i), st.ddq(i), st.tau(i)]))
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "fivebar.xml"
-        xml.write_text(mjcf(st.p))
+        xml.write_text(mjcf(st.p, settings=settings, **kw))
         sf = Path(tmp) / "states.bin"
-        np.concatenate([[st.n, m.nq, m.nv, m.nu], np.ravel(rows)]).astype("<f8").tofile(sf)
-        out = subprocess.run([str(exe), str(xml), str(sf), str(repeats), str(calls)], check=True,
+        np.concatenate([[st.n, m.nq, m.nv, m.nu, len(st.p)], st.p, np.ravel(rows)]).astype("<f8").tofile(sf)
+        out = subprocess.run([str(exe), str(xml), str(sf), str(repeats), str(calls), mode], check=True,
                              capture_output=True, text=True).stdout
     raw = json.loads(out)
-    return {"inverse_dynamics": stats(raw["mj_inverse"]), "forward_dynamics": stats(raw["mj_forward"])}
+    ours = {k: stats(raw[f"ours_{k}"]) for k in ("inverse", "forward", "model_inverse", "model_forward")}
+    res = {"inverse_dynamics": stats(raw["mj_inverse"]), "forward_dynamics": stats(raw["mj_forward"]),
+           "ours": ours, "settings": settings, "mode": mode, "version": mujoco.__version__,
+           "forward_solver_iterations": raw["forward_solver_iterations"], "nefc": raw["nefc"],
+           "agreement": agree}
+    res["same_process_ratios"] = same_process_ratios(raw["mj_inverse"], raw["mj_forward"], raw)
+    return res
+
+
+def same_process_ratios(their_inv, their_fwd, raw) -> dict:
+    """Median over repeats of (their time / our time) within each repeat,
+    for our flat and validated-model calls."""
+    out = {}
+    for form in ("", "model_"):
+        for fn, theirs in (("inverse", their_inv), ("forward", their_fwd)):
+            ours = np.asarray(raw[f"ours_{form}{fn}"], float)
+            out[f"{form}{fn}"] = float(np.median(np.asarray(theirs, float) / ours))
+    return out

@@ -34,10 +34,26 @@ JOINTS = ("j1", "j3", "j2", "j4")
 # to a tight tolerance.
 SOLREF = "0.0002 1"
 SOLIMP = "0.9999 0.9999 0.001 0.5 2"
+SOLVER_OPTIONS = ('solver="Newton" iterations="100" tolerance="1e-14" ls_iterations="50" cone="pyramidal"')
+
+# The two ways the benchmark builds the model.  "stiff": the settings above
+# (what the agreement check needs).  "defaults": the same bodies, joints,
+# equality and motors with every solver and constraint attribute left to
+# MuJoCo's defaults (timestep 0.002 unless the caller sets one, Euler,
+# tolerance 1e-8, solref "0.02 1", solimp "0.9 0.95 0.001 0.5 2", contacts
+# not disabled by a flag: the geoms have contype = conaffinity = 0, so there
+# are none) - the model as a user writes it.
+SETTINGS = ("stiff", "defaults")
 
 
-def mjcf(p, timestep: float = 1e-4, integrator: str = "RK4") -> str:
-    """MJCF text of the five-bar with parameters ``p`` (18,) in our order."""
+def mjcf(p, timestep: float | None = 1e-4, integrator: str | None = "RK4", settings: str = "stiff") -> str:
+    """MJCF text of the five-bar with parameters ``p`` (18,) in our order.
+
+    ``settings``: one of :data:`SETTINGS`.  ``timestep``/``integrator`` None
+    leave MuJoCo's default (0.002 s, Euler).
+    """
+    if settings not in SETTINGS:
+        raise ValueError(f"settings must be one of {SETTINGS}, got {settings!r}")
     L1, L2, L3, L4, L5, c1, c2, c3, c4, m1, m2, m3, m4, I1, I2, I3, I4, g = (float(x) for x in p)
 
     def body(name, pos, joint, length, lc, m, inertia, child=""):
@@ -54,15 +70,23 @@ def mjcf(p, timestep: float = 1e-4, integrator: str = "RK4") -> str:
     link4 = body("link4", repr(L2), "j4", L4, c4, m4, I4, tip4)
     link1 = body("link1", "0", "j1", L1, c1, m1, I1, link3)
     link2 = body("link2", repr(L5), "j2", L2, c2, m2, I2, link4)
+    opt = [f'gravity="0 {-g!r} 0"']
+    if timestep is not None:
+        opt.append(f'timestep="{timestep!r}"')
+    if integrator is not None:
+        opt.append(f'integrator="{integrator}"')
+    if settings == "stiff":
+        opt.append(SOLVER_OPTIONS)
+        flags = '<flag contact="disable" frictionloss="disable"/>'
+        soft = f' solref="{SOLREF}" solimp="{SOLIMP}"'
+    else:
+        flags, soft = "", ""
     return f"""<mujoco model="fivebar">
   <compiler angle="radian" inertiafromgeom="false"/>
-  <option timestep="{timestep!r}" gravity="0 {-g!r} 0" integrator="{integrator}" solver="Newton"
-          iterations="100" tolerance="1e-14" ls_iterations="50" cone="pyramidal">
-    <flag contact="disable" frictionloss="disable"/>
-  </option>
+  <option {" ".join(opt)}>{flags}</option>
   <worldbody>{link1}{link2}</worldbody>
   <equality>
-    <connect site1="p3_on_3" site2="p3_on_4" solref="{SOLREF}" solimp="{SOLIMP}"/>
+    <connect site1="p3_on_3" site2="p3_on_4"{soft}/>
   </equality>
   <actuator>
     <motor name="m1" joint="j1" gear="1" ctrllimited="false"/>
@@ -75,12 +99,13 @@ def mjcf(p, timestep: float = 1e-4, integrator: str = "RK4") -> str:
 class MjFiveBar:
     """A compiled MuJoCo model plus the index maps to our coordinates."""
 
-    def __init__(self, p, timestep: float = 1e-4, integrator: str = "RK4"):
+    def __init__(self, p, timestep: float | None = 1e-4, integrator: str | None = "RK4", settings: str = "stiff"):
         import mujoco
 
         self.mujoco = mujoco
         self.p = np.asarray(p, float)
-        self.model = mujoco.MjModel.from_xml_string(mjcf(p, timestep, integrator))
+        self.settings = settings
+        self.model = mujoco.MjModel.from_xml_string(mjcf(p, timestep, integrator, settings))
         self.data = mujoco.MjData(self.model)
         self.qadr = np.array([self.model.joint(j).qposadr[0] for j in JOINTS])  # j1 j3 j2 j4
         self.vadr = np.array([self.model.joint(j).dofadr[0] for j in JOINTS])
@@ -163,5 +188,7 @@ def agreement(mj: MjFiveBar, lib, p, states) -> dict:
         a_ours = lib.forward_dynamics(p, 1, q, dq, tau)
         a_mj = mj.forward(q, q34, dq, tau)
         fwd.append(float(np.max(np.abs(a_mj - a_ours)) / max(np.max(np.abs(a_ours)), 1.0)))
-    return {"inverse_max_rel": max(inv), "forward_max_rel": max(fwd), "n": len(inv),
-            "solref": SOLREF, "solimp": SOLIMP}
+    m = mj.model
+    return {"inverse_max_rel": max(inv), "forward_max_rel": max(fwd), "n": len(inv), "settings": mj.settings,
+            "solref": " ".join(f"{x:g}" for x in m.eq_solref[0]), "solimp": " ".join(f"{x:g}" for x in m.eq_solimp[0]),
+            "tolerance": float(m.opt.tolerance), "timestep": float(m.opt.timestep)}
