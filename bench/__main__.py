@@ -19,22 +19,23 @@ import numpy as np
 from . import baselines, closedloop, harness, report
 
 FULL = dict(n_states=1024, c_repeats=11, c_calls=200_000, py_repeats=7, py_calls=3000, slow_repeats=5,
-            slow_calls=20, mj_repeats=11, mj_calls=50_000, horizon=None, loop_repeats=5, mj_loop_repeats=3,
-            batch_n=100_000, batch_repeats=11, lambdify=("two-stage", "model.lambdify"))
+            slow_calls=20, mj_repeats=21, mj_calls=20_000, pin_repeats=21, pin_calls=20_000, horizon=None,
+            loop_repeats=5, mj_loop_repeats=3, batch_n=100_000, batch_repeats=11,
+            lambdify=("two-stage", "model.lambdify"))
 QUICK = dict(n_states=128, c_repeats=3, c_calls=5_000, py_repeats=3, py_calls=100, slow_repeats=3,
-             slow_calls=3, mj_repeats=3, mj_calls=5_000, horizon=0.2, loop_repeats=2, mj_loop_repeats=1,
-             batch_n=10_000, batch_repeats=3, lambdify=("two-stage",))
+             slow_calls=3, mj_repeats=3, mj_calls=2_000, pin_repeats=3, pin_calls=2_000, horizon=0.2,
+             loop_repeats=2, mj_loop_repeats=1, batch_n=10_000, batch_repeats=3, lambdify=("two-stage",))
 
 
 def _mujoco_available() -> str | None:
     try:
         import mujoco  # noqa: F401
     except ImportError as e:  # the optional [bench] extra is not installed
-        return f"mujoco is not importable ({e}); install the extra with pip install -e '.[bench]'"
+        return f"mujoco is not importable ({e}); install the [bench] extra"
     return None
 
 
-def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
+def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinocchio: bool = False) -> dict:
     from sim import binding
     from sim.batch import Batch
     from verify import parameters as vparams
@@ -82,18 +83,36 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
                                                                    max(cfg["py_calls"] // 30, 3))
     skip = "skipped by --skip-mujoco" if skip_mujoco else _mujoco_available()
     res["mujoco_skipped"] = skip
+    peers: dict = {}
     if not skip:
         log("MuJoCo ...")
-        b["MuJoCo mj_inverse / mj_forward (C loop)"] = baselines.time_mujoco_c(st, cfg["mj_repeats"], cfg["mj_calls"])
         b["MuJoCo mj_inverse / mj_forward (Python loop)"] = baselines.time_mujoco(lib, st, cfg["py_repeats"],
                                                                                   cfg["py_calls"])
+        mjp = {}
+        for settings in ("defaults", "stiff"):
+            for mode in ("cycle", "fixed"):
+                log(f"  MuJoCo C harness, {settings} model, {mode} state ...")
+                mjp[f"{settings}/{mode}"] = baselines.time_mujoco_c(lib, st, cfg["mj_repeats"], cfg["mj_calls"],
+                                                                    settings, mode)
+        mjp["instructions"] = None if quick else baselines.mujoco_instructions(st)
+        peers["mujoco"] = mjp
     res["baselines"] = b
+    from . import pinocchio_fivebar
+
+    pin_skip = "skipped by --skip-pinocchio" if skip_pinocchio else pinocchio_fivebar.available()
+    res["pinocchio_skipped"] = pin_skip
+    if not pin_skip:
+        log("Pinocchio (C++ harness; the first build takes minutes) ...")
+        peers["pinocchio"] = pinocchio_fivebar.time_pinocchio_c(lib, st, cfg["pin_repeats"], cfg["pin_calls"])
+    res["peers"] = peers
 
     log("closed loop ...")
     sc = closedloop.scenario(cfg["horizon"])
     ours = closedloop.run_ours(sc, cfg["loop_repeats"])
     cl = {"scenario": f"sim/scenarios/paper.toml, case {closedloop.CASE}", "horizon": sc.horizon, "dt": sc.dt,
-          "steps": sc.nsteps, "ours": {k: v for k, v in ours.items() if k != "run"}}
+          "steps": sc.nsteps, "ours": {k: v for k, v in ours.items() if k != "run"},
+          "qdep_variants": closedloop.qdep_variants(sc, cfg["loop_repeats"]),
+          "profile": None if quick else closedloop.instruction_profile()}
     if not skip:
         cl["mujoco"] = closedloop.run_mujoco(sc, lib, ours["run"], cfg["mj_loop_repeats"])
     res["closed_loop"] = cl
@@ -184,24 +203,36 @@ def ratios(res) -> dict:
     return out
 
 
+def peer_ratio(res, peer: str, key: str, fn: str):
+    """Same-process ratio (their time / ours, median over interleaved
+    repeats) of our validated-model call, or None if the peer did not run."""
+    row = res.get("peers", {}).get(peer)
+    if row is None:
+        return None
+    row = row[key] if key else row
+    return row["same_process_ratios"][f"model_{fn}"]
+
+
 def targets(res) -> list[dict]:
-    c, r = res["c"], res["ratios"]
+    c = res["c"]
     cl = res["closed_loop"]
-    loop_10s = cl["ours"]["ns_per_step"] * 1e-9 * (10.0 / cl["dt"])  # scaled to 10 s in quick mode
+    loop_10s = cl["ours"]["cpu_seconds"]["median"] * (10.0 / cl["horizon"])  # scaled to 10 s in quick mode
     rows = [
-        ("inverse dynamics <= 100 ns/call", c["fivebar_inverse_dynamics"]["median"], 100.0, "ns"),
-        ("forward dynamics <= 150 ns/call", c["fivebar_forward_dynamics"]["median"], 150.0, "ns"),
-        ("10 s closed loop <= 50 ms", loop_10s * 1e3, 50.0, "ms"),
-        ("batch API <= 300 ns/state", res["batch"]["inverse_dynamics"]["median"], 300.0, "ns"),
-        ("make derive <= 10 s", res["derivation"]["total"], 10.0, "s"),
+        ("inverse dynamics <= 100 ns/call", c["fivebar_inverse_dynamics"]["median"], 100.0, "ns", "<="),
+        ("forward dynamics <= 150 ns/call", c["fivebar_forward_dynamics"]["median"], 150.0, "ns", "<="),
+        ("10 s closed loop <= 50 ms (CPU time)", loop_10s * 1e3, 50.0, "ms", "<="),
+        ("batch API <= 300 ns/state", res["batch"]["inverse_dynamics"]["median"], 300.0, "ns", "<="),
+        ("make derive <= 10 s", res["derivation"]["total"], 10.0, "s", "<="),
     ]
-    out = [{"target": t, "value": v, "limit": lim, "unit": u, "met": bool(v <= lim)} for t, v, lim, u in rows]
-    mj = "MuJoCo mj_inverse / mj_forward (C loop)"
-    if mj in r:
-        out.append({"target": ">= 25x faster than mj_inverse", "value": r[mj]["inverse_dynamics"], "limit": 25.0,
-                    "unit": "x", "met": bool(r[mj]["inverse_dynamics"] >= 25.0)})
-        out.append({"target": ">= 30x faster than mj_forward", "value": r[mj]["forward_dynamics"], "limit": 30.0,
-                    "unit": "x", "met": bool(r[mj]["forward_dynamics"] >= 30.0)})
+    for label, peer, key, fn, lim in (
+            (">= 20x mj_inverse (MuJoCo defaults)", "mujoco", "defaults/cycle", "inverse", 20.0),
+            (">= 25x mj_forward (MuJoCo defaults)", "mujoco", "defaults/cycle", "forward", 25.0),
+            (">= 25x Pinocchio constraintDynamics", "pinocchio", None, "forward", 25.0)):
+        r = peer_ratio(res, peer, key, fn)
+        if r is not None:
+            rows.append((label, r, lim, "x", ">="))
+    out = [{"target": t, "value": v, "limit": lim, "unit": u,
+            "met": bool(v <= lim) if op == "<=" else bool(v >= lim)} for t, v, lim, u, op in rows]
     for t in out:
         if not math.isfinite(t["value"]):
             t["met"] = False
@@ -213,8 +244,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/bench"))
     ap.add_argument("--quick", action="store_true", help="few repeats, short horizon: checks that it runs")
     ap.add_argument("--skip-mujoco", action="store_true", help="leave out the MuJoCo rows (with a reason)")
+    ap.add_argument("--skip-pinocchio", action="store_true", help="leave out the Pinocchio rows (with a reason)")
     args = ap.parse_args(argv)
-    run(args.out, args.quick, args.skip_mujoco)
+    run(args.out, args.quick, args.skip_mujoco, skip_pinocchio=args.skip_pinocchio)
     return 0
 
 

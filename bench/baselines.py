@@ -287,3 +287,53 @@ def same_process_ratios(their_inv, their_fwd, raw) -> dict:
             ours = np.asarray(raw[f"ours_{form}{fn}"], float)
             out[f"{form}{fn}"] = float(np.median(np.asarray(theirs, float) / ours))
     return out
+
+
+def mujoco_instructions(st: States, calls: int = 500) -> dict | None:
+    """Instructions per call (callgrind, inclusive) of mj_inverse, mj_forward
+    and our calls, for each model variant and harness mode: deterministic,
+    so it separates the model, the harness and the version from the load on
+    a shared machine.  None without valgrind."""
+    import re
+    import shutil
+
+    if not shutil.which("valgrind") or not shutil.which("callgrind_annotate"):
+        return None
+    import mujoco
+
+    from codegen import cbuild
+
+    from .mujoco_fivebar import MjFiveBar, mjcf
+
+    prefix = cbuild.default_mechanism()
+    fns = {"mj_inverse": "mj_inverse", "mj_forward": "mj_forward", "ours_inverse": f"{prefix}_inverse_dynamics",
+           "ours_forward": f"{prefix}_forward_dynamics", "ours_model_inverse": f"{prefix}_model_inverse_dynamics",
+           "ours_model_forward": f"{prefix}_model_forward_dynamics"}
+    exe = build_mujoco_harness()
+    out: dict = {"version": mujoco.__version__, "calls": calls}
+    for settings, kw in MJ_VARIANTS.items():
+        mj = MjFiveBar(st.p, settings=settings, **kw)
+        m, d = mj.model, mj.data
+        rows = []
+        for i in range(st.n):
+            mj.set_state(st.q(i), st.q34[i], st.dq(i), st.ddq(i))
+            rows.append(np.concatenate([d.qpos, d.qvel, d.qacc, st.tau(i), st.q(i), st.dq(i), st.ddq(i),
+                                        st.tau(i)]))
+        for mode in ("cycle", "fixed"):
+            with tempfile.TemporaryDirectory() as tmp:
+                xml = Path(tmp) / "fivebar.xml"
+                xml.write_text(mjcf(st.p, settings=settings, **kw))
+                sf = Path(tmp) / "states.bin"
+                np.concatenate([[st.n, m.nq, m.nv, m.nu, len(st.p)], st.p, np.ravel(rows)]).astype("<f8").tofile(sf)
+                cg = Path(tmp) / "cg.out"
+                subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}",
+                                *(f"--toggle-collect={f}" for f in fns.values()), str(exe), str(xml), str(sf), "1",
+                                str(calls), mode], check=True, capture_output=True)
+                text = subprocess.run(["callgrind_annotate", "--inclusive=yes", str(cg)], check=True,
+                                      capture_output=True, text=True).stdout
+            found = {}
+            for mt in re.finditer(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*?:(\w+) \[", text, re.M):
+                found.setdefault(mt.group(2), int(mt.group(1).replace(",", "")))
+            # warm-up round + one timed round, each `calls` calls per function
+            out[f"{settings}/{mode}"] = {k: found.get(f, 0) / (2 * calls) for k, f in fns.items()}
+    return out

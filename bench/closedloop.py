@@ -41,37 +41,101 @@ def scenario(horizon: float | None = None):
 
 
 def _loop() -> Loop:
-    """build/libhmsim.so, or a private fresh build of it.
-
-    sim.cloop.Loop refuses a library older than any file in sim/csrc/, and
-    sim/csrc/batch.c (the batch API) lives there too, while sim/sim.mk only
-    rebuilds libhmsim.so for hmsim.c/h: after batch.c changes, make considers
-    libhmsim.so current but Loop calls it stale.  Then we compile the same
-    sources with the same flags into build/bench_hmsim.so and time that.
-    """
-    try:
-        return Loop(REPO / "build" / "libhmsim.so")
-    except FileNotFoundError:
-        from sim.cloop import build_library
-
-        own = REPO / "build" / "bench_hmsim.so"
-        try:
-            return Loop(own)
-        except FileNotFoundError:
-            return Loop(build_library(own))
+    """The mechanism's libhmsim_<p>.so, compiled first if missing or older
+    than its sources (sim.cloop.Loop's own check)."""
+    return Loop(build=True)
 
 
-def run_ours(sc, repeats: int) -> dict:
+def run_ours(sc, repeats: int, qdep_every: int | None = None) -> dict:
+    """Seconds per run of the case: the C call's wall time (``Run.wall_time``)
+    and this thread's CPU time around ``run_case`` (the time it ran, not the
+    time other jobs held the core)."""
     loop = _loop()
     case = sc.case(CASE)
-    walls, run = [], None
+    walls, cpus, run = [], [], None
     for _ in range(repeats):
-        run = loop.run_case(sc, case)
+        c0 = time.thread_time()
+        run = loop.run_case(sc, case, qdep_every=qdep_every)
+        cpus.append(time.thread_time() - c0)
         walls.append(run.wall_time)
     s = stats(np.array(walls))
-    return {"seconds": s, "steps": sc.nsteps, "ns_per_step": s["median"] / sc.nsteps * 1e9,
-            "real_time_factor": sc.horizon / s["median"], "run": run,
-            "max_abs_error": float(np.max(np.abs(run.error)))}
+    return {"seconds": s, "cpu_seconds": stats(np.array(cpus)), "steps": sc.nsteps,
+            "ns_per_step": s["median"] / sc.nsteps * 1e9, "real_time_factor": sc.horizon / s["median"], "run": run,
+            "max_abs_error": float(np.max(np.abs(run.error))), "qdep_every": qdep_every or 1}
+
+
+def qdep_variants(sc, repeats: int) -> dict:
+    """The loop with q_dep recorded every sample, every ``output_every``
+    samples and only at the ends, repeats interleaved in this process; each
+    variant's CPU time relative to every-sample within the same repeat.
+    Checks that the states do not change (q_dep feeds nothing)."""
+    loop = _loop()
+    case = sc.case(CASE)
+    everies = {"every sample": 1, f"every {sc.output_every} samples (output_every)": max(int(sc.output_every), 1),
+               "first and last only": sc.nsteps}
+    cpu = {k: [] for k in everies}
+    ref = None
+    for _ in range(repeats):
+        for name, every in everies.items():
+            c0 = time.thread_time()
+            run = loop.run_case(sc, case, qdep_every=every)
+            cpu[name].append(time.thread_time() - c0)
+            if ref is None:
+                ref = run
+            elif not (np.array_equal(run.x, ref.x) and np.array_equal(run.tau, ref.tau)):
+                raise AssertionError(f"qdep_every={every} changed the simulated states or torques")
+    base = np.array(cpu["every sample"])
+    return {name: {"qdep_every": every, "cpu_seconds": stats(np.array(cpu[name])),
+                   "ns_per_step": float(np.median(cpu[name])) / sc.nsteps * 1e9,
+                   "relative_to_every_sample": float(np.median(np.array(cpu[name]) / base))}
+            for name, every in everies.items()}
+
+
+def instruction_profile(horizon: float = 0.2, qdep_every: int = 1) -> dict | None:
+    """Instructions per closed-loop step by part (callgrind, inclusive,
+    collected inside hmsim's loop only) over a short horizon; deterministic,
+    so it says where the time goes even on a loaded machine.  None without
+    valgrind."""
+    import re
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    if not shutil.which("valgrind") or not shutil.which("callgrind_annotate"):
+        return None
+    driver = ("import sys\nfrom bench import closedloop as c\nsc = c.scenario(float(sys.argv[1]))\n"
+              "c._loop().run_case(sc, sc.case(c.CASE), qdep_every=int(sys.argv[2]))\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = f"{tmp}/cg.out"
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                        "--toggle-collect=hmsim_run_actuated", sys.executable, "-c", driver, repr(horizon),
+                        str(qdep_every)], check=True, capture_output=True, cwd=REPO)
+        text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", out], check=True,
+                              capture_output=True, text=True).stdout
+    incl = {}
+    for m in re.finditer(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*?:(\w+) \[", text, re.M):
+        incl.setdefault(m.group(2), int(m.group(1).replace(",", "")))
+    steps = scenario(horizon).nsteps
+    total = incl.get("hmsim_run_actuated", 0)
+    prefix = cbuild_prefix()
+    parts = {"forward dynamics (4 per step, RK4)": incl.get(f"{prefix}_forward_dynamics", 0),
+             "controller (sliding mode)": incl.get(f"{prefix}_sliding_mode", 0),
+             "dependent angles (q_dep output)": incl.get(f"{prefix}_dependent_angles", 0),
+             "desired trajectory (sin/cos)": incl.get("hmsim_desired", 0)}
+    parts["loop, RK4 arithmetic, stores"] = total - sum(parts.values())
+    checks = 0
+    for m in re.finditer(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*?:check_params \[", text, re.M):
+        checks = int(m.group(1).replace(",", ""))
+    return {"horizon": horizon, "steps": steps, "qdep_every": qdep_every,
+            "per_step": {k: v / steps for k, v in parts.items()}, "total_per_step": total / steps,
+            "parameter_checks_per_step": checks / steps}
+
+
+def cbuild_prefix() -> str:
+    from codegen import cbuild
+
+    return cbuild.default_mechanism()
 
 
 def run_mujoco(sc, lib, ours_run, repeats: int) -> dict:

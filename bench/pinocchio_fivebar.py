@@ -26,6 +26,7 @@ Two properties of Pinocchio this depends on, both checked by the benchmark
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import tempfile
 from pathlib import Path
@@ -34,11 +35,13 @@ import numpy as np
 
 from .harness import BUILD, CSRC, States, stats
 
-# Proximal settings the timed rows use: the smallest mu we found that keeps
-# the factorisation regular, with enough iterations that the result agrees
-# with ours to round-off (the benchmark checks that before timing).
+# Proximal settings of the timed rows: the cheapest we found that agree with
+# our library to round-off on Table 1 (mu = 1e-8: one iteration leaves
+# ~2e-8 from the regularisation, the second removes it, to ~1e-14; mu =
+# 1e-12 with one iteration leaves ~2e-12).  The benchmark checks the
+# agreement before timing.
 MU = 1e-8
-MAX_ITER = 3
+MAX_ITER = 2
 AGREE_TOL = 1e-9
 
 
@@ -223,7 +226,8 @@ def _files(tmp: Path, meta, lib, st: States, order: str):
 def _run(exe, mf, sf, repeats, calls, mu, max_iter) -> dict:
     out = subprocess.run([str(exe), str(mf), str(sf), str(repeats), str(calls), repr(float(mu)), str(int(max_iter))],
                          check=True, capture_output=True, text=True).stdout
-    return json.loads(out.replace("nan", "NaN"))
+    # printf writes a NaN as nan (or -nan), JSON wants NaN
+    return json.loads(re.sub(r"(?<=[:\s])-?nan\b", "NaN", out))
 
 
 def caveats(exe, meta, lib, st: States) -> dict:

@@ -55,9 +55,11 @@ static volatile double g_sink;
  * the scenario). */
 static double KP[NQ], KV[NQ], SM_P[NQ], SM_KS[NQ], SM_PHI;
 
+/* Thread CPU time: time spent descheduled on a shared machine is not the
+ * cost of a call (bench/csrc/peer_ours.h uses the same clock). */
 static double now_ns(void) {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
 }
 
@@ -166,6 +168,29 @@ static int k_rk4_step(long i, double *acc) {
     return HMPLANT_OK;
 }
 
+/* The same step through the validated-model API (parameters and mode
+ * checked once, in HMPLANT_MODEL_INIT): what hmsim would cost per step if
+ * it held a model for the plant and one for the controller. */
+static int k_rk4_step_model(long i, double *acc) {
+    const double dt = 1e-4;
+    double x[2 * NQ], k[4][2 * NQ], xs[2 * NQ], tau[NQ];
+    int s, j, st;
+    memcpy(x, Q(i), NQ * sizeof(double));
+    memcpy(x + NQ, DQ(i), NQ * sizeof(double));
+    st = HMPLANT_MODEL_SLIDING_MODE(&g_model, SM_P, SM_KS, SM_PHI, x, x + NQ, QDES(i), DQDES(i), DDQDES(i), tau);
+    if (st != HMPLANT_OK) return st;
+    for (s = 0; s < 4; ++s) {
+        const double h = (s == 0) ? 0.0 : (s == 3 ? dt : 0.5 * dt);
+        for (j = 0; j < 2 * NQ; ++j) xs[j] = x[j] + (s == 0 ? 0.0 : h * k[s - 1][j]);
+        for (j = 0; j < NQ; ++j) k[s][j] = xs[NQ + j];
+        st = HMPLANT_MODEL_FORWARD_DYNAMICS(&g_model, xs, xs + NQ, tau, &k[s][NQ]);
+        if (st != HMPLANT_OK) return st;
+    }
+    for (j = 0; j < 2 * NQ; ++j) x[j] += dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]);
+    *acc += x[0];
+    return HMPLANT_OK;
+}
+
 #ifdef BENCH_RAW_BODY
 /* The CasADi body alone, called the way the checking layer calls it but
  * without the input checks, the guard checks and the output copy. */
@@ -257,6 +282,7 @@ static const struct kernel KERNELS[] = {
     {HMPLANT_PREFIX "_computed_torque", k_computed_torque, 1},
     {HMPLANT_PREFIX "_sliding_mode", k_sliding_mode, 1},
     {"rk4_step_sliding_mode", k_rk4_step, 4},
+    {"rk4_step_model", k_rk4_step_model, 4},
 #ifdef BENCH_RAW_BODY
     {HMPLANT_PREFIX "_cg_inverse_dynamics", k_inverse_dynamics_body, 1},
 #endif
