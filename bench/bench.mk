@@ -26,8 +26,13 @@ $(BENCH_RAW): $(BENCH_SRC) $(GEN_SOURCES)
 	$(CC) $(CSTD) $(BENCH_PLANT) -DBENCH_RAW_SOURCE='"$(BENCH_MECH).c"' \
 	    -DBENCH_RAW_BODY=$(BENCH_MECH)_cg_inverse_dynamics -o $@ $(BENCH_SRC) -lm
 
-# The MuJoCo extra is optional: if it does not install, the benchmark runs
-# without the MuJoCo rows and says why in the report.
+# The peers are optional extras ([bench]: MuJoCo; [pinocchio]: the pin wheel
+# and Eigen's headers for the C++ harness): whatever does not install, the
+# benchmark runs without its rows and says why in the report.  bench.extras
+# installs only the missing pins, never an editable copy of the project (the
+# venv may be shared).  The MuJoCo and Pinocchio harnesses are compiled by
+# python -m bench against the installed wheels (build/bench_mujoco_<version>,
+# build/bench_pinocchio_<version>; the latter takes minutes, once).
 bench: $(VENV_STAMP) $(LIB) $(HMSIM) $(HMBATCH) $(BENCH_C) $(BENCH_RAW)
-	$(PY) -m pip install --quiet -e ".[bench]" || echo "bench: installing the [bench] extra failed; MuJoCo rows will be skipped"
+	$(PY) -m bench.extras bench pinocchio || echo "bench: installing an extra failed; its rows will be skipped"
 	$(PY) -m bench --out out/bench
