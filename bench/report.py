@@ -39,9 +39,13 @@ def render(res) -> str:
              "the median of the per-repeat ratios.")
     load = m["load_average_at_start"] or [0.0]
     L.append("")
-    L.append(f"**Preliminary numbers.**  This run shared a 2-core machine with other jobs (load average "
-             f"{load[0]:.1f} at the start): absolute times are inflated and noisy, the same-process ratios much "
-             "less so.  The lead re-runs `make bench` on a quiet machine before these numbers are quoted.")
+    if load[0] >= 0.5 * (m["cores"] or 1):
+        L.append(f"**Preliminary numbers.**  This run shared the {m['cores']}-core machine with other jobs (load "
+                 f"average {load[0]:.1f} at the start): absolute times are inflated and noisy, the same-process "
+                 "ratios and the instruction counts much less so.  Re-run `make bench` on a quiet machine before "
+                 "quoting a time.")
+    else:
+        L.append(f"The machine was quiet at the start (load average {load[0]:.2f} on {m['cores']} cores).")
     L.append("")
     L.append("## Machine")
     L.append("")
@@ -311,19 +315,11 @@ def findings(res) -> list[str]:
         "vector would gain from an API that validates p once (e.g. a checked parameter struct), not from dropping "
         "the state checks.",
         f"- Forward dynamics ({fdyn:.0f} ns) is the same D, C, G plus a 2x2 solve and the inertia guard.",
-        f"- Closed loop: hmsim takes {res['closed_loop']['ours']['ns_per_step']:.0f} ns per step against "
-        f"{c['rk4_step_sliding_mode']['median']:.0f} ns for the bare step (1 controller + 4 forward dynamics) in the "
-        "harness; the rest is hmsim's extra `fivebar_dependent_angles` per sample (for its q34 output), the "
-        "desired trajectory (6 sin/cos per sample) and the stores.  50 ms for 100,000 steps is 500 ns per step "
-        "= ~100 ns per model call: the same gap as the per-call targets.",
-        "- MuJoCo computes the same inverse dynamics (to round-off) through its general pipeline (kinematics, "
-        "composite inertia, constraint Jacobian and solver); the speed-up ratios scale directly with our "
-        "per-call cost.",
     ]
+    out += closed_loop_findings(res)
+    out += peer_findings(res)
     return out
 
-
-_FORMS = (("model_", "validated model"), ("", "flat"))
 
 
 def _peer_rows(L, label, row):
@@ -556,7 +552,7 @@ def closed_loop_section(res) -> list[str]:
     L.append("")
     L.append("| q_dep recorded | CPU time, 10 s | relative to every sample |")
     L.append("|---|---:|---:|")
-    for name, v in qv.items():
+    for name, v in sorted(qv.items(), key=lambda kv: kv[1]["qdep_every"]):
         L.append(f"| {name} | {v['cpu_seconds']['median'] * scale * 1e3:.1f} ms | {v['relative_to_every_sample']:.2f} |")
     L.append("")
     step, step_m = c["rk4_step_sliding_mode"]["median"], c["rk4_step_model"]["median"]
@@ -580,3 +576,65 @@ def closed_loop_section(res) -> list[str]:
                  f"{prof['parameter_checks_per_step']:,.0f} | {prof['parameter_checks_per_step'] / tot * 100:.0f} % |")
         L.append("")
     return L
+
+
+def closed_loop_findings(res) -> list[str]:
+    cl, c = res["closed_loop"], res["c"]
+    ns_step = cl["ours"]["cpu_seconds"]["median"] / cl["steps"] * 1e9
+    # by qdep_every, not by dict order (bench.json is written with sorted keys)
+    qv = sorted(cl["qdep_variants"].values(), key=lambda v: v["qdep_every"])
+    out = [f"- Closed loop: {ns_step:.0f} ns per step (CPU time), {ns_step * 1e5 * 1e-6:.0f} ms for 10 s, against "
+           "50 ms = 500 ns per step.  Recording q_dep every `output_every` samples (`qdep_every`) costs "
+           f"{qv[1]['relative_to_every_sample']:.2f}x the every-sample run; the bare step is "
+           f"{c['rk4_step_sliding_mode']['median']:.0f} ns (flat calls) and "
+           f"{c['rk4_step_model']['median']:.0f} ns (validated-model calls) in the C harness."]
+    prof = cl.get("profile")
+    if prof:
+        ps, tot = prof["per_step"], prof["total_per_step"]
+        share = {k: v / tot for k, v in ps.items()}
+        fd = share["forward dynamics (4 per step, RK4)"]
+        ctl = share["controller (sliding mode)"]
+        qd = share["dependent angles (q_dep output)"]
+        de = share["desired trajectory (sin/cos)"]
+        ch = prof["parameter_checks_per_step"] / tot
+        out.append(
+            f"- Where the loop's time goes (instructions): forward dynamics {fd:.0%}, the controller {ctl:.0%}, "
+            f"q_dep for the output {qd:.0%}, the desired trajectory's sin/cos {de:.0%}, the loop itself "
+            f"{share['loop, RK4 arithmetic, stores']:.0%}; the parameter checks inside every model call are "
+            f"{ch:.0%}.  Changes to `sim/csrc/hmsim.c` that follow (not made here: that file has another owner): "
+            "(1) record q_dep only at kept samples by default (callers pass `qdep_every = output_every`; the "
+            "option exists); (2) call `HMPLANT_MODEL_INIT` once for the plant's and once for the controller's "
+            "parameters in `hmsim_run_actuated` and use `HMPLANT_MODEL_FORWARD_DYNAMICS` in `rhs` and "
+            "`HMPLANT_MODEL_SLIDING_MODE` / `HMPLANT_MODEL_COMPUTED_TORQUE` in `control`, which removes the "
+            "parameter checks from the loop (compare `rk4_step_model` with `rk4_step_sliding_mode`); "
+            "(3) the desired trajectory's sines by angle addition from the previous sample (re-seeded with "
+            "sin/cos every few hundred samples), or leave it: it is small.  Even with all three the loop stays "
+            f"above 500 ns per step while the 5 model calls per step cost {c['rk4_step_model']['median']:.0f} ns: "
+            "the 50 ms target needs ~90 ns per forward-dynamics call, i.e. the per-call floor work of issue 16 "
+            "item 1.")
+    return out
+
+
+def peer_findings(res) -> list[str]:
+    out = []
+    peers = res.get("peers", {})
+    mj, pn = peers.get("mujoco"), peers.get("pinocchio")
+    if mj:
+        d = mj["defaults/cycle"]["same_process_ratios"]
+        out.append(f"- MuJoCo {mj['defaults/cycle']['version']} with its defaults: our validated-model calls are "
+                   f"{d['model_inverse']:.1f}x faster than `mj_inverse` (target 20x) and {d['model_forward']:.1f}x "
+                   f"than `mj_forward` (target 25x); flat calls {d['inverse']:.1f}x and {d['forward']:.1f}x.  The "
+                   "benchmark's stiff settings cost MuJoCo no more per call, so the choice between them is about "
+                   "accuracy (see the agreement table), not speed.")
+    if pn:
+        r = pn["same_process_ratios"]
+        out.append(f"- Pinocchio {pn['version']}: `constraintDynamics` takes {r['model_forward']:.1f}x our "
+                   f"validated-model forward dynamics (target 25x), the RNEA + null-space route "
+                   f"{r['model_inverse']:.1f}x our inverse dynamics; both agree with ours to "
+                   f"{max(pn['agreement']['inverse_max_rel'], pn['agreement']['forward_max_rel']):.0e} once mu > 0 "
+                   "and the bodies are in depth-first order.  Pinocchio solves the general problem (any tree, any "
+                   "constraint) at ~4 us per call; ours is the closed form of one mechanism.")
+    out.append("- MuJoCo computes the same inverse dynamics (to round-off) through its general pipeline (kinematics, "
+               "composite inertia, constraint Jacobian and solver); the speed-up ratios scale directly with our "
+               "per-call cost.")
+    return out

@@ -4,7 +4,8 @@ Timings are never asserted: the machine is shared and the quick mode's
 numbers mean little.  The test checks that every section is present, every
 ratio is finite and every alternative agreed with the library (each timing
 function checks that before it times).  MuJoCo rows are skipped, with the
-reason in the report, when mujoco is not importable.
+reason in the report, when mujoco is not importable; Pinocchio likewise
+when the pin wheel (and cmeel-eigen) are not installed.
 """
 
 from __future__ import annotations
@@ -81,3 +82,49 @@ def test_mujoco_model_matches_our_dynamics(quick_run):
     assert a["forward_max_rel"] < 1e-3
     cl = res["closed_loop"]["mujoco"]["python_loop"]
     assert cl["max_abs_diff_vs_ours"] < 1e-3
+
+
+def test_mujoco_peer_rows_agree_and_run_in_one_process(quick_run):
+    _, res = quick_run
+    if res["mujoco_skipped"]:
+        pytest.skip(res["mujoco_skipped"])
+    mj = res["peers"]["mujoco"]
+    for key in ("defaults/cycle", "defaults/fixed", "stiff/cycle", "stiff/fixed"):
+        row = mj[key]
+        assert row["agreement"]["inverse_max_rel"] < 1e-10, key
+        # the loop is one equality constraint: 3 rows, whatever the settings
+        assert row["nefc"] == 3, key
+        assert row["ours"]["model_inverse"]["median"] > 0 and row["inverse_dynamics"]["median"] > 0
+        assert all(math.isfinite(v) and v > 0 for v in row["same_process_ratios"].values()), key
+    # the default impedance is softer: its forward dynamics agree less well
+    assert mj["defaults/cycle"]["agreement"]["forward_max_rel"] > mj["stiff/cycle"]["agreement"]["forward_max_rel"]
+
+
+def test_pinocchio_agrees_and_its_caveats_show(quick_run):
+    _, res = quick_run
+    if res["pinocchio_skipped"]:
+        pytest.skip(res["pinocchio_skipped"])
+    pn = res["peers"]["pinocchio"]
+    assert pn["agreement"]["inverse_max_rel"] < 1e-12 and pn["agreement"]["forward_max_rel"] < 1e-12
+    assert pn["body_order"] == ["link1", "link3", "link2", "link4"]
+    cv = pn["caveats"]
+    # Pinocchio's default mu = 0 factorises the rank-deficient 3D point constraint: NaN
+    assert cv["mu_zero"]["forward_nan"] == pn["agreement"]["n_states"]
+    # the description's (breadth-first) body order gives wrong accelerations without an error
+    assert cv["described_order"]["forward_nan"] == 0 and cv["described_order"]["forward_max_rel"] > 1e-3
+
+
+def test_closed_loop_qdep_variants_keep_the_states(quick_run):
+    _, res = quick_run
+    qv = res["closed_loop"]["qdep_variants"]
+    assert [v["qdep_every"] for v in qv.values()][0] == 1
+    assert all(v["relative_to_every_sample"] > 0 for v in qv.values())
+
+
+def test_report_leaves_a_place_for_the_batch_scaling_table(quick_run):
+    out, res = quick_run
+    text = (out / "report.md").read_text()
+    assert "## Batch scaling" in text and "bench/batch_scaling.py" in text
+    # a loaded machine is said to be loaded
+    assert ("Preliminary numbers" in text) == (res["machine"]["load_average_at_start"][0]
+                                               >= 0.5 * res["machine"]["cores"])
