@@ -134,6 +134,14 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinoc
     res["batch"] = {"n": cfg["batch_n"], "inverse_dynamics": harness.stats(walls_i),
                     "forward_dynamics": harness.stats(walls_f)}
 
+    try:  # bench/batch_scaling.py (another engineer's) fills the report's batch scaling section
+        from . import batch_scaling
+    except ImportError:
+        batch_scaling = None
+    if batch_scaling is not None and hasattr(batch_scaling, "measure"):
+        log("batch scaling ...")
+        res["batch_scaling"] = batch_scaling.measure(quick)
+
     res["library"] = {"path": str(lib.lib_path), "sha256_at_start": lib_hash,
                       "sha256_at_end": harness.file_hash(lib.lib_path)}
     res["floor"] = floor(res)

@@ -36,3 +36,4 @@ $(BENCH_RAW): $(BENCH_SRC) $(GEN_SOURCES)
 bench: $(VENV_STAMP) $(LIB) $(HMSIM) $(HMBATCH) $(BENCH_C) $(BENCH_RAW)
 	$(PY) -m bench.extras bench pinocchio || echo "bench: installing an extra failed; its rows will be skipped"
 	$(PY) -m bench --out out/bench
+	cp out/bench/report.md BENCHMARKS.md

@@ -144,13 +144,7 @@ def render(res) -> str:
         L.append(f"| {fn} | {_ns(b)} | {_ns(p)} | {p / b:,.0f}x | {_ns(res['c']['fivebar_' + fn]['median'])} |")
     L.append("")
 
-    L.append("## Batch scaling")
-    L.append("")
-    L.append("<!-- batch scaling: bench/batch_scaling.py (another engineer) fills this section: per-state time of "
-             "the vectorised batch API from n = 1 to 1e6 -->")
-    L.append("")
-    L.append("*(placeholder: the scaling table of `bench/batch_scaling.py` goes here)*")
-    L.append("")
+    L.extend(batch_scaling_section(res))
 
     L.append("## Cost of the input checks")
     L.append("")
@@ -638,3 +632,28 @@ def peer_findings(res) -> list[str]:
                "composite inertia, constraint Jacobian and solver); the speed-up ratios scale directly with our "
                "per-call cost.")
     return out
+
+
+def batch_scaling_section(res) -> list[str]:
+    """The table of bench/batch_scaling.py, if it ran: res["batch_scaling"]
+    = {"text": optional paragraph, "rows": [{column: value, ...}, ...]},
+    printed as given (columns from the first row)."""
+    L = ["## Batch scaling", ""]
+    bs = res.get("batch_scaling")
+    if not bs or not bs.get("rows"):
+        L.append("<!-- batch scaling: filled by bench/batch_scaling.py (measure(quick) -> {'text', 'rows'}) -->")
+        L.append("")
+        L.append("*(placeholder: the per-state time of the vectorised batch API from n = 1 to 1e6, from "
+                 "`bench/batch_scaling.py`, goes here)*")
+        L.append("")
+        return L
+    if bs.get("text"):
+        L += [bs["text"], ""]
+    cols = list(bs["rows"][0])
+    L.append("| " + " | ".join(cols) + " |")
+    L.append("|" + "|".join("---:" for _ in cols) + "|")
+    for row in bs["rows"]:
+        L.append("| " + " | ".join(f"{row[c]:,.4g}" if isinstance(row[c], float) else str(row[c]) for c in cols)
+                 + " |")
+    L.append("")
+    return L

@@ -9,9 +9,9 @@
  *     qpos[nq] qvel[nv] qacc[nv] ctrl[nu] (MuJoCo's coordinates) and
  *     q dq ddq tau (ours, HMPLANT_NQ each): the same consistent states.
  *   cycle (default): every MuJoCo call takes the next state, as our calls do.
- *   fixed: every MuJoCo call repeats state 0, as a minimal harness does;
- *     mj_forward then warm-starts from the previous call's answer, which is
- *     already this call's (forward_solver_iterations shows it).
+ *   fixed: every MuJoCo call repeats state 0, as a minimal harness does
+ *     (mj_forward's warm start is then the exact answer;
+ *     forward_solver_iterations shows whether the solver gains from it).
  * Prints {"mj_inverse": [ns per call ...], "mj_forward": [...],
  *         "ours_inverse": [...], ... (bench/csrc/peer_ours.h),
  *         "forward_solver_iterations": mean solver iterations per mj_forward}.
