@@ -495,18 +495,21 @@ def mujoco_explanation(res) -> list[str]:
                    f"{dc['mj_forward'] / sc['mj_forward'] - 1:+.0%} for `mj_forward`): the benchmark model disables "
                    "contacts with a flag, the default one still runs the (empty) collision pass.  Tolerance 1e-14 "
                    "vs 1e-8 costs nothing, since one Newton step converges.")
-    out.append("- **Version**: measured once here, in the same way (callgrind): MuJoCo 4.1.0 executes ~6 % fewer "
-               "instructions per `mj_inverse` and ~10-13 % fewer per `mj_forward` than 4.0.0 on both models, so "
-               "with 4.1 our ratios drop by about that much.  The benchmark pins 4.0.0 (`[bench]` extra).")
-    out.append("- **Measurement**: the earlier BENCHMARKS.md (16x / 32x, 2.08 us per `mj_inverse`) timed MuJoCo and "
-               "our library in separate processes at different moments, with all `mj_inverse` repeats before all "
-               "`mj_forward` repeats, under wall-clock time on this shared machine.  MuJoCo executes ~15x our "
-               "instructions, so a ratio of 32x (and a 2x slower `mj_inverse` than a minimal harness gets) was load "
-               "that hit one side, not the model or the harness.  The ratios above are in one process, interleaved, "
-               f"on thread CPU time: `mj_inverse` {d['same_process_ratios']['model_inverse']:.1f}x (defaults) / "
-               f"{s['same_process_ratios']['model_inverse']:.1f}x (benchmark settings), `mj_forward` "
+    out.append("- **Version**: measured once here, in the same way (callgrind, the same harness and states, "
+               "2026-12-16): MuJoCo 4.1.0 executes ~6 % fewer instructions per `mj_inverse` and ~10-13 % fewer per "
+               "`mj_forward` than 4.0.0 on both models, so with 4.1 our ratios drop by about that much.  The "
+               "benchmark pins 4.0.0 (`[bench]` extra).")
+    out.append("- **Measurement**: the earlier BENCHMARKS.md (16x / 32x, 2.08 us per `mj_inverse`) divided MuJoCo's "
+               "time from one process by ours from another, measured minutes apart on this shared machine with "
+               "wall-clock time, all `mj_inverse` repeats before all `mj_forward` repeats.  Neither the model nor "
+               "the harness changes MuJoCo's work by more than ~10 % (above), so the 2x was load on one side of "
+               "the division, not a property of either.  The ratios here are measured in one process, repeats "
+               f"interleaved, on thread CPU time: `mj_inverse` {d['same_process_ratios']['model_inverse']:.1f}x "
+               f"(defaults) / {s['same_process_ratios']['model_inverse']:.1f}x (benchmark settings), `mj_forward` "
                f"{d['same_process_ratios']['model_forward']:.1f}x / {s['same_process_ratios']['model_forward']:.1f}x "
-               "for the validated-model calls.")
+               "for the validated-model calls.  (Valgrind's instruction counts of MuJoCo are not comparable with "
+               "ours in absolute terms: MuJoCo may take other SIMD paths under valgrind; compare its variants with "
+               "each other only.)")
     return out
 
 
