@@ -566,7 +566,7 @@ def closed_loop_section(res) -> list[str]:
         L.append("| part | instructions/step | share |")
         L.append("|---|---:|---:|")
         tot = prof["total_per_step"]
-        for k, v in prof["per_step"].items():
+        for k, v in sorted(prof["per_step"].items(), key=lambda kv: -kv[1]):  # largest first
             L.append(f"| {k} | {v:,.0f} | {v / tot * 100:.0f} % |")
         L.append(f"| total | {tot:,.0f} | |")
         L.append(f"| of which parameter checks (`check_params`, in every model call) | "
