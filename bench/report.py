@@ -496,8 +496,10 @@ def mujoco_explanation(res) -> list[str]:
                    "contacts with a flag, the default one still runs the (empty) collision pass.  Tolerance 1e-14 "
                    "vs 1e-8 costs nothing, since one Newton step converges.")
     out.append("- **Version**: measured once here, in the same way (callgrind, the same harness and states, "
-               "2026-12-16): MuJoCo 4.1.0 executes ~6 % fewer instructions per `mj_inverse` and ~10-13 % fewer per "
-               "`mj_forward` than 4.0.0 on both models, so with 4.1 our ratios drop by about that much.  The "
+               "2026-12-16): MuJoCo 4.1.0 executes 3-6 % fewer instructions per `mj_inverse` "
+               "(16,726 vs 17,778 with the defaults, 15,803 vs 16,294 with the benchmark settings) and 13-15 % fewer "
+               "per `mj_forward` (23,079 vs 26,983; 22,176 vs 25,556) than 4.0.0, so with 4.1 our ratios drop by "
+               "about that much.  The "
                "benchmark pins 4.0.0 (`[bench]` extra).")
     out.append("- **Measurement**: the earlier BENCHMARKS.md (16x / 32x, 2.08 us per `mj_inverse`) divided MuJoCo's "
                "time from one process by ours from another, measured minutes apart on this shared machine with "
