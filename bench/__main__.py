@@ -43,7 +43,8 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinoc
     cfg = QUICK if quick else FULL
     t_start = time.perf_counter()
     res: dict = {"quick": quick, "config": {k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
-                 "machine": harness.machine(), "tools": harness.tool_versions()}
+                 "machine": harness.machine(), "tools": harness.tool_versions(),
+                 "python_clock": harness.PYTHON_CLOCK}
     # Load both libraries first: the batch library resolves libfivebar.so to
     # the copy already loaded, so both see the same build even if someone
     # rebuilds build/libfivebar.so during the run (recorded below).
@@ -125,12 +126,12 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinoc
         raise AssertionError("batch inverse dynamics differs from the per-call library")
     walls_i, walls_f = [], []
     for _ in range(cfg["batch_repeats"]):
-        t0 = time.perf_counter_ns()
+        t0 = time.thread_time_ns()
         bt.inverse_dynamics(st.p, 1, q, dq, ddq)
-        walls_i.append((time.perf_counter_ns() - t0) / cfg["batch_n"])
-        t0 = time.perf_counter_ns()
+        walls_i.append((time.thread_time_ns() - t0) / cfg["batch_n"])
+        t0 = time.thread_time_ns()
         bt.forward_dynamics(st.p, 1, q, dq, tau)
-        walls_f.append((time.perf_counter_ns() - t0) / cfg["batch_n"])
+        walls_f.append((time.thread_time_ns() - t0) / cfg["batch_n"])
     res["batch"] = {"n": cfg["batch_n"], "inverse_dynamics": harness.stats(walls_i),
                     "forward_dynamics": harness.stats(walls_f)}
 

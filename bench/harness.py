@@ -144,16 +144,21 @@ def run_c_harness(exe: Path, states: States, repeats: int, calls: int) -> dict:
     return {k: stats(v) for k, v in raw.items() if isinstance(v, list)}
 
 
+# The clock of every Python-side timing: this thread's CPU time, as the C
+# harnesses use (time spent descheduled on a shared machine is not counted).
+PYTHON_CLOCK = "thread CPU time"
+
+
 def time_python(fn, states: States, repeats: int, calls: int) -> dict:
     """ns per call of fn(i) cycling over the states, median of repeats."""
     fn(0)
     samples = []
     n = states.n
     for _ in range(repeats):
-        t0 = time.perf_counter_ns()
+        t0 = time.thread_time_ns()
         for c in range(calls):
             fn(c % n)
-        samples.append((time.perf_counter_ns() - t0) / calls)
+        samples.append((time.thread_time_ns() - t0) / calls)
     return stats(samples)
 
 

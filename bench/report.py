@@ -91,7 +91,9 @@ def render(res) -> str:
     L.append("Same mechanism, same states.  Ratio = their median / our C median "
              f"(ours: inverse {_ns(res['c']['fivebar_inverse_dynamics']['median'])}, forward "
              f"{_ns(res['c']['fivebar_forward_dynamics']['median'])}).  Every alternative is checked against the "
-             "library on a few states before it is timed.")
+             "library on a few states before it is timed.  These rows divide a time measured in this Python process "
+             f"({res.get('python_clock', 'wall-clock time')}) by the C harness's, another process: under load "
+             "they are the least reliable numbers here.")
     L.append("")
     L.append("| alternative | inverse dynamics | ratio | forward dynamics | ratio | notes |")
     L.append("|---|---:|---:|---:|---:|---|")
