@@ -6,6 +6,12 @@ library is one translation unit and every CasADi symbol is ``static``: a
 static link exports only the documented API.  Dense outputs, ``int``
 indices.  CasADi writes its own version into the file; we prepend our
 banner so the file says what generated it.
+
+Each function's body is then re-printed from its SX algorithm in an order
+that keeps fewer values live (``codegen/sx_schedule.py``): the same
+operations, operands and literals as CasADi's, so the same bits, on a
+smaller stack.  The bodies use local variables only, never CasADi's work
+vector, so :func:`work_sizes` reports no ``w``.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from . import sx_algorithm, sx_schedule
 from .files import write_if_changed
 
 CASADI_OPTIONS = {
@@ -48,8 +55,29 @@ def _all_static(body: str) -> str:
     return body
 
 
+# CasADi's entry point for a function and the static body it calls.
+_ENTRY = re.compile(r"^CASADI_SYMBOL_EXPORT int (\w+)\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                    r"casadi_int\* iw, casadi_real\* w, int mem\)\{\n  return (casadi_f\d+)\(", re.MULTILINE)
+_BODY = "static int {}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{\n"
+
+
 def work_sizes(f: ca.Function) -> dict:
-    return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": int(f.sz_w())}
+    # w: the re-printed bodies keep every value in a local variable
+    return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": 0}
+
+
+def _reschedule(text: str, functions: dict) -> str:
+    """Replace the body of every function in ``functions`` (name -> SX
+    Function) by its re-ordered algorithm."""
+    entries = dict(_ENTRY.findall(text))
+    for name, f in functions.items():
+        head = _BODY.format(entries[name])
+        start = text.index(head) + len(head)
+        end = text.index("\n}\n", start)
+        alg = sx_algorithm.read(f, text[start:end])
+        lines, _ = sx_schedule.render(alg, sx_schedule.order(alg))
+        text = text[:start] + "\n".join(lines + ["  return 0;"]) + text[end:]
+    return text
 
 
 def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double") -> str:
@@ -60,7 +88,8 @@ def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double") 
         cg.add(e.casadi)
     with tempfile.TemporaryDirectory() as tmp:
         cg.generate(tmp + "/")
-        body = _all_static((Path(tmp) / f"{name}.c").read_text(encoding="utf-8"))
+        body = (Path(tmp) / f"{name}.c").read_text(encoding="utf-8")
+    body = _all_static(_reschedule(body, {e.casadi.name(): e.casadi for e in exported}))
     if real == "float":
         body = _single_precision(body)
     write_if_changed(out_dir / f"{name}.inc", banner + body)

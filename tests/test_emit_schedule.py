@@ -1,0 +1,108 @@
+"""The re-ordered bodies (codegen/sx_schedule.py) compute the same bits as
+CasADi's own print of the same functions, and need fewer live values.
+
+Independent of the rest of the pipeline: CasADi's unmodified C and the
+re-ordered C of one function are each compiled into a shared object and
+called through CasADi's calling convention on random inputs (not only
+consistent states: bit-identity must hold for any input, NaN included).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from codegen import casadi_emit, sx_algorithm, sx_schedule
+from codegen.casadi_model import casadi_model
+
+FUNCTIONS = ("inverse_dynamics", "forward_dynamics", "sliding_mode", "inverse_dynamics_jacobian", "adaptive")
+
+
+@pytest.fixture(scope="module")
+def model():
+    return casadi_model("fivebar")
+
+
+def _casadi_text(f: ca.Function, real: str) -> str:
+    cg = ca.CodeGenerator("body.c", {**casadi_emit.CASADI_OPTIONS, "casadi_real": real})
+    cg.add(f)
+    with tempfile.TemporaryDirectory() as tmp:
+        cg.generate(tmp + "/")
+        return (Path(tmp) / "body.c").read_text()
+
+
+def _compile(text: str, where: Path, tag: str):
+    src, so = where / f"{tag}.c", where / f"{tag}.so"
+    src.write_text(text)
+    subprocess.run(["cc", "-std=c99", "-O2", "-fPIC", "-shared", "-o", str(so), str(src), "-lm"], check=True)
+    return ctypes.CDLL(str(so))
+
+
+def _call(lib, f: ca.Function, real, inputs):
+    ptr = ctypes.POINTER(real)
+    fn = getattr(lib, f.name())
+    fn.argtypes = [ctypes.POINTER(ptr), ctypes.POINTER(ptr), ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
+    ins = [(real * len(x))(*x) for x in inputs]
+    outs = [(real * f.nnz_out(i))() for i in range(f.n_out())]
+    arg = (ptr * max(f.sz_arg(), 1))(*[ctypes.cast(x, ptr) for x in ins])
+    res = (ptr * max(f.sz_res(), 1))(*[ctypes.cast(x, ptr) for x in outs])
+    w = (real * max(f.sz_w(), 1))()   # CasADi's own print may use it; ours does not
+    iw = (ctypes.c_int * max(f.sz_iw(), 1))()
+    assert fn(arg, res, iw, w, 0) == 0
+    return [np.array(o[:]) for o in outs]
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("short", FUNCTIONS)
+def test_reordered_body_is_bit_identical_to_casadis(model, short, real, tmp_path):
+    f = model.raws[short]
+    original = _casadi_text(f, real)
+    reordered = casadi_emit._reschedule(original, {f.name(): f})
+    assert reordered != original
+    ctype = ctypes.c_double if real == "double" else ctypes.c_float
+    a, b = _compile(original, tmp_path, "casadi"), _compile(reordered, tmp_path, "ours")
+    rng = np.random.default_rng(11)
+    view = np.uint64 if real == "double" else np.uint32
+    for _ in range(200):
+        inputs = [rng.uniform(-2.0, 2.0, f.nnz_in(i)) for i in range(f.n_in())]
+        inputs[0] = rng.uniform(0.05, 1.5, f.nnz_in(0))  # parameters: positive lengths and masses
+        for i, (x, y) in enumerate(zip(_call(a, f, ctype, inputs), _call(b, f, ctype, inputs))):
+            dt = np.float64 if real == "double" else np.float32
+            assert np.array_equal(x.astype(dt).view(view), y.astype(dt).view(view)), (
+                f"{f.name()} output {i} differs in bits:\n{x}\n{y}")
+
+
+@pytest.mark.parametrize("short", FUNCTIONS)
+def test_schedule_never_needs_more_values_than_casadis_order(model, short):
+    f = model.raws[short]
+    text = _casadi_text(f, "double")
+    entries = dict(casadi_emit._ENTRY.findall(text))
+    head = casadi_emit._BODY.format(entries[f.name()])
+    start = text.index(head) + len(head)
+    alg = sx_algorithm.read(f, text[start:text.index("\n}\n", start)])
+    seq = sx_schedule.order(alg)
+    assert sorted(seq) == list(range(len(alg.nodes)))
+    casadi_live = sx_schedule.live_count(alg, list(range(len(alg.nodes))))
+    assert casadi_live == f.sz_w(), "the live count does not reproduce CasADi's own work size"
+    assert sx_schedule.live_count(alg, seq) <= casadi_live
+
+
+def test_reader_refuses_a_body_that_does_not_match_the_instructions(model):
+    f = model.raws["gravity_vector"]
+    text = _casadi_text(f, "double")
+    entries = dict(casadi_emit._ENTRY.findall(text))
+    head = casadi_emit._BODY.format(entries[f.name()])
+    start = text.index(head) + len(head)
+    body = text[start:text.index("\n}\n", start)]
+    line = next(ln for ln in body.splitlines() if "*" in ln and "=(a" in ln)
+    # an operand read from another work slot than the instruction's
+    broken = body.replace(line, line.replace("=(a", "=(a9", 1))
+    with pytest.raises(sx_algorithm.AlgorithmError, match="work slots"):
+        sx_algorithm.read(f, broken)
+    sx_algorithm.read(f, body)
