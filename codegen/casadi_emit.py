@@ -12,6 +12,11 @@ that keeps fewer values live (``codegen/sx_schedule.py``): the same
 operations, operands and literals as CasADi's, so the same bits, on a
 smaller stack.  The bodies use local variables only, never CasADi's work
 vector, so :func:`work_sizes` reports no ``w``.
+
+Before the re-ordering, divisions by a shared denominator become
+multiplications by one reciprocal (``codegen/sx_divisions.py``); that
+changes results at round-off, so it is a switch: ``SHARED_RECIPROCALS``,
+or ``emit(..., shared_reciprocals=False)`` for CasADi's bits.
 """
 
 from __future__ import annotations
@@ -22,8 +27,11 @@ from pathlib import Path
 
 import casadi as ca
 
-from . import sx_algorithm, sx_schedule
+from . import sx_algorithm, sx_divisions, sx_schedule
 from .files import write_if_changed
+
+# x/d, y/d -> r = 1./d, x*r, y*r for every denominator used twice or more
+SHARED_RECIPROCALS = True
 
 CASADI_OPTIONS = {
     "with_header": False,
@@ -66,21 +74,24 @@ def work_sizes(f: ca.Function) -> dict:
     return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": 0}
 
 
-def _reschedule(text: str, functions: dict) -> str:
+def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False) -> str:
     """Replace the body of every function in ``functions`` (name -> SX
-    Function) by its re-ordered algorithm."""
+    Function) by its re-ordered algorithm (with shared reciprocals if asked)."""
     entries = dict(_ENTRY.findall(text))
     for name, f in functions.items():
         head = _BODY.format(entries[name])
         start = text.index(head) + len(head)
         end = text.index("\n}\n", start)
         alg = sx_algorithm.read(f, text[start:end])
+        if shared_reciprocals:
+            alg, _ = sx_divisions.shared_reciprocals(alg)
         lines, _ = sx_schedule.render(alg, sx_schedule.order(alg))
         text = text[:start] + "\n".join(lines + ["  return 0;"]) + text[end:]
     return text
 
 
-def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double") -> str:
+def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
+         shared_reciprocals: bool | None = None) -> str:
     """Generate ``<stem>_bodies.inc`` into ``out_dir``; return its name."""
     name = f"{stem}_bodies"
     cg = ca.CodeGenerator(f"{name}.c", {**CASADI_OPTIONS, "casadi_real": real})
@@ -89,7 +100,9 @@ def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double") 
     with tempfile.TemporaryDirectory() as tmp:
         cg.generate(tmp + "/")
         body = (Path(tmp) / f"{name}.c").read_text(encoding="utf-8")
-    body = _all_static(_reschedule(body, {e.casadi.name(): e.casadi for e in exported}))
+    if shared_reciprocals is None:
+        shared_reciprocals = SHARED_RECIPROCALS
+    body = _all_static(_reschedule(body, {e.casadi.name(): e.casadi for e in exported}, shared_reciprocals))
     if real == "float":
         body = _single_precision(body)
     write_if_changed(out_dir / f"{name}.inc", banner + body)
