@@ -71,6 +71,22 @@ class Algorithm:
     nodes: tuple[Node, ...]     # in CasADi's order, operands before users
     stores: tuple[Store, ...]   # in CasADi's order
 
+    def pruned(self) -> "Algorithm":
+        """Without the nodes no output depends on (a rewrite can leave some)."""
+        keep = [False] * len(self.nodes)
+        stack = [s.node for s in self.stores]
+        while stack:
+            i = stack.pop()
+            if not keep[i]:
+                keep[i] = True
+                stack.extend(self.nodes[i].args)
+        where, nodes = {}, []
+        for i, n in enumerate(self.nodes):
+            if keep[i]:
+                nodes.append(Node(n.op, tuple(where[a] for a in n.args), n.pieces))
+                where[i] = len(nodes) - 1
+        return Algorithm(tuple(nodes), tuple(Store(s.out, s.nz, where[s.node]) for s in self.stores))
+
     def uses(self) -> list[list[int]]:
         """For each node, the nodes that read it (repeats kept)."""
         users: list[list[int]] = [[] for _ in self.nodes]

@@ -8,6 +8,7 @@ by the same few denominators many times (the five-bar's inverse dynamics:
 it builds an expression, so the rewrite is done here, on the algorithm
 read back from its C, just before printing.
 
+Where both e and e^2 are shared denominators, 1/e^2 is formed as (1/e)^2.
 It changes bits: x*(1/d) is x/d rounded twice, so each rewritten division
 moves by up to about one unit in the last place.  The pass is optional
 (``casadi_emit.emit(..., shared_reciprocals=...)``).
@@ -55,14 +56,19 @@ def shared_reciprocals(alg: Algorithm, min_uses: int = 2) -> tuple[Algorithm, in
             new.append(Node(n.op, args, n.pieces))
         where[i] = len(new) - 1
         if i in shared:
-            # reuse CasADi's own 1./d (same text) where it printed one
-            pieces = nodes[inverse[i]].pieces if i in inverse else _INV
-            new.append(Node(ca.OP_INV, (where[i],), pieces))
+            base = n.args[0] if n.op == ca.OP_SQ else None
+            if base is not None and where[base] in recip:
+                # 1/e^2 as (1/e)^2 when 1/e is at hand: one division fewer
+                new.append(Node(ca.OP_SQ, (recip[where[base]],), n.pieces))
+            else:
+                # reuse CasADi's own 1./d (same text) where it printed one
+                pieces = nodes[inverse[i]].pieces if i in inverse else _INV
+                new.append(Node(ca.OP_INV, (where[i],), pieces))
             recip[where[i]] = len(new) - 1
             if i in inverse:
                 where[inverse[i]] = len(new) - 1
     stores = tuple(Store(s.out, s.nz, where[s.node]) for s in alg.stores)
-    return Algorithm(tuple(new), stores), replaced
+    return Algorithm(tuple(new), stores).pruned(), replaced
 
 
 def operation_mix(alg: Algorithm) -> dict[str, int]:

@@ -89,14 +89,10 @@ def _bottom_up(alg: Algorithm, tie: str) -> list[int]:
 def order(alg: Algorithm) -> list[int]:
     """The candidate order with the fewest simultaneous values (ties: the
     earlier candidate, CasADi's own order first)."""
-    used = set()
-    users = alg.uses()
-    # nodes nothing reads and nothing stores are dead; CasADi never emits
-    # them, but keep the check so a schedule cannot drop a live one
-    for i in range(len(alg.nodes) - 1, -1, -1):
-        if users[i] or any(s.node == i for s in alg.stores):
-            used.add(i)
-    candidates = [[i for i in range(len(alg.nodes)) if i in used]]
+    n = len(alg.nodes)
+    if len(alg.pruned().nodes) != n:
+        raise ValueError("the algorithm has values no output needs; prune it first")
+    candidates = [list(range(n))]
     candidates += [_bottom_up(alg, t) for t in _TIE_BREAKS]
     for c in candidates[1:]:
         if sorted(c) != candidates[0]:
