@@ -70,8 +70,9 @@ _BODY = "static int {}(const casadi_real** arg, casadi_real** res, casadi_int* i
 
 
 def work_sizes(f: ca.Function) -> dict:
-    # w: the re-printed bodies keep every value in a local variable
-    return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": 0}
+    # w: a re-printed SX body keeps every value in a local variable
+    w = 0 if f.is_a("SXFunction") else int(f.sz_w())
+    return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": w}
 
 
 def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False) -> str:
@@ -79,6 +80,8 @@ def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False) ->
     Function) by its re-ordered algorithm (with shared reciprocals if asked)."""
     entries = dict(_ENTRY.findall(text))
     for name, f in functions.items():
+        if not f.is_a("SXFunction"):
+            continue                  # only an SX body prints one statement per instruction
         head = _BODY.format(entries[name])
         start = text.index(head) + len(head)
         end = text.index("\n}\n", start)

@@ -3,14 +3,24 @@
 The stack a compiled body needs is set by how many of its values are live
 at once: on a Cortex-M4 in double every arithmetic operation is a call into
 libgcc's soft-float, which leaves only r4-r11 across the call, so almost
-every live value sits in its own 8-byte stack slot (measured: the frame
-tracks 8 B per live value to within a few slots).  CasADi emits its
+every live value sits in its own 8-byte stack slot (the five-bar's frames
+there follow 8 B per live value to within a few slots).  CasADi emits its
 algorithm in depth-first order from the outputs.  Here a bottom-up list
 scheduler places, from the last statement backwards, the value that adds
 the fewest live values, with a few tie-breaks; the order with the fewest
-simultaneous values wins, CasADi's own order included, so a body never gets
-worse.  Only the order changes: every operation, operand order and literal
-stays CasADi's, so the results are bit-identical (``tests/test_emit_schedule.py``).
+simultaneous values wins, CasADi's own order included, so no body needs
+more values than before.  The compiler makes the final frame: on the M4
+(both precisions) every five-bar frame shrank or stayed, on x86-64, where
+GCC re-orders more itself, they moved by -32 % to +36 %
+(``embedded/stack_compare.py``).  Only the order changes: every operation,
+operand order and literal stays CasADi's, so the results are bit-identical
+(``tests/test_emit_schedule.py``).
+
+The order cannot go below the graph's own width: values shared by many
+terms (the velocity map, the sines and cosines) stay live across most of a
+body, so the large bodies (sliding mode, adaptive, the Jacobians) keep
+48-186 values live.  Going lower needs recomputation, which a C compiler
+merges back unless it sits behind a function boundary.
 """
 
 from __future__ import annotations

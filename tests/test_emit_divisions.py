@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from codegen import casadi_emit, sx_algorithm, sx_divisions, sx_schedule
+from codegen.casadi_model import casadi_model
 from codegen.cbuild import REPO
 from tests.test_emit_schedule import _call, _casadi_text, _compile
 
@@ -25,7 +26,6 @@ FUNCTIONS = ("inverse_dynamics", "forward_dynamics", "mass_matrix", "sliding_mod
 
 @pytest.fixture(scope="module")
 def model():
-    from codegen.casadi_model import casadi_model
     return casadi_model("fivebar")
 
 
