@@ -13,6 +13,8 @@ CC          ?= cc
 CBUILD      := $(PYTHON_BOOT) -m codegen.cbuild
 CSTD        := $(shell $(CBUILD) flags strict)
 CSHARED     := $(shell $(CBUILD) flags shared)
+# Added for the batch unit <p>_batch.c only (vectorised state loops).
+CBATCH      := $(shell $(CBUILD) flags batch)
 MECHANISMS  := $(shell $(CBUILD) mechanisms)
 # The default mechanism (the registry's first) is the one at generated/.
 LIB         := build/lib$(firstword $(MECHANISMS)).so
@@ -58,10 +60,16 @@ check-generated: $(VENV_STAMP)
 # Each library needs only its generated folder, a C compiler and libm.
 lib: $(LIBS)
 
+# The batch unit is compiled on its own, with CBATCH; as plain C99 (the
+# embedder's "cc *.c -lm") it also works, one state at a time.
 define LIB_RULE
-build/lib$(1).so: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
+build/$(1)_batch.o: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
 	@mkdir -p build
-	$$(CC) $$(CSTD) $$(CSHARED) -o $$@ $(call gendir,$(1))/*.c -lm
+	$$(CC) $$(CSTD) $$(CSHARED) $$(CBATCH) -c -o $$@ $(call gendir,$(1))/$(1)_batch.c
+
+build/lib$(1).so: build/$(1)_batch.o $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
+	@mkdir -p build
+	$$(CC) $$(CSTD) $$(CSHARED) -o $$@ $$(filter-out %_batch.c,$$(wildcard $(call gendir,$(1))/*.c)) build/$(1)_batch.o -lm
 endef
 $(foreach m,$(MECHANISMS),$(eval $(call LIB_RULE,$(m))))
 

@@ -32,6 +32,11 @@ FLAGS = {
     "asan": ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1"],
     "tsan": ["-g", "-fsanitize=thread", "-pthread"],
     "libs": ["-lm"],
+    # Added to "strict" for the batch translation unit <p>_batch.c only: the
+    # state loop's `omp simd` (no OpenMP runtime), sin/cos through libmvec
+    # (errno-free libm calls are what let them vectorise; the batch never
+    # passes libm a NaN or Inf), and HM_BATCH_SIMD, which turns both on.
+    "batch": ["-O3", "-fopenmp-simd", "-fno-math-errno", "-DHM_BATCH_SIMD"],
 }
 
 
@@ -90,20 +95,44 @@ def cc() -> str:
     return os.environ.get("CC", "cc")
 
 
-def compile_shared(sources, out: Path | str, include=(), extra=(), flags=("strict", "shared"),
-                   defines=(), link=()) -> Path:
-    """Compile ``sources`` into the shared library ``out``; raise with the
-    compiler's output on failure (warnings are errors under ``strict``)."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [cc()]
-    for f in flags:
-        cmd += FLAGS[f]
-    cmd += list(extra) + [f"-D{d}" for d in defines] + [f"-I{i}" for i in include]
-    cmd += ["-o", str(out), *map(str, sources), *link, *FLAGS["libs"]]
+# The generated batch translation unit, compiled with FLAGS["batch"] added.
+BATCH_SUFFIX = "_batch.c"
+
+
+def is_batch_source(src: Path | str) -> bool:
+    return Path(src).name.endswith(BATCH_SUFFIX)
+
+
+def _run(cmd: list[str]) -> None:
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(f"compile failed: {shlex.join(cmd)}\n{r.stderr}")
+
+
+def compile_shared(sources, out: Path | str, include=(), extra=(), flags=("strict", "shared"),
+                   defines=(), link=(), vectorise=True) -> Path:
+    """Compile ``sources`` into the shared library ``out``; raise with the
+    compiler's output on failure (warnings are errors under ``strict``).
+
+    A generated ``<p>_batch.c`` among them is compiled on its own with
+    FLAGS["batch"] added (``vectorise=False``: as plain C99, like the rest)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    common = [x for f in flags for x in FLAGS[f]] + list(extra) + [f"-D{d}" for d in defines]
+    common += [f"-I{i}" for i in include]
+    sources = [Path(s) for s in sources]
+    objects = []
+    if vectorise:
+        for src in filter(is_batch_source, sources):
+            obj = out.with_name(f"{out.name}.{src.stem}.{os.getpid()}.o")
+            _run([cc(), *common, "-fPIC", *FLAGS["batch"], "-c", "-o", str(obj), str(src)])
+            objects.append(obj)
+        sources = [s for s in sources if not is_batch_source(s)]
+    try:
+        _run([cc(), *common, "-o", str(out), *map(str, sources), *map(str, objects), *link, *FLAGS["libs"]])
+    finally:
+        for obj in objects:
+            obj.unlink(missing_ok=True)
     return out
 
 

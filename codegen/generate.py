@@ -12,7 +12,7 @@ import casadi as ca
 
 from derive.model import derive_model
 
-from . import casadi_emit, declarations, render
+from . import batch, casadi_emit, declarations, render
 from .files import write_if_changed
 
 REPO = Path(__file__).resolve().parent.parent
@@ -69,7 +69,7 @@ def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = Fals
     ops = declarations.operation_counts(exported)
     ctx = render.context(model, exported, mechanism.name, bodies, lines, ops, work,
                          library_version(), input_hash())
-    for rf in render.render_all(ctx):
+    for rf in render.render_all(ctx) + batch.render_all(ctx):
         write_if_changed(out_dir / rf.name, rf.text)
     timings["generate"] = time.perf_counter() - t0
     if not quiet:
