@@ -1,14 +1,14 @@
-"""Inverse and forward dynamics for many states in one C call, for any mechanism.
+"""The library's batch API for many states in one call, for any mechanism.
 
-``libhmbatch_<p>.so`` (sim/csrc/batch.c, compiled against the mechanism's
-plant header) loops over the rows in C, calling the public
-``<p>_inverse_dynamics`` / ``<p>_forward_dynamics`` of ``lib<p>.so`` once
-per row, so every check of the library applies to every row and the
-per-call ctypes cost is paid once per batch.
+``libhmbatch_<p>.so`` (sim/csrc/batch.c) exposes the generated
+``<p>_batch_*`` functions of ``lib<p>.so`` under generic names.  Those run
+the library's own checks and bodies for every state, vectorised across
+states (generated/<p>_batch.h); each state gets its own status.
 
 >>> from sim.batch import Batch
 >>> b = Batch()                                   # the five-bar; Batch(name="slidercrank")
 >>> tau = b.inverse_dynamics(p, +1, q, dq, ddq)   # q, dq, ddq: (n, nq) -> tau (n, nq)
+>>> tau, status = b.inverse_dynamics(p, +1, q, dq, ddq, errors="status")
 
 The library is built on first use (next to ``lib<p>.so``, as
 ``codegen.cbuild.paths(name).batch``) when it is missing or older than its
@@ -31,24 +31,31 @@ from .errors import LibraryStatusError
 CSRC = Path(__file__).resolve().parent / "csrc"
 
 _DP = ctypes.POINTER(ctypes.c_double)
+# hmbatch_* -> number of state inputs (sim/csrc/batch.c).
+_FUNCTIONS = {"hmbatch_inverse_dynamics": 3, "hmbatch_forward_dynamics": 3, "hmbatch_mass_matrix": 1,
+              "hmbatch_regressor": 3}
 
 
 class BatchError(LibraryStatusError):
-    """A row of a batch call failed.
+    """A state of a batch call failed.
 
     Attributes (besides those of :class:`LibraryStatusError`)
     ----------
     row : int
-        Index of the first failing row; rows before it were computed.
+        Index of the first failing state.
     partial : numpy.ndarray
-        The output array, shape (n, nq): rows ``0..row-1`` valid, the rest NaN.
+        The output array: every state whose status is OK is computed, the
+        failed ones are NaN.
+    statuses : numpy.ndarray
+        (n,) int, each state's status (0 = OK).
     cause : type
-        The :mod:`sim.errors` class the per-call binding would have raised.
+        The :mod:`sim.errors` class the per-call binding would have raised
+        for the first failing state.
     """
 
-    def __init__(self, status, function, message, inputs, row, partial, cause):
+    def __init__(self, status, function, message, inputs, row, partial, cause, statuses=None):
         super().__init__(status, function, message, inputs)
-        self.row, self.partial, self.cause = row, partial, cause
+        self.row, self.partial, self.cause, self.statuses = row, partial, cause, statuses
 
 
 def build_library(out: str | Path | None = None, lib: str | Path | None = None, name: str | None = None,
@@ -76,7 +83,8 @@ def build_library(out: str | Path | None = None, lib: str | Path | None = None, 
     if not lib.exists():
         raise FileNotFoundError(f"{lib} does not exist; run `make lib`")
     tmp = out.with_name(out.name + f".{os.getpid()}.tmp")
-    cbuild.compile_shared([CSRC / "batch.c"], tmp, include=[gen], defines=[f'HM_PLANT_HEADER="{name}_plant.h"'],
+    cbuild.compile_shared([CSRC / "batch.c"], tmp, include=[gen],
+                          defines=[f'HM_PLANT_HEADER="{name}_plant.h"', f'HM_BATCH_HEADER="{name}_batch.h"'],
                           link=[f"-L{lib.parent}", "-l" + lib.stem.removeprefix("lib"), "-Wl,-rpath,$ORIGIN"])
     os.replace(tmp, out)
     return out
@@ -136,54 +144,84 @@ class Batch:
         self.library = binding.Library(self.path.parent / f"lib{paths.name}.so",
                                        meta_path if meta_path is not None else paths.meta)
         self.nq, self.np = self.library.nq, self.library.np
-        got = (ctypes.c_int * 2)()
+        self.ntheta = int(self.library.meta["dimensions"]["ntheta"])
+        got = (ctypes.c_int * 3)()
         self.lib.hmbatch_dimensions.restype = None
         self.lib.hmbatch_dimensions(got)
-        if tuple(got) != (self.nq, self.np):
-            raise FileNotFoundError(f"{self.path} was built for (nq, np) = {tuple(got)}, the meta.json says "
-                                    f"{(self.nq, self.np)}; rebuild it")
-        for fname in ("hmbatch_inverse_dynamics", "hmbatch_forward_dynamics"):
+        if tuple(got) != (self.nq, self.np, self.ntheta):
+            raise FileNotFoundError(f"{self.path} was built for (nq, np, ntheta) = {tuple(got)}, the meta.json says "
+                                    f"{(self.nq, self.np, self.ntheta)}; rebuild it")
+        self.lib.hmbatch_isa.restype = ctypes.c_char_p
+        self.lib.hmbatch_isa.argtypes = []
+        #: The instruction set the library's state loops run with ("avx512f", "avx2", "sse2", "scalar").
+        self.isa = self.lib.hmbatch_isa().decode()
+        for fname, n_in in _FUNCTIONS.items():
             f = getattr(self.lib, fname)
             f.restype = ctypes.c_int
-            f.argtypes = [_DP, ctypes.c_int, ctypes.c_long, _DP, _DP, _DP, _DP, ctypes.POINTER(ctypes.c_long)]
+            f.argtypes = [_DP, ctypes.c_int, ctypes.c_size_t, *[_DP] * n_in, _DP, ctypes.POINTER(ctypes.c_int)]
 
-    def _run(self, fname, p, mode, q, dq, third, third_name):
+    def _run(self, fname, p, mode, inputs: dict, out_shape: tuple, errors: str):
+        if errors not in ("raise", "status"):
+            raise ValueError(f"errors must be 'raise' or 'status', got {errors!r}")
         p = np.ascontiguousarray(p, dtype=np.float64)
         if p.shape != (self.np,):
             raise ValueError(f"p must have shape ({self.np},), got {p.shape}")
-        q = _rows(q, None, self.nq, "q")
-        n = q.shape[0]
-        dq, third = _rows(dq, n, self.nq, "dq"), _rows(third, n, self.nq, third_name)
-        out = np.full((n, self.nq), np.nan)
-        failed = ctypes.c_long(-1)
+        names = list(inputs)
+        first = _rows(inputs[names[0]], None, self.nq, names[0])
+        n = first.shape[0]
+        arrays = [first] + [_rows(inputs[k], n, self.nq, k) for k in names[1:]]
+        size = int(np.prod(out_shape))
+        out = np.full((n, size), np.nan)
+        status = np.zeros(n, dtype=np.intc)
         ptr = lambda a: a.ctypes.data_as(_DP)  # noqa: E731
-        st = getattr(self.lib, fname)(ptr(p), int(mode), n, ptr(q), ptr(dq), ptr(third), ptr(out),
-                                      ctypes.byref(failed))
+        st = getattr(self.lib, fname)(ptr(p), int(mode), n, *map(ptr, arrays), ptr(out),
+                                      status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        # Matrices are column-major per state (the library's storage order).
+        result = out.reshape((n, *out_shape[::-1])).transpose(0, *range(len(out_shape), 0, -1)) \
+            if len(out_shape) > 1 else out
+        if errors == "status":
+            return result, status
         if st != 0:
-            k = int(failed.value)
-            inputs = {"mode": mode, "row": k}
+            bad = np.flatnonzero(status != 0)
+            k = int(bad[0]) if bad.size else -1
+            inputs_k = {"mode": mode, "row": k}
             if 0 <= k < n:
-                inputs.update(q=q[k], dq=dq[k], **{third_name: third[k]})
+                inputs_k.update({nm: a[k] for nm, a in zip(names, arrays)})
             lib = self.library
             message = lib.status_message(st)
             if st == lib.status_codes.get("ERR_INVALID_PARAMETERS"):
                 message += ": " + "; ".join(lib.parameter_problems(p))
+            if bad.size > 1:
+                message += f" (and {bad.size - 1} more of {n} states failed)"
             cause = lib._status_class.get(st, LibraryStatusError)
-            raise BatchError(st, fname, message, inputs, k, out, cause)
-        return out
+            raise BatchError(st, fname, message, inputs_k, k, result, cause, status)
+        return result
 
-    def inverse_dynamics(self, p, mode, q, dq, ddq) -> np.ndarray:
+    def inverse_dynamics(self, p, mode, q, dq, ddq, errors: str = "raise"):
         """tau (n, nq) [N m] for q, dq, ddq of shape (n, nq) [rad, rad/s, rad/s^2].
+
+        ``errors="status"`` returns ``(tau, status)`` instead of raising,
+        with ``status`` (n,) the library status of each state (0 = OK) and
+        NaN rows where it is not.
 
         Raises
         ------
         BatchError
-            At the first row the library refuses (``.row``, ``.status``,
-            ``.partial`` with the rows before it).
+            When a state fails (``.row`` the first, ``.statuses`` all,
+            ``.partial`` the output with NaN rows for the failed states).
         """
-        return self._run("hmbatch_inverse_dynamics", p, mode, q, dq, ddq, "ddq")
+        return self._run("hmbatch_inverse_dynamics", p, mode, {"q": q, "dq": dq, "ddq": ddq}, (self.nq,), errors)
 
-    def forward_dynamics(self, p, mode, q, dq, tau) -> np.ndarray:
+    def forward_dynamics(self, p, mode, q, dq, tau, errors: str = "raise"):
         """ddq (n, nq) [rad/s^2] for q, dq, tau of shape (n, nq) [rad, rad/s, N m]; see
-        :meth:`inverse_dynamics` for errors."""
-        return self._run("hmbatch_forward_dynamics", p, mode, q, dq, tau, "tau")
+        :meth:`inverse_dynamics` for ``errors``."""
+        return self._run("hmbatch_forward_dynamics", p, mode, {"q": q, "dq": dq, "tau": tau}, (self.nq,), errors)
+
+    def mass_matrix(self, p, mode, q, errors: str = "raise"):
+        """D (n, nq, nq) [kg m^2] for q of shape (n, nq) [rad]; see :meth:`inverse_dynamics`."""
+        return self._run("hmbatch_mass_matrix", p, mode, {"q": q}, (self.nq, self.nq), errors)
+
+    def regressor(self, p, mode, q, dq, ddq, errors: str = "raise"):
+        """Y (n, nq, ntheta) with tau = Y theta, for q, dq, ddq of shape (n, nq); see
+        :meth:`inverse_dynamics`."""
+        return self._run("hmbatch_regressor", p, mode, {"q": q, "dq": dq, "ddq": ddq}, (self.nq, self.ntheta), errors)

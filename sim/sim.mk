@@ -26,7 +26,7 @@ build/libhmsim_$(1).so: sim/csrc/hmsim.c sim/csrc/hmsim.h $$(wildcard $(call sim
 
 build/libhmbatch_$(1).so: sim/csrc/batch.c build/lib$(1).so $$(wildcard $(call sim_gen,$(1))/*.h)
 	@mkdir -p build
-	$$(CC) $$(SIM_CFLAGS) -DHM_PLANT_HEADER='"$(1)_plant.h"' -I$(call sim_gen,$(1)) -o $$@ sim/csrc/batch.c \
+	$$(CC) $$(SIM_CFLAGS) -DHM_PLANT_HEADER='"$(1)_plant.h"' -DHM_BATCH_HEADER='"$(1)_batch.h"' -I$(call sim_gen,$(1)) -o $$@ sim/csrc/batch.c \
 	    -Lbuild -l$(1) -Wl,-rpath,'$$$$ORIGIN' $$(SIM_LIBS)
 endef
 $(foreach m,$(SIM_MECHANISMS),$(eval $(call SIM_MECHANISM_RULES,$(m))))

@@ -1,28 +1,25 @@
 /*
- * hmbatch: inverse and forward dynamics of one generated mechanism for n
- * states in one call (build/libhmbatch_<p>.so, loaded by sim/batch.py).
- * Compiled against the mechanism's plant header (docs/contract.md):
+ * hmbatch: the generated batch API of one mechanism (<p>_batch.h) under
+ * generic names, so that sim/batch.py binds every mechanism the same way
+ * (build/libhmbatch_<p>.so).  Compiled against the plant and batch headers:
  *
- *     cc -DHM_PLANT_HEADER='"<p>_plant.h"' -Igenerated/... sim/csrc/batch.c -l<p>
+ *     cc -DHM_PLANT_HEADER='"<p>_plant.h"' -DHM_BATCH_HEADER='"<p>_batch.h"' \
+ *        -Igenerated/... sim/csrc/batch.c -l<p>
  *
- * Every array is row-major with one row per state: q, dq, ddq, tau are
- * (n, HMPLANT_NQ).  All rows share one parameter vector p and one assembly
- * mode.  Each row is one call of the public library function, so every
- * check of the library applies row by row.
- *
- * On the first row whose call fails the loop stops: rows 0..k-1 of the output
- * are written, row k and later are untouched, *failed_row = k and the
- * function returns that row's status.  On success *failed_row = -1 and the
- * return value is HMPLANT_OK.  A NULL pointer returns HMPLANT_ERR_NULL_POINTER
- * with *failed_row = -1 (when failed_row itself is not NULL); n <= 0 does
- * nothing and returns HMPLANT_OK.
- *
- * Nothing allocates; the functions are thread-safe like the library.
+ * Every function is the generated one: states interleaved (q[NQ*i + k]),
+ * one status per state, NaN outputs for a failed state, the first failing
+ * state's status returned (<p>_batch.h).  The work, vectorised across
+ * states, happens in lib<p>.so.  Nothing allocates.
  */
 #ifndef HM_PLANT_HEADER
 #error "compile with -DHM_PLANT_HEADER='\"<p>_plant.h\"' (the generated plant header, docs/contract.md)"
 #endif
+#ifndef HM_BATCH_HEADER
+#error "compile with -DHM_BATCH_HEADER='\"<p>_batch.h\"' (the generated batch header)"
+#endif
+#define HM_BATCH_GENERIC_NAMES
 #include HM_PLANT_HEADER
+#include HM_BATCH_HEADER
 
 #if defined(__GNUC__)
 #define HMBATCH_API __attribute__((visibility("default")))
@@ -32,48 +29,45 @@
 
 #define NQ HMPLANT_NQ
 
-HMBATCH_API int hmbatch_inverse_dynamics(const double p[HMPLANT_NP], int mode, long n, const double *q,
-                                         const double *dq, const double *ddq, double *tau, long *failed_row);
-HMBATCH_API int hmbatch_forward_dynamics(const double p[HMPLANT_NP], int mode, long n, const double *q,
-                                         const double *dq, const double *tau, double *ddq, long *failed_row);
-/* nq, np the library was compiled with (for the caller's shape checks). */
-HMBATCH_API void hmbatch_dimensions(int dims[2]);
+HMBATCH_API int hmbatch_inverse_dynamics(const double p[HMPLANT_NP], int mode, size_t n, const double *q,
+                                         const double *dq, const double *ddq, double *tau, int *status);
+HMBATCH_API int hmbatch_forward_dynamics(const double p[HMPLANT_NP], int mode, size_t n, const double *q,
+                                         const double *dq, const double *tau, double *ddq, int *status);
+HMBATCH_API int hmbatch_mass_matrix(const double p[HMPLANT_NP], int mode, size_t n, const double *q, double *D,
+                                    int *status);
+HMBATCH_API int hmbatch_regressor(const double p[HMPLANT_NP], int mode, size_t n, const double *q, const double *dq,
+                                  const double *ddq, double *Y, int *status);
+/* nq, np, ntheta the library was compiled with (for the caller's shape checks). */
+HMBATCH_API void hmbatch_dimensions(int dims[3]);
+/* The instruction set the state loops run with (<p>_batch_isa). */
+HMBATCH_API const char *hmbatch_isa(void);
 
-/* Both public functions take (p, mode, q, dq, x, out) with x and out one
- * row each, so one row loop serves both. */
-typedef int (*row_fn)(const double p[HMPLANT_NP], int mode, const double q[NQ], const double dq[NQ],
-                      const double x[NQ], double out[NQ]);
-
-static int rows(row_fn fn, const double *p, int mode, long n, const double *q, const double *dq, const double *x,
-                double *out, long *failed_row) {
-    long k;
-    if (!failed_row) return HMPLANT_ERR_NULL_POINTER;
-    *failed_row = -1;
-    if (n <= 0) return HMPLANT_OK;
-    if (!p || !q || !dq || !x || !out) return HMPLANT_ERR_NULL_POINTER;
-    for (k = 0; k < n; ++k) {
-        const long o = k * NQ;
-        int st = fn(p, mode, q + o, dq + o, x + o, out + o);
-        if (st != HMPLANT_OK) {
-            *failed_row = k;
-            return st;
-        }
-    }
-    return HMPLANT_OK;
+int hmbatch_inverse_dynamics(const double p[HMPLANT_NP], int mode, size_t n, const double *q, const double *dq,
+                             const double *ddq, double *tau, int *status) {
+    return HMBATCH_INVERSE_DYNAMICS(p, mode, n, q, dq, ddq, tau, status);
 }
 
-int hmbatch_inverse_dynamics(const double p[HMPLANT_NP], int mode, long n, const double *q, const double *dq,
-                             const double *ddq, double *tau, long *failed_row) {
-    return rows(HMPLANT_INVERSE_DYNAMICS, p, mode, n, q, dq, ddq, tau, failed_row);
+int hmbatch_forward_dynamics(const double p[HMPLANT_NP], int mode, size_t n, const double *q, const double *dq,
+                             const double *tau, double *ddq, int *status) {
+    return HMBATCH_FORWARD_DYNAMICS(p, mode, n, q, dq, tau, ddq, status);
 }
 
-int hmbatch_forward_dynamics(const double p[HMPLANT_NP], int mode, long n, const double *q, const double *dq,
-                             const double *tau, double *ddq, long *failed_row) {
-    return rows(HMPLANT_FORWARD_DYNAMICS, p, mode, n, q, dq, tau, ddq, failed_row);
+int hmbatch_mass_matrix(const double p[HMPLANT_NP], int mode, size_t n, const double *q, double *D, int *status) {
+    return HMBATCH_MASS_MATRIX(p, mode, n, q, D, status);
 }
 
-void hmbatch_dimensions(int dims[2]) {
+int hmbatch_regressor(const double p[HMPLANT_NP], int mode, size_t n, const double *q, const double *dq,
+                      const double *ddq, double *Y, int *status) {
+    return HMBATCH_REGRESSOR(p, mode, n, q, dq, ddq, Y, status);
+}
+
+void hmbatch_dimensions(int dims[3]) {
     if (!dims) return;
     dims[0] = NQ;
     dims[1] = HMPLANT_NP;
+    dims[2] = HMPLANT_NTHETA;
+}
+
+const char *hmbatch_isa(void) {
+    return HMBATCH_ISA();
 }
