@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import batch as B
 from . import parameters as P
 from .inertia_bounds import DEFAULT_GRID, inertia_bounds
 from .library import StatusError
@@ -505,6 +506,11 @@ def run(lib, given, seed=SEED, n_per_mode=25, status=True, out=print, n_random=4
             s0 = sample_states(ref, rng, p0, 1, "status", min_measure=0.2)[0]
             na, sg = check_status_codes(lib, ref, tally, p0, s0.q, boundary)
             report_extra["status_not_assembled_checked"], report_extra["status_singular_checked"] = na, sg
+        if hasattr(lib, "lib_path"):
+            edge = None
+            if boundary is not None:
+                edge = (boundary, ref.mode_values[0], *_not_assembled_q(ref, boundary, ref.mode_values[0]))
+            report_extra["batch_functions_checked"] = sorted(B.check(lib, tally, samples, rng, edge))
         if "mass_matrix" in lib.functions and inertia_grid:
             kinds = {b["coordinate"]: b["type"] for b in lib.meta["mechanism"]["bodies"]}
             if all(kinds[n] == "link" for n in lib.meta["q_ind"]):
