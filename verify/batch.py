@@ -26,7 +26,12 @@ import numpy as np
 # A few ulp in sin q become, through the closed-form loop solution, a
 # relative change of about eps / s^2 at singularity measure s (the scalar
 # library's own round-off, tests/test_roundoff.py): the tolerance is
-# TOLERANCE_REL at s >= WELL_CONDITIONED and grows as 1/s^2 below.
+# TOLERANCE_REL at s >= WELL_CONDITIONED and grows as 1/s^2 below.  The
+# body takes sin and cos of q only, so the difference is that of a
+# perturbation of q by a few ulp: it is measured relative to the larger of
+# |f| and f's sensitivity to q (sum over k of |df/dq_k| (1 + |q_k|)), which
+# keeps a result with cancelling terms (a small torque made of large ones)
+# from looking inaccurate.
 TOLERANCE_REL = 1e-14
 WELL_CONDITIONED = 0.2
 ISAS = ("avx512f", "avx2", "sse2", "simd", "scalar")
@@ -98,6 +103,24 @@ def _tolerance(measure) -> float:
     return TOLERANCE_REL * max(1.0, (WELL_CONDITIONED / max(float(measure), 1e-3)) ** 2)
 
 
+def _sensitivity(lib, base, p, mode, state: dict, h=1e-6) -> float:
+    """sum_k |df/dq_k| (1 + |q_k|), by central differences of the scalar call
+    (0 where a neighbour does not evaluate)."""
+    total = 0.0
+    q = np.asarray(state["q"], float)
+    for k in range(q.size):
+        vals = []
+        for sgn in (1.0, -1.0):
+            qk = q.copy()
+            qk[k] += sgn * h
+            st, o = lib.raw(base, {"p": p, "mode": mode, **state, "q": qk})
+            if st != lib.status_codes["OK"]:
+                return total
+            vals.append(next(iter(o.values())))
+        total += float(np.max(np.abs(vals[0] - vals[1]))) / (2 * h) * (1.0 + abs(q[k]))
+    return total
+
+
 def _compare(tally, lib, b: _Batched, p, mode, states: dict, where: str, measures=None):
     """Batch call vs one scalar call per state: statuses, values (to
     :func:`_tolerance` of the state's singularity measure), NaN rows."""
@@ -106,13 +129,14 @@ def _compare(tally, lib, b: _Batched, p, mode, states: dict, where: str, measure
     n = len(status)
     first_bad = None
     for i in range(n):
-        s_st, s_out = lib.raw(b.base, {"p": p, "mode": mode, **{k: states[k][i] for k in b.inputs}})
+        state = {k: states[k][i] for k in b.inputs}
+        s_st, s_out = lib.raw(b.base, {"p": p, "mode": mode, **state})
         ref = next(iter(s_out.values()))
         w = f"{where} state {i}"
         tally.ok(f"batch: status equals the scalar call's ({b.base})", int(status[i]) == s_st, w,
                  f"batch {lib.status_name(int(status[i]))}, scalar {lib.status_name(s_st)}")
         if s_st == codes["OK"] and status[i] == codes["OK"]:
-            scale = float(np.max(np.abs(ref))) or 1.0
+            scale = max(float(np.max(np.abs(ref))), _sensitivity(lib, b.base, p, mode, state)) or 1.0
             m = 1.0 if measures is None or measures[i] is None else measures[i]
             tally.add(f"batch vs scalar ({b.base})", out[i], ref, scale, f"{w} (measure {m:.3g})", rtol=_tolerance(m))
         elif status[i] != codes["OK"]:
