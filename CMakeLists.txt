@@ -8,7 +8,8 @@
 #   target_link_libraries(app PRIVATE fivebar::fivebar)
 #
 # pkg-config: the install also writes lib/pkgconfig/fivebar.pc.
-# Only generated/ is compiled; no Python is needed.
+# Only generated/ is compiled; no Python is needed.  -DFIVEBAR_BATCH_SIMD=OFF
+# builds the batch API as plain C99.
 cmake_minimum_required(VERSION 3.16)
 
 # The version is the one the generator wrote into the header, so the package
@@ -34,6 +35,19 @@ file(GLOB FIVEBAR_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_LIST_DIR}/generated
 file(GLOB FIVEBAR_PUBLIC_HEADERS CONFIGURE_DEPENDS "${CMAKE_CURRENT_LIST_DIR}/generated/*.h")
 
 add_library(fivebar ${FIVEBAR_SOURCES})
+
+# The batch unit (fivebar_batch.c) vectorises its state loops with the flags
+# the generator wrote into its header (codegen/cbuild.py owns them); without
+# them it is plain C99 and runs one state at a time.
+option(FIVEBAR_BATCH_SIMD "Vectorise the batch API (GCC or Clang; libmvec through libm)" ON)
+set(_fivebar_batch "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar_batch.c")
+if(FIVEBAR_BATCH_SIMD AND EXISTS "${_fivebar_batch}" AND CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  file(STRINGS "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar_batch.h" _fivebar_batch_flags
+       REGEX "^#define FIVEBAR_BATCH_CFLAGS ")
+  string(REGEX REPLACE "^#define FIVEBAR_BATCH_CFLAGS \"(.*)\"$" "\\1" _fivebar_batch_flags "${_fivebar_batch_flags}")
+  separate_arguments(_fivebar_batch_flags UNIX_COMMAND "${_fivebar_batch_flags}")
+  set_source_files_properties("${_fivebar_batch}" PROPERTIES COMPILE_OPTIONS "${_fivebar_batch_flags}")
+endif()
 add_library(fivebar::fivebar ALIAS fivebar)
 target_include_directories(fivebar PUBLIC
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_LIST_DIR}/generated>"
