@@ -19,6 +19,8 @@ from sim import errors
 from sim.batch import Batch, BatchError, build_library
 from sim.binding import Library
 from sim.params import load_params
+from verify.batch import _Batched as VBatched
+from verify.library import Library as VLibrary
 from verify.reference import Reference
 from verify.sampling import sample_states
 
@@ -105,7 +107,7 @@ def test_a_bad_state_fails_alone_with_the_scalar_status(setup):
     ddq[7, 0] = np.inf
     # Shorter links (the five-bar's couplers, the slider-crank's rod), until
     # some of the states no longer close and some still do.
-    for factor in (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3):
+    for factor in (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.22, 0.18, 0.14, 0.1):
         far = p.copy()
         for key in {"fivebar": ("L3", "L4"), "slidercrank": ("ell",)}[name]:
             far[lib.param_names.index(key)] *= factor
@@ -194,18 +196,22 @@ def test_vectorised_build_calls_libmvec_and_plain_build_agrees(verified, tmp_pat
     dyn_plain = subprocess.run(["nm", "-D", "--undefined-only", str(plain_lib)], capture_output=True, text=True,
                                check=True).stdout
     assert "_ZGV" not in dyn_plain
-    (tmp_path / "fast").mkdir()
-    fast_lib = shutil.copy2(v.lib, tmp_path / "fast" / v.lib.name)
-    fast = Batch(build_library(tmp_path / "fast" / "libhmbatch_fivebar.so", fast_lib, "fivebar", v.generated),
-                 "fivebar")
-    plain = Batch(build_library(tmp_path / "libhmbatch_fivebar.so", plain_lib, "fivebar", v.generated), "fivebar")
-    assert fast.isa in ("avx512f", "avx2", "sse2") and plain.isa == "scalar"
+    # Bound by path (verify.library), not through libhmbatch: a second
+    # lib<p>.so needed by name would resolve to the one already loaded.
+    fast, plain = VLibrary(v.lib, v.meta), VLibrary(plain_lib, v.meta)
+    isa = {}
+    for key, lb in (("fast", fast), ("plain", plain)):
+        f = lb.lib.fivebar_batch_isa
+        f.restype, f.argtypes = ctypes.c_char_p, []
+        isa[key] = f().decode()
+    assert isa["fast"] in ("avx512f", "avx2", "sse2") and isa["plain"] == "scalar", isa
     lib = Library(v.lib, v.meta)
     p = load_params(PARAMS / FILES["fivebar"], "fivebar", check_geometry=False)
     (q, dq, ddq, _), mode = _states(lib, p, n=200, seed=11)
     q[17, 1] = np.nan
-    a, sa = fast.inverse_dynamics(p, mode, q, dq, ddq, errors="status")
-    b, sb = plain.inverse_dynamics(p, mode, q, dq, ddq, errors="status")
+    states = {"q": q, "dq": dq, "ddq": ddq}
+    _, a, sa = VBatched(fast, "inverse_dynamics").call(p, mode, states)
+    _, b, sb = VBatched(plain, "inverse_dynamics").call(p, mode, states)
     assert np.array_equal(sa, sb) and sa[17] != 0
     ok = sa == 0
     assert np.max(np.abs(a[ok] - b[ok]) / np.max(np.abs(b[ok]), axis=1, keepdims=True)) <= RTOL
