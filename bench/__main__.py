@@ -102,7 +102,9 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
     idx = np.arange(cfg["batch_n"]) % st.n
     q, dq, ddq, tau = (np.ascontiguousarray(st.rows[idx, k:k + 2]) for k in (0, 2, 4, 6))
     ref = np.array([lib.inverse_dynamics(st.p, 1, q[i], dq[i], ddq[i]) for i in range(min(st.n, 64))])
-    if not np.array_equal(bt.inverse_dynamics(st.p, 1, q, dq, ddq)[:len(ref)], ref):
+    # The vectorised batch uses libmvec's sin/cos: equal to 1e-14, not bit for bit (verify/batch.py).
+    if not np.all(np.abs(bt.inverse_dynamics(st.p, 1, q, dq, ddq)[:len(ref)] - ref)
+                  <= 1e-14 * np.max(np.abs(ref), axis=1, keepdims=True)):
         raise AssertionError("batch inverse dynamics differs from the per-call library")
     walls_i, walls_f = [], []
     for _ in range(cfg["batch_repeats"]):
