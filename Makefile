@@ -24,7 +24,7 @@ STAMP       := build/$(firstword $(MECHANISMS)).verified.json
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
-.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design
+.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design bench-batch
 
 all: derive lib verify sim
 
@@ -96,6 +96,10 @@ clean:
 # The robustness study of issue 16 (sim/sweeps/robustness.toml): ~2400 runs.
 robustness: sim
 	$(PY) -m sim sweep sim/sweeps/robustness.toml --out out/robustness
+
+# The batch API's time per state from 1 to 1e6 states (issue 16).
+bench-batch: lib $(VENV_STAMP)
+	$(PY) -m bench.batch_scaling --out out/bench
 
 # Motion design (issue 15): hybrid machine vs direct drive, and an optimal servo motion.
 design: lib
