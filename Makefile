@@ -13,6 +13,8 @@ CC          ?= cc
 CBUILD      := $(PYTHON_BOOT) -m codegen.cbuild
 CSTD        := $(shell $(CBUILD) flags strict)
 CSHARED     := $(shell $(CBUILD) flags shared)
+# Added for the batch unit <p>_batch.c only (vectorised state loops).
+CBATCH      := $(shell $(CBUILD) flags batch)
 MECHANISMS  := $(shell $(CBUILD) mechanisms)
 # The default mechanism (the registry's first) is the one at generated/.
 LIB         := build/lib$(firstword $(MECHANISMS)).so
@@ -22,7 +24,7 @@ STAMP       := build/$(firstword $(MECHANISMS)).verified.json
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
-.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design
+.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design bench-batch
 
 all: derive lib verify sim
 
@@ -58,10 +60,16 @@ check-generated: $(VENV_STAMP)
 # Each library needs only its generated folder, a C compiler and libm.
 lib: $(LIBS)
 
+# The batch unit is compiled on its own, with CBATCH; as plain C99 (the
+# embedder's "cc *.c -lm") it also works, one state at a time.
 define LIB_RULE
-build/lib$(1).so: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
+build/$(1)_batch.o: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
 	@mkdir -p build
-	$$(CC) $$(CSTD) $$(CSHARED) -o $$@ $(call gendir,$(1))/*.c -lm
+	$$(CC) $$(CSTD) $$(CSHARED) $$(CBATCH) -c -o $$@ $(call gendir,$(1))/$(1)_batch.c
+
+build/lib$(1).so: build/$(1)_batch.o $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
+	@mkdir -p build
+	$$(CC) $$(CSTD) $$(CSHARED) -o $$@ $$(filter-out %_batch.c,$$(wildcard $(call gendir,$(1))/*.c)) build/$(1)_batch.o -lm
 endef
 $(foreach m,$(MECHANISMS),$(eval $(call LIB_RULE,$(m))))
 
@@ -88,6 +96,10 @@ clean:
 # The robustness study of issue 16 (sim/sweeps/robustness.toml): ~2400 runs.
 robustness: sim
 	$(PY) -m sim sweep sim/sweeps/robustness.toml --out out/robustness
+
+# The batch API's time per state from 1 to 1e6 states (issue 16).
+bench-batch: lib $(VENV_STAMP)
+	$(PY) -m bench.batch_scaling --out out/bench
 
 # Motion design (issue 15): hybrid machine vs direct drive, and an optimal servo motion.
 design: lib
