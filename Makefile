@@ -22,7 +22,7 @@ STAMP       := build/$(firstword $(MECHANISMS)).verified.json
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
-.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design
+.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design check-package
 
 all: derive lib verify sim
 
@@ -41,14 +41,14 @@ $(VENV_STAMP): pyproject.toml
 # files whose bytes do not change are not touched).
 derive: $(VENV_STAMP)
 	@set -e; for m in $(MECHANISMS); do \
-	  $(PY) -m codegen --mechanism $$m --out $$($(CBUILD) path generated --mechanism $$m); done
+	  $(PY) -m hmgen.codegen --mechanism $$m --out $$($(CBUILD) path generated --mechanism $$m); done
 
 # Regenerate into a temporary folder and fail on any byte of difference.
 check-generated: $(VENV_STAMP)
 	@set -e; tmp=$$(mktemp -d); status=0; \
 	for m in $(MECHANISMS); do \
 	  g=$$($(CBUILD) path generated --mechanism $$m); \
-	  $(PY) -m codegen --mechanism $$m --out $$tmp/$$m --quiet; \
+	  $(PY) -m hmgen.codegen --mechanism $$m --out $$tmp/$$m --quiet; \
 	  for f in $$tmp/$$m/*; do cmp -s $$f $$g/$$(basename $$f) || { diff -u $$g/$$(basename $$f) $$f | head -40; status=1; }; done; \
 	  for f in $$g/*.c $$g/*.h $$g/*.json; do [ -e $$tmp/$$m/$$(basename $$f) ] || { echo "stale: $$f"; status=1; }; done; \
 	done; rm -rf $$tmp; \
@@ -75,6 +75,11 @@ test-slow: $(LIB) $(VENV_STAMP)
 clean:
 	rm -rf build out
 
+# The installed package (issue 17): wheel -> fresh venv outside the checkout
+# -> `hmgen sim run paper` and the API from a script (tests/installed/).
+check-package:
+	tests/installed/check.sh $(PYTHON_BOOT)
+
 # Each later stage owns a fragment next to its code.
 -include verify/verify.mk
 -include sim/sim.mk
@@ -87,9 +92,9 @@ clean:
 
 # The robustness study of issue 16 (sim/sweeps/robustness.toml): ~2400 runs.
 robustness: sim
-	$(PY) -m sim sweep sim/sweeps/robustness.toml --out out/robustness
+	$(PY) -m hmgen.sim sweep sim/sweeps/robustness.toml --out out/robustness
 
 # Motion design (issue 15): hybrid machine vs direct drive, and an optimal servo motion.
 design: lib
-	$(PY) -m sim hybrid-vs-direct --out docs
-	$(PY) -m sim design sim/designs/fivebar_dwell.toml --out out/design
+	$(PY) -m hmgen.sim hybrid-vs-direct --out docs
+	$(PY) -m hmgen.sim design sim/designs/fivebar_dwell.toml --out out/design

@@ -1,4 +1,4 @@
-"""``python -m bench --out out/bench [--quick]``: the benchmark run.
+"""``python -m hmgen.bench --out out/bench [--quick]``: the benchmark run.
 
 Writes ``bench.json`` (every number) and ``report.md`` (the readable report,
 copied into BENCHMARKS.md) to the output folder.  ``--quick`` runs every
@@ -35,9 +35,9 @@ def _mujoco_available() -> str | None:
 
 
 def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
-    from sim import binding
-    from sim.batch import Batch
-    from verify import parameters as vparams
+    from hmgen.sim import binding
+    from hmgen.sim.batch import Batch
+    from hmgen.verify import parameters as vparams
 
     cfg = QUICK if quick else FULL
     t_start = time.perf_counter()
@@ -66,7 +66,7 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print) -> dict:
     res["profile"] = None if quick else harness.callgrind_profile(st)
 
     log("baselines ...")
-    from derive.model import fivebar_model
+    from hmgen.derive.model import fivebar_model
 
     model = fivebar_model()
     b: dict = {}
@@ -209,7 +209,7 @@ def targets(res) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
+    ap = argparse.ArgumentParser(prog="python -m hmgen.bench", description=__doc__)
     ap.add_argument("--out", type=Path, default=Path("out/bench"))
     ap.add_argument("--quick", action="store_true", help="few repeats, short horizon: checks that it runs")
     ap.add_argument("--skip-mujoco", action="store_true", help="leave out the MuJoCo rows (with a reason)")

@@ -95,7 +95,7 @@ def time_lambdify(model, lib, st: States, modules: str, variant: str, repeats, c
 def time_casadi(model, lib, st: States, repeats, calls) -> dict:
     """The CasADi SX Functions the C is generated from, called from Python
     (positional call, numpy in, DM out)."""
-    from codegen.declarations import build
+    from hmgen.codegen.declarations import build
 
     ex = {e.name: e.casadi for e in build(model, "fivebar")}
     fi, ff = ex["fivebar_inverse_dynamics"], ex["fivebar_forward_dynamics"]
@@ -119,8 +119,8 @@ def time_reference(lib, st: States, repeats, calls) -> dict:
     default mechanism."""
     import json
 
-    from codegen import cbuild
-    from verify.reference import Reference
+    from hmgen.codegen import cbuild
+    from hmgen.verify.reference import Reference
 
     numeric = Reference(json.loads(cbuild.paths().meta.read_text(encoding="utf-8")))
     p = st.p
@@ -205,7 +205,7 @@ def build_mujoco_harness(out=None) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     # MuJoCo's headers need C11 and are not -pedantic clean: the strict set
     # with its standard swapped and -pedantic dropped.
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     flags = ["-std=c11" if f.startswith("-std=") else f for f in cbuild.FLAGS["strict"] if f != "-pedantic"]
     cmd = [cbuild.cc(), *flags, f"-I{pkg / 'include'}", "-o", str(out), str(src),

@@ -30,4 +30,4 @@ $(BENCH_RAW): $(BENCH_SRC) $(GEN_SOURCES)
 # without the MuJoCo rows and says why in the report.
 bench: $(VENV_STAMP) $(LIB) $(HMSIM) $(HMBATCH) $(BENCH_C) $(BENCH_RAW)
 	$(PY) -m pip install --quiet -e ".[bench]" || echo "bench: installing the [bench] extra failed; MuJoCo rows will be skipped"
-	$(PY) -m bench --out out/bench
+	$(PY) -m hmgen.bench --out out/bench

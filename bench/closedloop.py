@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from sim.cloop import Loop
-from sim.scenario import load_scenario
+from hmgen.sim.cloop import Loop
+from hmgen.sim.scenario import load_scenario
 
 from .harness import REPO, stats
 
@@ -52,7 +52,7 @@ def _loop() -> Loop:
     try:
         return Loop(REPO / "build" / "libhmsim.so")
     except FileNotFoundError:
-        from sim.cloop import build_library
+        from hmgen.sim.cloop import build_library
 
         own = REPO / "build" / "bench_hmsim.so"
         try:

@@ -22,7 +22,7 @@ import tomllib
 
 import numpy as np
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 
 REPO = Path(__file__).resolve().parent.parent
 BUILD = REPO / "build"
@@ -100,8 +100,8 @@ def make_states(lib, p, n: int = 1024, seed: int = 20060101, min_measure: float 
     takes an error path or a badly conditioned one."""
     import json
 
-    from verify.reference import NotAssembled, Reference, Singular
-    from verify.sampling import coordinate_ranges
+    from hmgen.verify.reference import NotAssembled, Reference, Singular
+    from hmgen.verify.sampling import coordinate_ranges
 
     ref = Reference(json.loads(cbuild.paths(mechanism).meta.read_text(encoding="utf-8")))
     nq = ref.nq
@@ -204,7 +204,7 @@ def derivation_cost(quick: bool, cc: str = "cc") -> dict:
     """Seconds for `make derive` by stage, and for compiling the library.
 
     The stages come from codegen.generate (in-process; quick mode) or from
-    ``python -m codegen --timings-json`` in a subprocess, whose wall time
+    ``python -m hmgen.codegen --timings-json`` in a subprocess, whose wall time
     also counts interpreter start-up and imports (full mode).  The compile is
     the $(LIB) rule of the top Makefile on the regenerated sources.
     """
@@ -214,8 +214,8 @@ def derivation_cost(quick: bool, cc: str = "cc") -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         gen = Path(tmp) / "generated"
         if quick:
-            from codegen.generate import generate
-            from derive.mechanisms.fivebar import FIVEBAR
+            from hmgen.codegen.generate import generate
+            from hmgen.derive.mechanisms.fivebar import FIVEBAR
 
             t0 = time.perf_counter()
             info = generate(FIVEBAR, "derive/mechanisms/fivebar.py", gen, quiet=True)
@@ -228,7 +228,7 @@ def derivation_cost(quick: bool, cc: str = "cc") -> dict:
                             "--quiet"], check=True, cwd=REPO)
             res["wall"] = time.perf_counter() - t0
             info = json.loads(tj.read_text())
-            res["how"] = "python -m codegen --timings-json (subprocess, wall includes start-up)"
+            res["how"] = "python -m hmgen.codegen --timings-json (subprocess, wall includes start-up)"
         res["stages"] = info["timings"]
         res["operations"] = info["operations"]
         res["identical_to_committed"] = all(

@@ -1,4 +1,4 @@
-"""``python -m codegen --out generated``: regenerate the C library sources."""
+"""``python -m hmgen.codegen --out generated``: regenerate the C library sources."""
 
 from __future__ import annotations
 
@@ -15,11 +15,12 @@ def _mechanism(spec: str):
     """``package.module:NAME`` -> (the Mechanism, the module's file path)."""
     mod_name, _, attr = spec.partition(":")
     mod = importlib.import_module(mod_name)
-    return getattr(mod, attr), mod_name.replace(".", "/") + ".py"
+    # The path as it is in the checkout (hmgen.derive... lives in derive/).
+    return getattr(mod, attr), mod_name.removeprefix("hmgen.").replace(".", "/") + ".py"
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m codegen", description=__doc__)
+    ap = argparse.ArgumentParser(prog="python -m hmgen.codegen", description=__doc__)
     ap.add_argument("--out", type=Path, default=Path("generated"), help="output folder")
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--timings-json", type=Path, help="also write the stage timings and op counts here")

@@ -30,8 +30,8 @@ from functools import lru_cache
 
 import casadi as ca
 
-from derive.mechanisms import REGISTRY
-from derive.model import derive_model
+from hmgen.derive.mechanisms import REGISTRY
+from hmgen.derive.model import derive_model
 
 from . import declarations
 

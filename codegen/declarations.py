@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import sympy as sp
 
-from derive.model import DerivedModel
+from hmgen.derive.model import DerivedModel
 
 from .sympy_to_casadi import Converter
 

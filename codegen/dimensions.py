@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from derive.mechanism import Slider
-from derive.model import DerivedModel
+from hmgen.derive.mechanism import Slider
+from hmgen.derive.model import DerivedModel
 
 
 @dataclass(frozen=True)

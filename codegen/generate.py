@@ -10,13 +10,13 @@ from pathlib import Path
 
 import casadi as ca
 
-from derive.model import derive_model
+from hmgen.derive.model import derive_model
 
 from . import casadi_emit, declarations, render
 from .files import write_if_changed
 
 REPO = Path(__file__).resolve().parent.parent
-GENERATOR = "hmgen codegen (python -m codegen)"
+GENERATOR = "hmgen codegen (python -m hmgen.codegen)"
 TOOLS = ("sympy", "casadi", "jinja2")
 
 

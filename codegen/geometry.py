@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from derive.mechanism import Mechanism, RRPDyad, RRRDyad, Slider
+from hmgen.derive.mechanism import Mechanism, RRPDyad, RRRDyad, Slider
 
 
 def _expr(e) -> str:

@@ -13,7 +13,7 @@ from types import MappingProxyType
 
 import jinja2
 
-from derive.model import DerivedModel
+from hmgen.derive.model import DerivedModel
 
 from .dimensions import dimensions
 from .geometry import geometry

@@ -1,4 +1,4 @@
-"""``python -m crosscheck --out DIR``: write DIR/paper_crosscheck.json and DIR/paper_crosscheck.md."""
+"""``python -m hmgen.crosscheck --out DIR``: write DIR/paper_crosscheck.json and DIR/paper_crosscheck.md."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from .meta import META_PATH, MetaError
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m crosscheck", description=__doc__)
+    ap = argparse.ArgumentParser(prog="python -m hmgen.crosscheck", description=__doc__)
     ap.add_argument("--out", default="docs", help="output folder (default: docs)")
     ap.add_argument("--fast", action="store_true",
                     help="fewer sampled states and no symbolic simplification (quick looks; not for docs/)")
@@ -20,7 +20,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    from sim.errors import InvalidParametersError
+    from hmgen.sim.errors import InvalidParametersError
 
     try:
         ctx = context.build(context.FAST if args.fast else context.FULL, meta_path=args.meta)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import sympy as sp
-from verify.inertia_bounds import DEFAULT_GRID
+from hmgen.verify.inertia_bounds import DEFAULT_GRID
 
 from . import paper as P
 from .core import State
@@ -231,7 +231,7 @@ class Context:
 def build(sizes: Sizes = FULL, meta_path: str | Path = META_PATH, params_dir: str | Path = PARAMS_DIR,
           equations: dict | None = None) -> Context:
     """Derive the model (SymPy) and compile it: the expensive part of a run, done once."""
-    from derive.model import fivebar_model
+    from hmgen.derive.model import fivebar_model
 
     meta = load_meta(meta_path)
     return Context(fivebar_model(), meta, paper_tables(meta, Path(params_dir)), sizes,

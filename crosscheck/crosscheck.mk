@@ -7,12 +7,12 @@ CROSSCHECK_OUT := docs/paper_crosscheck.json docs/paper_crosscheck.md
 
 # Regenerate the errata report (deterministic: seeded, no timestamps).
 crosscheck: $(VENV_STAMP)
-	$(PY) -m crosscheck --out docs
+	$(PY) -m hmgen.crosscheck --out docs
 
 # Regenerate into a temporary folder and fail on any byte of difference.
 check-crosscheck: $(VENV_STAMP)
 	@tmp=$$(mktemp -d); \
-	$(PY) -m crosscheck --out $$tmp --quiet && \
+	$(PY) -m hmgen.crosscheck --out $$tmp --quiet && \
 	if diff $$tmp/paper_crosscheck.json docs/paper_crosscheck.json && \
 	   diff $$tmp/paper_crosscheck.md docs/paper_crosscheck.md; then \
 	  echo "docs/paper_crosscheck.* are current"; rm -rf $$tmp; \

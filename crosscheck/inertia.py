@@ -14,7 +14,7 @@ import itertools
 import math
 
 import numpy as np
-from verify.inertia_bounds import inertia_bounds
+from hmgen.verify.inertia_bounds import inertia_bounds
 
 MODES = (1, -1)
 

@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from codegen.cbuild import paths
-from derive.mechanisms.fivebar import FIVEBAR
+from hmgen.codegen.cbuild import paths
+from hmgen.derive.mechanisms.fivebar import FIVEBAR
 
 META_PATH = paths(FIVEBAR.name).meta
 

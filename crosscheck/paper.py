@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from derive.mechanisms.fivebar import (I1, I2, I3, I4, L1, L2, L3, L4, L5, Lc1, Lc2, Lc3, Lc4, g, m1, m2, m3,
+from hmgen.derive.mechanisms.fivebar import (I1, I2, I3, I4, L1, L2, L3, L4, L5, Lc1, Lc2, Lc3, Lc4, g, m1, m2, m3,
                                        m4, q1, q2, q3, q4)
 
 dq1, dq2, dq3, dq4 = sp.symbols("dq1:5", real=True)

@@ -1,4 +1,4 @@
-"""Command line: ``python -m sim run SCENARIO --out DIR``, and the tools
+"""Command line: ``python -m hmgen.sim run SCENARIO --out DIR``, and the tools
 that parse their own arguments: ``identify``, ``excite``, ``sweep``, ``servo-motion``, ``design``,
 ``hybrid-vs-direct``, ``animate`` (see each one's ``--help``).
 
@@ -21,13 +21,13 @@ from .run import main_run
 
 # Subcommands implemented by a module's own main(argv) -> exit code.
 TOOLS = {
-    "identify": ("sim.identify", "base parameters and friction from a measured CSV, with standard errors"),
-    "excite": ("sim.excite", "an excitation trajectory that keeps the regressor well conditioned"),
-    "sweep": ("sim.sweep", "grid or Monte Carlo studies of a scenario, on all cores or Dask"),
-    "servo-motion": ("sim.servo_motion", "the servo motion that gives the output a law (e.g. a dwell)"),
-    "design": ("sim.design", "optimal servo motion for a required output motion (CasADi + IPOPT)"),
-    "hybrid-vs-direct": ("sim.hybrid_vs_direct", "servo torque, power and energy: hybrid machine vs direct drive"),
-    "animate": ("sim.animate", "a GIF of a run: links, output path, motor torques"),
+    "identify": ("hmgen.sim.identify", "base parameters and friction from a measured CSV, with standard errors"),
+    "excite": ("hmgen.sim.excite", "an excitation trajectory that keeps the regressor well conditioned"),
+    "sweep": ("hmgen.sim.sweep", "grid or Monte Carlo studies of a scenario, on all cores or Dask"),
+    "servo-motion": ("hmgen.sim.servo_motion", "the servo motion that gives the output a law (e.g. a dwell)"),
+    "design": ("hmgen.sim.design", "optimal servo motion for a required output motion (CasADi + IPOPT)"),
+    "hybrid-vs-direct": ("hmgen.sim.hybrid_vs_direct", "servo torque, power and energy: hybrid machine vs direct drive"),
+    "animate": ("hmgen.sim.animate", "a GIF of a run: links, output path, motor torques"),
 }
 
 
@@ -35,7 +35,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in TOOLS:
         return importlib.import_module(TOOLS[argv[0]][0]).main(argv[1:])
-    ap = argparse.ArgumentParser(prog="python -m sim", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m hmgen.sim", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     for name, (_, what) in TOOLS.items():
         sub.add_parser(name, help=what, add_help=False)

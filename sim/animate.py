@@ -3,7 +3,7 @@ and both motors' torques with a moving cursor.
 
     python -m sim.animate out/sevenbar --case smc_estimated --out anim.gif
 
-Reads the run folder that ``python -m sim run`` writes (metrics.json for
+Reads the run folder that ``python -m hmgen.sim run`` writes (metrics.json for
 the mechanism, plant parameters and mode; trajectories.npz for the motion
 and torques).  The dependent coordinates are recomputed with the library
 from the recorded independent ones; the drawing uses the geometry record of
@@ -124,7 +124,7 @@ def animate(run: dict, out: Path, n_frames: int = 60, fps: int = 15) -> Path:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim.animate", description=__doc__.split("\n\n")[0])
-    ap.add_argument("run", help="run folder written by `python -m sim run`")
+    ap.add_argument("run", help="run folder written by `python -m hmgen.sim run`")
     ap.add_argument("--case", help="case name (default: the first)")
     ap.add_argument("--out", help="GIF path (default RUN/animation_<case>.gif)")
     ap.add_argument("--frames", type=int, default=60)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 
 from . import binding
 from .errors import LibraryStatusError
@@ -85,6 +85,9 @@ def build_library(out: str | Path | None = None, lib: str | Path | None = None, 
 def _stale(out: Path, lib: Path, gen: Path) -> bool:
     if not out.exists():
         return True
+    import hmgen
+    if hmgen.INSTALLED:
+        return False  # installers do not keep mtimes; the wheel's build made it from these sources
     newest = max([lib.stat().st_mtime, (CSRC / "batch.c").stat().st_mtime]
                  + [f.stat().st_mtime for f in gen.glob("*.h")])
     return out.stat().st_mtime < newest

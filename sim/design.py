@@ -180,7 +180,7 @@ def optimise(spec, t, q_cv, target, p, start=None):
     """IPOPT on the transcription; returns (qs, dqs, us, stats)."""
     import casadi as ca
 
-    from codegen.casadi_model import casadi_model
+    from hmgen.codegen.casadi_model import casadi_model
 
     m = casadi_model(spec.mechanism)
     sigma = m.sigma(spec.mode)
@@ -258,7 +258,7 @@ def _figures(out, spec, t, target, base, opt, ev_b, ev_o):
 
 def trajectory_toml(spec: Spec, t, q_cv, qs, n_harmonics: int) -> tuple[str, float]:
     """The optimised servo motion as a scenario's [trajectory] tables (the
-    form ``python -m sim run`` takes, for the closed-loop check), and the
+    form ``python -m hmgen.sim run`` takes, for the closed-loop check), and the
     fit's worst error [rad]."""
     theta = t * spec.cv_speed
     c0, a, phi = fourier_fit(theta, qs, n_harmonics)
@@ -307,7 +307,7 @@ def run(spec: Spec, out: Path) -> dict:
           f"Saving in {key}: {result['saving']:.1%} (tolerance {spec.tolerance:g} m, {spec.nodes} nodes; "
           "both motions evaluated with the compiled C library).", "", f"Figure: `{figs[0]}`.", "",
           f"`trajectory.toml`: the optimised motion as a scenario's [trajectory] tables (Fourier fit, worst "
-          f"error {fit_error:.2g} rad), for a closed-loop run with `python -m sim run`.", ""]
+          f"error {fit_error:.2g} rad), for a closed-loop run with `python -m hmgen.sim run`.", ""]
     (out / "design.md").write_text("\n".join(md), encoding="utf-8")
     return result
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 
 from .errors import InvalidParametersError
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 
 from . import figures, report
 from .binding import Library

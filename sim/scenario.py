@@ -220,7 +220,7 @@ def mechanism_meta(name: str | None = None) -> tuple[str, dict, Path]:
     """
     # codegen.cbuild is the standard-library-only module that owns the build
     # names; sim/ imports nothing else from codegen/.
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     known = cbuild.mechanisms()
     name = name or cbuild.default_mechanism()
@@ -408,7 +408,7 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     if meta is None:
         mech_name, meta, _ = mechanism_meta(mech_name)
     else:
-        from codegen import cbuild
+        from hmgen.codegen import cbuild
 
         mech_name = mech_name or meta.get("prefix") or cbuild.default_mechanism()
     nq, q_names, q_dep_names = meta_dimensions(meta)

@@ -41,7 +41,7 @@ sim-libs: $(HMSIM_LIBS) $(HMBATCH_LIBS)
 # The batch libraries are built here so that sim.batch works right after
 # `make` (sim.batch also builds a missing one on first use).
 sim: verify sim-libs
-	$(PY) -m sim run sim/scenarios/paper.toml --out out/paper
-	$(PY) -m sim run sim/scenarios/slidercrank.toml --out out/slidercrank
-	$(PY) -m sim run sim/scenarios/fourbar.toml --out out/fourbar
-	$(PY) -m sim run sim/scenarios/sevenbar.toml --out out/sevenbar
+	$(PY) -m hmgen.sim run sim/scenarios/paper.toml --out out/paper
+	$(PY) -m hmgen.sim run sim/scenarios/slidercrank.toml --out out/slidercrank
+	$(PY) -m hmgen.sim run sim/scenarios/fourbar.toml --out out/fourbar
+	$(PY) -m hmgen.sim run sim/scenarios/sevenbar.toml --out out/sevenbar

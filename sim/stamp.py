@@ -1,6 +1,6 @@
 """Verification stamp: which generated sources the gate has checked.
 
-The gate (``python -m verify --mechanism NAME``, :mod:`verify.stamp`) writes
+The gate (``python -m hmgen.verify --mechanism NAME``, :mod:`verify.stamp`) writes
 ``codegen.cbuild.paths(NAME).stamp`` after every check passes; the
 simulation calls :func:`require_verified` before it loads a library.  The
 stamp records a hash of the *sources* in the mechanism's generated folder
@@ -15,7 +15,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 
 from .errors import UnverifiedLibraryError
 

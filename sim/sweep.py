@@ -95,7 +95,7 @@ def _loadavg():
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim sweep", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m hmgen.sim sweep", description=__doc__.splitlines()[0])
     ap.add_argument("sweep", help="sweep TOML (e.g. sim/sweeps/robustness.toml)")
     ap.add_argument("--out", required=True, help="output folder; a partial table there is resumed")
     g = ap.add_mutually_exclusive_group()
@@ -104,16 +104,16 @@ def main(argv=None) -> int:
     ap.add_argument("--no-figures", action="store_true", help="skip the figures and report.md")
     args = ap.parse_args(argv)
     if args.workers is not None and args.workers < 1:
-        print(f"python -m sim sweep: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
+        print(f"python -m hmgen.sim sweep: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
         return 2
     try:
         run_sweep(args.sweep, args.out, workers=args.workers, dask=args.dask, figures=not args.no_figures)
     except KeyboardInterrupt:
-        print(f"python -m sim sweep: interrupted; run the same command again to resume from {args.out}",
+        print(f"python -m hmgen.sim sweep: interrupted; run the same command again to resume from {args.out}",
               file=sys.stderr)
         return 130
     except (HmgenError, FileNotFoundError) as exc:
-        print(f"python -m sim sweep: {exc}", file=sys.stderr)
+        print(f"python -m hmgen.sim sweep: {exc}", file=sys.stderr)
         return 2
     return 0
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from verify.sampling import TOLERANCE_REL
+from hmgen.verify.sampling import TOLERANCE_REL
 
 
 def assert_approx(actual, expected, rtol=TOLERANCE_REL, scale=None, what="", atol=0.0):

@@ -2,7 +2,7 @@
 
 A test that needs a library gets one the gate has passed: :func:`verified`
 copies a mechanism's generated sources into a session temp folder, compiles
-them, runs ``python -m verify`` on the copy (in process) and hands back the
+them, runs ``python -m hmgen.verify`` on the copy (in process) and hands back the
 paths, stamp included.  Nothing is written to build/ and no stamp is ever
 written without the gate.
 
@@ -23,13 +23,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 from tests.approx import assert_approx
-from verify import parameters as VP
-from verify.gate import parameter_sets as _parameter_sets
-from verify.library import load_meta
-from verify.reference import Reference
-from verify.sampling import sample_states
+from hmgen.verify import parameters as VP
+from hmgen.verify.gate import parameter_sets as _parameter_sets
+from hmgen.verify.library import load_meta
+from hmgen.verify.reference import Reference
+from hmgen.verify.sampling import sample_states
 
 REPO = Path(__file__).resolve().parent.parent
 PARAMS = REPO / "params"
@@ -79,7 +79,7 @@ def _verify(name: str, root: Path) -> Verified:
     files = parameter_files(name)
     if not files:
         pytest.skip(f"no params/*.toml declares mechanism = {name!r}: the gate needs a parameter file")
-    from verify.gate import main
+    from hmgen.verify.gate import main
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
@@ -107,7 +107,7 @@ def verified(tmp_path_factory):
 
 @dataclass(frozen=True)
 class SimEnv:
-    """What ``python -m sim run`` needs, gate-verified: ``paths`` is a
+    """What ``python -m hmgen.sim run`` needs, gate-verified: ``paths`` is a
     :class:`sim.run.Paths` (lib, hmsim, generated, stamp); ``verified`` the build."""
 
     paths: object
@@ -123,8 +123,8 @@ def sim_env(verified):
     def get(name: str | None = None) -> SimEnv:
         name = name or DEFAULT
         if name not in cache:
-            from sim.cloop import build_library
-            from sim.run import Paths
+            from hmgen.sim.cloop import build_library
+            from hmgen.sim.run import Paths
 
             v = verified(name)
             hmsim = build_library(v.paths.hmsim, v.generated, name=name)
@@ -145,7 +145,7 @@ def pytest_report_header(config):
 
 
 def binding(v: Verified):
-    from sim.binding import Library
+    from hmgen.sim.binding import Library
 
     return Library(v.lib, v.meta)
 

@@ -1,6 +1,6 @@
 """One fresh generation of every registered description per test session.
 
-Several tests need the C that ``python -m codegen`` writes *now* (not the
+Several tests need the C that ``python -m hmgen.codegen`` writes *now* (not the
 committed copy): the ASan test over every description, the generality
 tests, the determinism test.  Generating the larger descriptions costs tens
 of CPU seconds, so the first caller generates all of them at once, in
@@ -22,7 +22,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 
 REPO = Path(__file__).resolve().parent.parent
 TREE = Path(os.environ.get("HMGEN_CODEGEN_TREE", REPO)).resolve()

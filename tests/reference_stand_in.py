@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from verify.reference import Reference
-from verify.sampling import sample_states
+from hmgen.verify.reference import Reference
+from hmgen.verify.sampling import sample_states
 
 
 class RefLibrary:
@@ -75,7 +75,7 @@ class RefLibrary:
 
     def _geometry(self, p):
         # The basis depends on geometry only; key it on p with the inertial entries fixed.
-        from verify.gate import _inertial_mask
+        from hmgen.verify.gate import _inertial_mask
 
         g = np.array(p, float)
         g[_inertial_mask(self.meta)] = 1.0

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim import animate
-from sim.binding import library
-from sim.params import load_params
+from hmgen.sim import animate
+from hmgen.sim.binding import library
+from hmgen.sim.params import load_params
 
 REPO = Path(__file__).resolve().parent.parent
 PARAMS = REPO / "params/table1.toml"

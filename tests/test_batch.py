@@ -9,11 +9,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from sim import errors
-from sim.batch import Batch, build_library
-from sim.binding import Library
-from sim.params import load_params
+from hmgen.codegen import cbuild
+from hmgen.sim import errors
+from hmgen.sim.batch import Batch, build_library
+from hmgen.sim.binding import Library
+from hmgen.sim.params import load_params
 
 PARAMS = cbuild.REPO / "params"
 FILES = {"fivebar": "table1.toml", "slidercrank": "slidercrank.toml"}

@@ -1,4 +1,4 @@
-"""`python -m bench --quick` runs and writes a complete report.
+"""`python -m hmgen.bench --quick` runs and writes a complete report.
 
 Timings are never asserted: the machine is shared and the quick mode's
 numbers mean little.  The test checks that every section is present, every
@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 from tests.conftest import LIB, REPO
 
 # Slow (a quick benchmark run, ~1 min): `make test-slow`, which CI runs.
@@ -39,7 +39,7 @@ def quick_run(tmp_path_factory):
     paths = cbuild.paths()
     subprocess.run(["make", "-s", "build/bench_c", "build/bench_c_raw", str(paths.batch.relative_to(REPO)),
                     str(paths.hmsim.relative_to(REPO))], cwd=REPO, check=True)
-    from bench.__main__ import run
+    from hmgen.bench.__main__ import run
 
     out = tmp_path_factory.mktemp("bench")
     res = run(out, quick=True, skip_mujoco=not _mujoco_importable(), log=lambda *a: None)
@@ -50,7 +50,7 @@ def test_quick_benchmark_writes_json_and_report(quick_run):
     out, res = quick_run
     assert json.loads((out / "bench.json").read_text())["quick"] is True
     text = (out / "report.md").read_text()
-    from bench.report import SECTIONS
+    from hmgen.bench.report import SECTIONS
 
     for s in SECTIONS:
         assert f"## {s}" in text, s
@@ -59,7 +59,7 @@ def test_quick_benchmark_writes_json_and_report(quick_run):
 
 def test_every_c_kernel_and_every_ratio_is_finite(quick_run):
     _, res = quick_run
-    from bench.report import C_FUNCS
+    from hmgen.bench.report import C_FUNCS
 
     for f in C_FUNCS:
         assert math.isfinite(res["c"][f]["median"]) and res["c"][f]["median"] > 0, f

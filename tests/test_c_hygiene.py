@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 from tests.harness_build import build
 
 REPO = Path(__file__).resolve().parent.parent

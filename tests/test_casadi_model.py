@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from codegen.casadi_model import UnknownFunctionError, casadi_model
-from sim.binding import library
-from sim.params import load_params
+from hmgen.codegen.casadi_model import UnknownFunctionError, casadi_model
+from hmgen.sim.binding import library
+from hmgen.sim.params import load_params
 
 REPO = __import__("pathlib").Path(__file__).resolve().parent.parent
 

@@ -13,13 +13,13 @@ import math
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from derive.model import derive_model
+from hmgen.codegen import cbuild
+from hmgen.derive.model import derive_model
 from tests import drivertable, fresh
 from tests.test_mechanism_description_is_general import _signs
-from verify import parameters as vparams
-from verify.reference import Reference
-from verify.sampling import sample_states
+from hmgen.verify import parameters as vparams
+from hmgen.verify.reference import Reference
+from hmgen.verify.sampling import sample_states
 
 PS = [0.04, 0.15, 0.015, 0.05, 0.3, 0.2, 0.5, 1e-4, 6e-4, 9.81]
 DP = ctypes.POINTER(ctypes.c_double)

@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen import declarations
-from codegen.sympy_to_casadi import Converter, UnsupportedExpression
-from derive.mechanism import GroundPoint, Link, Mechanism, MechanismError, RRRDyad
-from derive.mechanisms.fivebar import FIVEBAR
-from derive.model import fivebar_model
+from hmgen.codegen import declarations
+from hmgen.codegen.sympy_to_casadi import Converter, UnsupportedExpression
+from hmgen.derive.mechanism import GroundPoint, Link, Mechanism, MechanismError, RRRDyad
+from hmgen.derive.mechanisms.fivebar import FIVEBAR
+from hmgen.derive.model import fivebar_model
 from tests import fivebar_analytic as R
-from sim.errors import NotAssembledError, SingularConfigurationError
+from hmgen.sim.errors import NotAssembledError, SingularConfigurationError
 
 TABLE1, TABLE2 = R.TABLE1, R.TABLE2
 # Relative agreement expected between three evaluations of one expression in

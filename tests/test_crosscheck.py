@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from crosscheck import verdict as V
+from hmgen.crosscheck import verdict as V
 
 REPO = Path(__file__).resolve().parent.parent
 REPORT = REPO / "docs" / "paper_crosscheck.json"
@@ -44,14 +44,14 @@ def items(report):
 
 @pytest.fixture(scope="module")
 def ctx():
-    from crosscheck import context
+    from hmgen.crosscheck import context
 
     return context.build(context.FAST)
 
 
 @pytest.fixture(scope="module")
 def recomputed(ctx):
-    from crosscheck import compare
+    from hmgen.crosscheck import compare
 
     return {r["id"]: r for r in compare.run(ctx)}
 
@@ -97,7 +97,7 @@ def _close(a, b, rtol=1e-5, atol=1e-9):
 
 
 def test_every_counterexample_reproduces(ctx, items):
-    from crosscheck import compare
+    from hmgen.crosscheck import compare
 
     for id_, it in items.items():
         if it["status"] != V.DISAGREES:
@@ -154,7 +154,7 @@ def test_counterexample_correct_values_match_the_c_library(items, fb):
 
 
 def test_passivity_counterexample_with_the_c_library(ctx, items, fb):
-    from crosscheck import compare
+    from hmgen.crosscheck import compare
 
     work, dH = compare.recheck(ctx, "property-e", items["property-e"]["counterexample"], fb=fb)
     assert work < 0 and _close(work, dH, rtol=1e-4)
@@ -212,7 +212,7 @@ def test_lyapunov_verdicts():
 
 
 def test_the_mass_matrix_given_to_inertia_bounds_is_the_models_and_refuses_open_loops(ctx):
-    from crosscheck.inertia import NotAssembled, mass_matrix_of
+    from hmgen.crosscheck.inertia import NotAssembled, mass_matrix_of
 
     p = ctx.tables["Table 1"]
     D = mass_matrix_of(ctx, p)(1, np.array([0.4, 0.3]))
@@ -225,7 +225,7 @@ def test_the_mass_matrix_given_to_inertia_bounds_is_the_models_and_refuses_open_
 
 # ------------------------------------------------------------ the real checks can fail
 def _perturbed(ctx, id_, **parts):
-    from crosscheck import paper as P
+    from hmgen.crosscheck import paper as P
 
     eqs = dict(P.EQUATIONS)
     eqs[id_] = replace(eqs[id_], parts={**eqs[id_].parts, **parts})
@@ -233,14 +233,14 @@ def _perturbed(ctx, id_, **parts):
 
 
 def _few_states(ctx):
-    from crosscheck.sampling import run_states
+    from hmgen.crosscheck.sampling import run_states
 
     states = run_states(ctx)
     return [states[0]] + [s for s in states if s.set.startswith("random")][:3]
 
 
 def _status(ctx, id_, states):
-    from crosscheck.compare import checks
+    from hmgen.crosscheck.compare import checks
 
     return checks([id_])[id_].run(ctx, states)["status"]
 
@@ -254,7 +254,7 @@ AGREEING = {"(3)": "P", "(5)": "lhs", "(9)": "rhs", "(10)": "rhs", "(11)": "rhs"
 
 @pytest.mark.parametrize("id_,part", sorted(AGREEING.items()))
 def test_a_slightly_perturbed_transcription_disagrees(ctx, id_, part):
-    from crosscheck import paper as P
+    from hmgen.crosscheck import paper as P
 
     states = _few_states(ctx)
     assert _status(ctx, id_, states) == V.AGREES
@@ -264,7 +264,7 @@ def test_a_slightly_perturbed_transcription_disagrees(ctx, id_, part):
 
 
 def test_an_index_typo_hidden_by_table_1_is_found_by_the_other_sets(ctx):
-    from crosscheck.sampling import run_states
+    from hmgen.crosscheck.sampling import run_states
 
     # x4dot is printed with Lc3 where Lc4 belongs, and Table 1 has Lc3 = Lc4.
     table1 = [s for s in run_states(ctx) if s.set == "Table 1"]
@@ -273,8 +273,8 @@ def test_an_index_typo_hidden_by_table_1_is_found_by_the_other_sets(ctx):
 
 
 def test_a_corrected_transcription_agrees(ctx):
-    from crosscheck import paper as P
-    from crosscheck.dynamics import K22_FIXED
+    from hmgen.crosscheck import paper as P
+    from hmgen.crosscheck.dynamics import K22_FIXED
 
     states = _few_states(ctx)
     assert _status(ctx, "(22)", states) == V.DISAGREES
@@ -319,7 +319,7 @@ def test_no_crosscheck_module_types_the_parameter_list():
 
 
 def test_a_broken_meta_is_a_typed_error_naming_the_key(tmp_path):
-    from crosscheck.meta import MetaError, load_meta
+    from hmgen.crosscheck.meta import MetaError, load_meta
 
     bad = tmp_path / "meta.json"
     bad.write_text(json.dumps({"parameters": [{"index": 0, "name": "L1", "role": "length"},
@@ -335,7 +335,7 @@ def test_a_broken_meta_is_a_typed_error_naming_the_key(tmp_path):
 
 
 def test_cli_reports_a_missing_meta_on_stderr_with_exit_2(tmp_path, capsys):
-    from crosscheck.__main__ import main
+    from hmgen.crosscheck.__main__ import main
 
     assert main(["--out", str(tmp_path), "--meta", str(tmp_path / "absent.json"), "--quiet"]) == 2
     assert "absent.json" in capsys.readouterr().err
@@ -343,7 +343,7 @@ def test_cli_reports_a_missing_meta_on_stderr_with_exit_2(tmp_path, capsys):
 
 
 def test_crosscheck_core_imports_no_check_module():
-    from crosscheck import core
+    from hmgen.crosscheck import core
 
     src = Path(core.__file__).read_text(encoding="utf-8")
     imported = {n.module for n in ast.walk(ast.parse(src)) if isinstance(n, ast.ImportFrom) and n.module}
@@ -352,7 +352,7 @@ def test_crosscheck_core_imports_no_check_module():
 
 @pytest.mark.slow
 def test_report_is_byte_identical_to_a_fresh_run(tmp_path):
-    from crosscheck.__main__ import main
+    from hmgen.crosscheck.__main__ import main
 
     main(["--out", str(tmp_path), "--quiet"])
     for name in ("paper_crosscheck.json", "paper_crosscheck.md"):

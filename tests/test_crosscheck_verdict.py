@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from crosscheck import verdict as V
+from hmgen.crosscheck import verdict as V
 
 
 def _fresh(s: str) -> str:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from sim import design
+from hmgen.sim import design
 
 REPO = Path(__file__).resolve().parent.parent
 SPEC = REPO / "sim/designs/fivebar_dwell.toml"

@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "float"))
 
 import harness  # noqa: E402
 import states as S  # noqa: E402
-from codegen import cbuild  # noqa: E402
-from verify.reference import Reference  # noqa: E402
+from hmgen.codegen import cbuild  # noqa: E402
+from hmgen.verify.reference import Reference  # noqa: E402
 
 REPO = harness.REPO
 PRE_FIX_COMMIT = "02b84b9"  # the last commit before sqrt's argument was clamped

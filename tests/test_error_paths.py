@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from sim import errors
+from hmgen.sim import errors
 from tests import fivebar_analytic as R
 
 P = R.TABLE1.copy()
@@ -30,7 +30,7 @@ SENTINEL = np.frombuffer(np.uint64(0x7FF4DEAD0000BEEF).tobytes() * 1, dtype=np.f
 
 
 def _meta_functions():
-    from sim.binding import load_meta
+    from hmgen.sim.binding import load_meta
 
     return load_meta()["functions"]
 

@@ -2,7 +2,7 @@
 UBSan, answers every exported function correctly (issue 10's bug test).
 
 For each mechanism of ``derive.mechanisms.REGISTRY`` this module runs
-``python -m codegen`` into a temporary folder, writes the C function table
+``python -m hmgen.codegen`` into a temporary folder, writes the C function table
 from the new meta.json (tests/drivertable.py: nothing here or in the driver
 lists the functions), compiles tests/csrc/asan_driver.c with the library's
 sources under ``codegen.cbuild.FLAGS["strict"] + FLAGS["asan"]`` and feeds
@@ -45,14 +45,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 from tests import drivertable, fresh
 
 # The independent reference (product code since issue 10).
-from verify import parameters as vparams
-from verify import reference as vref
-from verify.reference import NotAssembled, Reference, Singular
-from verify.sampling import TOLERANCE_REL, sample_states, wrap
+from hmgen.verify import parameters as vparams
+from hmgen.verify import reference as vref
+from hmgen.verify.reference import NotAssembled, Reference, Singular
+from hmgen.verify.sampling import TOLERANCE_REL, sample_states, wrap
 
 REPO = Path(__file__).resolve().parent.parent
 DRIVER = REPO / "tests" / "csrc" / "asan_driver.c"

@@ -8,12 +8,12 @@ import tomllib
 import numpy as np
 import pytest
 
-from sim import excite
-from sim.binding import library
-from sim.geometry import Geometry
-from sim.identification import estimate
-from sim.params import load_params
-from sim.scenario import parse_scenario
+from hmgen.sim import excite
+from hmgen.sim.binding import library
+from hmgen.sim.geometry import Geometry
+from hmgen.sim.identification import estimate
+from hmgen.sim.params import load_params
+from hmgen.sim.scenario import parse_scenario
 from tests.scenario_text import PARAMS, SCENARIO, paper_doc
 
 VMAX, AMAX, MARGIN = 6.0, 60.0, 0.3

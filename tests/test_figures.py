@@ -11,10 +11,10 @@ import matplotlib
 import numpy as np
 import pytest
 
-import sim.figures as figures
-from sim.cloop import Run
-from sim.run import run
-from sim.scenario import load_scenario
+import hmgen.sim.figures as figures
+from hmgen.sim.cloop import Run
+from hmgen.sim.run import run
+from hmgen.sim.scenario import load_scenario
 from tests.scenario_text import PARAMS, SCENARIO
 
 

@@ -9,13 +9,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.binding import library
-from sim.cloop import default_loop
-from sim.errors import InvalidScenarioError
-from sim.identification import data, pipeline
-from sim.identification.measure import measured_signals, write_measured_csv
-from sim.params import load_params
-from sim.scenario import load_scenario, parse_scenario
+from hmgen.sim.binding import library
+from hmgen.sim.cloop import default_loop
+from hmgen.sim.errors import InvalidScenarioError
+from hmgen.sim.identification import data, pipeline
+from hmgen.sim.identification.measure import measured_signals, write_measured_csv
+from hmgen.sim.params import load_params
+from hmgen.sim.scenario import load_scenario, parse_scenario
 from tests.scenario_text import PARAMS, SCENARIO, paper_doc
 
 EXPERIMENT = SCENARIO.parent / "identification_experiment.toml"

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 from tests.conftest import parameter_files
 
 REPO = Path(__file__).resolve().parent.parent
@@ -137,7 +137,7 @@ def test_gate_accepts_the_unmodified_library(name, tmp_path):
     r = _run_gate(name, lib, paths, paths.stamp)
     assert r.returncode == 0, r.stdout + r.stderr
     body = json.loads(paths.stamp.read_text())
-    from sim.stamp import generated_hash
+    from hmgen.sim.stamp import generated_hash
 
     assert body["generated_sha256"] == generated_hash(paths.generated)
     assert body["gate"]["mechanism"] == name

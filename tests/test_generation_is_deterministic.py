@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 from tests import fresh
 
 REPO = Path(__file__).resolve().parent.parent

@@ -16,15 +16,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 from tests import drivertable
-from verify import parameters as vparams
-from verify.reference import Reference
-from verify.sampling import sample_states, wrap
+from hmgen.verify import parameters as vparams
+from hmgen.verify.reference import Reference
+from hmgen.verify.sampling import sample_states, wrap
 
-from derive.mechanisms.fourbar import FOURBAR, t1, t2, t3
-from derive.mechanisms.slidercrank import SLIDER_CRANK, u1
-from derive.model import derive_model
+from hmgen.derive.mechanisms.fourbar import FOURBAR, t1, t2, t3
+from hmgen.derive.mechanisms.slidercrank import SLIDER_CRANK, u1
+from hmgen.derive.model import derive_model
 
 REPO = Path(__file__).resolve().parent.parent
 P = [0.05, 0.12, 0.15, 0.14, 0.02, 0.07, 0.06, 0.4, 0.7, 0.9, 2e-4, 1.5e-3, 2.2e-3, 9.81]

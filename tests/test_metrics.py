@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim import metrics as M
-from sim.cloop import Run
-from sim.errors import SimulationFault
-from sim.scenario import Case
+from hmgen.sim import metrics as M
+from hmgen.sim.cloop import Run
+from hmgen.sim.errors import SimulationFault
+from hmgen.sim.scenario import Case
 
 
 # --------------------------------------------------------------- helpers

@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim import metrics as M
+from hmgen.sim import metrics as M
 from tests.scenario_text import SCENARIO, paper_doc
-from sim.cloop import Loop
-from sim.scenario import parse_scenario
+from hmgen.sim.cloop import Loop
+from hmgen.sim.scenario import parse_scenario
 
 HORIZON = 0.2  # s: 2001 samples at the paper's dt, long enough for sgn(s) to chatter steadily
 

@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "float"))
 
 import harness  # noqa: E402
 import states as S  # noqa: E402
-from verify.reference import Reference  # noqa: E402
+from hmgen.verify.reference import Reference  # noqa: E402
 
 
 @pytest.fixture(scope="module", params=harness.mechanisms())

@@ -15,7 +15,7 @@ import pytest
 
 from tests import fivebar_analytic as R
 from tests.approx import assert_approx
-from verify.sampling import TOLERANCE_REL, sample_states
+from hmgen.verify.sampling import TOLERANCE_REL, sample_states
 
 EPS = np.finfo(float).eps
 

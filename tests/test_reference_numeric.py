@@ -22,19 +22,19 @@ import pytest
 from tests import fivebar_analytic as A
 from tests.approx import assert_approx
 from tests.reference_stand_in import RefLibrary
-from verify import gate, parameters as VP
-from verify.expressions import ExpressionError, evaluate
-from verify.inertia_bounds import inertia_bounds
-from verify.machine import MechanismSchemaError, build
-from verify.reference import NotAssembled, Reference
-from verify.sampling import sample_states
+from hmgen.verify import gate, parameters as VP
+from hmgen.verify.expressions import ExpressionError, evaluate
+from hmgen.verify.inertia_bounds import inertia_bounds
+from hmgen.verify.machine import MechanismSchemaError, build
+from hmgen.verify.reference import NotAssembled, Reference
+from hmgen.verify.sampling import sample_states
 
 EPS = np.finfo(float).eps
 
 
 def _points(ref, p, mode, q):
     """Every named point's position at the reference's solution."""
-    from verify.reference import kinematics, solve
+    from hmgen.verify.reference import kinematics, solve
 
     M = ref.machine(p)
     qf, _, _ = solve(M, mode, np.asarray(q, float))

@@ -8,7 +8,7 @@ import copy
 
 import pytest
 
-from sim import report
+from hmgen.sim import report
 
 P = [100.0, 200.0]
 

@@ -14,7 +14,7 @@ import re
 
 import pytest
 
-from sim import report
+from hmgen.sim import report
 
 P = [10.0, 20.0]
 KS = [2.0, 8.0]

@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 from tests import fivebar_analytic as R
-from verify.sampling import wrap
-from sim.errors import SingularConfigurationError
+from hmgen.verify.sampling import wrap
+from hmgen.sim.errors import SingularConfigurationError
 
 EPS = np.finfo(float).eps
 BOUND_K = 1e3

@@ -15,8 +15,8 @@ import math
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from sim.params import load_params
+from hmgen.codegen import cbuild
+from hmgen.sim.params import load_params
 
 DP = ctypes.POINTER(ctypes.c_double)
 PATHS = cbuild.paths("sevenbar")

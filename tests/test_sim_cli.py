@@ -1,4 +1,4 @@
-"""``python -m sim run``: outputs, determinism, refusal of an unverified library, faults."""
+"""``python -m hmgen.sim run``: outputs, determinism, refusal of an unverified library, faults."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from tests.scenario_text import PARAMS, paper_text
-from sim.cloop import REPO
-from sim.errors import UnverifiedLibraryError
-from sim.run import Paths, run
-from sim.stamp import require_verified
+from hmgen.sim.cloop import REPO
+from hmgen.sim.errors import UnverifiedLibraryError
+from hmgen.sim.run import Paths, run
+from hmgen.sim.stamp import require_verified
 
 
 def _cli(env_paths, scenario, out, *extra, stamp=None):

@@ -13,11 +13,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from sim.binding import Library
-from sim.cloop import Loop, build_library
-from sim.errors import InvalidScenarioError
-from sim.scenario import Load, load_scenario
+from hmgen.codegen import cbuild
+from hmgen.sim.binding import Library
+from hmgen.sim.cloop import Loop, build_library
+from hmgen.sim.errors import InvalidScenarioError
+from hmgen.sim.scenario import Load, load_scenario
 
 SCENARIO = cbuild.REPO / "sim" / "scenarios" / "sevenbar.toml"
 

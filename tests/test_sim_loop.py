@@ -13,12 +13,12 @@ import tomllib
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from sim.binding import Library
-from sim.cloop import CSRC, CSTD, Loop, build_library, trajectory_struct
-from sim.errors import SimulationFault
-from sim.reference import simulate as reference_simulate
-from sim.scenario import load_scenario, parse_scenario
+from hmgen.codegen import cbuild
+from hmgen.sim.binding import Library
+from hmgen.sim.cloop import CSRC, CSTD, Loop, build_library, trajectory_struct
+from hmgen.sim.errors import SimulationFault
+from hmgen.sim.reference import simulate as reference_simulate
+from hmgen.sim.scenario import load_scenario, parse_scenario
 
 SCENARIOS = cbuild.REPO / "sim" / "scenarios"
 PARAMS = cbuild.REPO / "params"

@@ -14,12 +14,12 @@ import tracemalloc
 import numpy as np
 import pytest
 
-import sim.run as simrun
+import hmgen.sim.run as simrun
 from tests.scenario_text import paper_text
-from sim.cloop import REPO
-from sim.errors import InsufficientMemoryError, OutputDirectoryError, OutputWriteError
-from sim.run import check_memory, memory_needed, run
-from sim.scenario import load_scenario
+from hmgen.sim.cloop import REPO
+from hmgen.sim.errors import InsufficientMemoryError, OutputDirectoryError, OutputWriteError
+from hmgen.sim.run import check_memory, memory_needed, run
+from hmgen.sim.scenario import load_scenario
 
 QUIET = dict(log=lambda *a: None)
 
@@ -89,7 +89,7 @@ def test_unwritable_out_is_refused_before_any_case_runs(env, tmp_path, monkeypat
     def must_not_run(*a, **k):
         raise AssertionError("simulated although --out is unwritable")
 
-    monkeypatch.setattr("sim.output.tempfile.mkdtemp", refuse)
+    monkeypatch.setattr("hmgen.sim.output.tempfile.mkdtemp", refuse)
     monkeypatch.setattr(simrun, "simulate", must_not_run)
     with pytest.raises(OutputDirectoryError, match="Permission denied"):
         run(_scenario(tmp_path), tmp_path / "out", env.paths, figs=False, **QUIET)
@@ -124,7 +124,7 @@ def test_full_disk_keeps_the_previous_run_and_claims_nothing(env, tmp_path, monk
 
 
 def test_full_disk_exits_4_with_one_line_on_stderr(env, tmp_path, monkeypatch, capsys):
-    from sim.__main__ import main
+    from hmgen.sim.__main__ import main
 
     def full_disk(path, obj):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
@@ -235,7 +235,7 @@ def test_unreachable_desired_path_is_reported_before_the_first_case(env, tmp_pat
     text = text.replace("amplitude = [0.6, 0.3, 0.1]", "amplitude = [0.0, 0.0, 0.0]")
     plant = next(line for line in text.splitlines() if line.startswith("plant = "))
     scn.write_text(text.replace(plant, f'plant = "{pf}"'))
-    from sim.params import GeometryWarning
+    from hmgen.sim.params import GeometryWarning
 
     events = []
     with pytest.warns(GeometryWarning, match="cannot close"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from sim.cloop import REPO
+from hmgen.sim.cloop import REPO
 
 README = REPO / "sim" / "README.md"
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from tests.scenario_text import SCENARIO, paper_doc
-from sim.errors import InvalidParametersError, InvalidScenarioError
-from sim.scenario import load_scenario, parse_scenario
+from hmgen.sim.errors import InvalidParametersError, InvalidScenarioError
+from hmgen.sim.scenario import load_scenario, parse_scenario
 
 
 def test_paper_scenario_matches_section_4():
@@ -152,7 +152,7 @@ def test_parameter_files_can_be_overridden_per_model_key():
     by name."""
     from pathlib import Path
 
-    from sim.scenario import load_scenario
+    from hmgen.sim.scenario import load_scenario
 
     repo = Path(__file__).resolve().parent.parent
     paper = repo / "sim" / "scenarios" / "paper.toml"
@@ -177,7 +177,7 @@ def test_mechanism_and_nq_come_from_the_generated_meta():
 def _meta_with(nq_names):
     import json
 
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     meta = json.loads(cbuild.paths("fivebar").meta.read_text())
     meta["q_ind"] = list(nq_names)

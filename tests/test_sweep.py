@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.sweep import main, run_sweep
-from sim.sweeping.execute import dask_available
-from sim.sweeping.figures import read_table
-from sim.sweeping.spec import InvalidSweepError, load_sweep
-from sim.sweeping.table import PARTIAL
+from hmgen.sim.sweep import main, run_sweep
+from hmgen.sim.sweeping.execute import dask_available
+from hmgen.sim.sweeping.figures import read_table
+from hmgen.sim.sweeping.spec import InvalidSweepError, load_sweep
+from hmgen.sim.sweeping.table import PARTIAL
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = REPO / "sim" / "scenarios" / "paper.toml"
@@ -166,9 +166,9 @@ def test_row_equals_a_direct_run_of_its_inputs(reference, sim_env):
     # Re-run one perturbed sliding-mode row by hand, without sim.sweeping, from the table's own columns.
     from dataclasses import replace
 
-    from sim.metrics import case_metrics
-    from sim.run import open_loop
-    from sim.scenario import load_scenario
+    from hmgen.sim.metrics import case_metrics
+    from hmgen.sim.run import open_loop
+    from hmgen.sim.scenario import load_scenario
 
     _, out, _ = reference
     row = next(r for r in read_table(out / "results.csv")

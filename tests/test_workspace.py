@@ -10,12 +10,12 @@ import warnings
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from sim.binding import Library
-from sim.errors import InvalidParametersError
-from sim.geometry import Geometry, evaluate
-from sim.params import GeometryWarning, parse_params
-from sim.workspace import WARN_MARGIN, analyse, workspace_warnings
+from hmgen.codegen import cbuild
+from hmgen.sim.binding import Library
+from hmgen.sim.errors import InvalidParametersError
+from hmgen.sim.geometry import Geometry, evaluate
+from hmgen.sim.params import GeometryWarning, parse_params
+from hmgen.sim.workspace import WARN_MARGIN, analyse, workspace_warnings
 
 PARAMS = cbuild.REPO / "params"
 

@@ -18,6 +18,6 @@ Modules, one job each:
 - :mod:`verify.sampling`: consistent states of the closed chain.
 - :mod:`verify.library`: a ctypes view of any generated library, from its meta.
 - :mod:`verify.inertia_bounds`: the one definition of d_m, d_M.
-- :mod:`verify.gate`: the checks, the table and the CLI (``python -m verify``).
+- :mod:`verify.gate`: the checks, the table and the CLI (``python -m hmgen.verify``).
 - :mod:`verify.stamp`: writing the stamp that ``sim`` requires.
 """

@@ -1,6 +1,6 @@
 """The verification gate: a compiled library against the independent reference.
 
-    python -m verify --mechanism NAME [--lib F] [--generated DIR] [--stamp F] [--params F ...]
+    python -m hmgen.verify --mechanism NAME [--lib F] [--generated DIR] [--stamp F] [--params F ...]
 
 Paths default to ``codegen.cbuild.paths(NAME)``; parameter files to the
 ``params/*.toml`` that declare ``mechanism = "NAME"``.  The gate compares
@@ -535,7 +535,7 @@ def run(lib, given, seed=SEED, n_per_mode=25, status=True, out=print, n_random=4
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m verify", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m hmgen.verify", description=__doc__.splitlines()[0])
     ap.add_argument("--mechanism", help="registered mechanism name (default: the registry's first)")
     ap.add_argument("--lib", help="shared library (default: codegen.cbuild.paths(NAME).lib)")
     ap.add_argument("--generated", help="folder with the generated sources and meta.json")
@@ -546,7 +546,7 @@ def main(argv=None) -> int:
     ap.add_argument("--states", type=int, default=25, help="states per mode per parameter set (default %(default)s)")
     args = ap.parse_args(argv)
 
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     from .library import Library, load_meta
     from .stamp import write_stamp

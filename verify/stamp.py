@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from sim.stamp import generated_hash
+from hmgen.sim.stamp import generated_hash
 
 
 def write_stamp(report: dict, generated_dir: Path | str, stamp_path: Path | str) -> Path:

@@ -13,7 +13,7 @@ define VERIFY_RULE
 # The library path comes from codegen/cbuild.py, made relative to match the
 # top Makefile's build/lib<name>.so rules.
 verify-$(1): $$(patsubst $$(CURDIR)/%,%,$$(shell python3 -m codegen.cbuild path lib --mechanism $(1))) $$(VENV_STAMP)
-	$$(PY) -m verify --mechanism $(1)
+	$$(PY) -m hmgen.verify --mechanism $(1)
 endef
 
 $(foreach m,$(VERIFY_MECHANISMS),$(eval $(call VERIFY_RULE,$(m))))

@@ -1,5 +1,5 @@
 /*
- * C-level timings of a generated library's public API (python -m bench
+ * C-level timings of a generated library's public API (python -m hmgen.bench
  * drives it).  The model calls and sizes come from the library's plant
  * header (compiled with -DHM_PLANT_HEADER='"<p>_plant.h"'), so the same
  * source times any mechanism.
@@ -51,7 +51,7 @@ static double g_rows[BENCH_MAX_STATES][BENCH_ROW];
 static long g_n;
 static volatile double g_sink;
 
-/* Controller gains, from the states file (python -m bench takes them from
+/* Controller gains, from the states file (python -m hmgen.bench takes them from
  * the scenario). */
 static double KP[NQ], KV[NQ], SM_P[NQ], SM_KS[NQ], SM_PHI;
 

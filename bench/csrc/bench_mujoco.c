@@ -1,6 +1,6 @@
 /*
  * mj_inverse / mj_forward timings in C, so the MuJoCo rows carry no Python
- * overhead (python -m bench compiles this against the libmujoco.so shipped in
+ * overhead (python -m hmgen.bench compiles this against the libmujoco.so shipped in
  * the mujoco wheel; see bench/baselines.py).
  *
  * Usage: bench_mujoco MODEL.xml STATES_FILE REPEATS CALLS

@@ -7,10 +7,10 @@ is a description module plus one line here.
 """
 
 REGISTRY = {
-    "fivebar": "derive.mechanisms.fivebar:FIVEBAR",
-    "fourbar": "derive.mechanisms.fourbar:FOURBAR",
-    "slidercrank": "derive.mechanisms.slidercrank:SLIDER_CRANK",
-    "sevenbar": "derive.mechanisms.sevenbar:SEVENBAR",
+    "fivebar": "hmgen.derive.mechanisms.fivebar:FIVEBAR",
+    "fourbar": "hmgen.derive.mechanisms.fourbar:FOURBAR",
+    "slidercrank": "hmgen.derive.mechanisms.slidercrank:SLIDER_CRANK",
+    "sevenbar": "hmgen.derive.mechanisms.sevenbar:SEVENBAR",
 }
 
 DEFAULT = next(iter(REGISTRY))

@@ -5,9 +5,9 @@ measurement channel only - encoder quantisation of q, Gaussian noise on the
 torque, the torque channel ``delay_samples`` behind the angles - so the run
 itself (and its metrics) is the same with or without it.
 
-For the lead's ``python -m sim run ... --measured-csv`` flag::
+For the lead's ``python -m hmgen.sim run ... --measured-csv`` flag::
 
-    from sim.identification.measure import write_measured_csv
+    from hmgen.sim.identification.measure import write_measured_csv
     write_measured_csv(run, scenario, out / f"{run.case}_measured.csv")
 """
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import harness
-from verify import parameters as P
+from hmgen.verify import parameters as P
 
 SCENARIO = harness.REPO / "sim" / "scenarios" / "paper.toml"
 HERE = Path(__file__).resolve().parent

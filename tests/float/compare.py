@@ -35,7 +35,7 @@ import numpy as np
 
 import harness
 import states as S
-from verify.reference import Reference
+from hmgen.verify.reference import Reference
 
 K_FLOOR = 8.0
 EPS_F = float(np.finfo(np.float32).eps)

@@ -39,7 +39,7 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from codegen import cbuild  # noqa: E402
+from hmgen.codegen import cbuild  # noqa: E402
 
 FORMS = ("flat", "model")
 # Written into every output slot before a call; exactly representable in

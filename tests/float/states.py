@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 import harness  # noqa: F401  (puts the repository on sys.path)
-from verify import parameters as P
-from verify.reference import NotAssembled, Reference, Singular, closure, kinematics, solve
-from verify.sampling import coordinate_ranges
+from hmgen.verify import parameters as P
+from hmgen.verify.reference import NotAssembled, Reference, Singular, closure, kinematics, solve
+from hmgen.verify.sampling import coordinate_ranges
 
 PARAMS_DIR = harness.REPO / "params"
 
