@@ -95,7 +95,7 @@ def time_lambdify(model, lib, st: States, modules: str, variant: str, repeats, c
 def time_casadi(model, lib, st: States, repeats, calls) -> dict:
     """The CasADi SX Functions the C is generated from, called from Python
     (positional call, numpy in, DM out)."""
-    from codegen.declarations import build
+    from hmgen.codegen.declarations import build
 
     ex = {e.name: e.casadi for e in build(model, "fivebar")}
     fi, ff = ex["fivebar_inverse_dynamics"], ex["fivebar_forward_dynamics"]
@@ -119,8 +119,8 @@ def time_reference(lib, st: States, repeats, calls) -> dict:
     default mechanism."""
     import json
 
-    from codegen import cbuild
-    from verify.reference import Reference
+    from hmgen.codegen import cbuild
+    from hmgen.verify.reference import Reference
 
     numeric = Reference(json.loads(cbuild.paths().meta.read_text(encoding="utf-8")))
     p = st.p
@@ -196,7 +196,7 @@ def _stale(out: Path, inputs) -> bool:
 
 def _ours_build_args():
     """Compiler arguments that give a peer harness our plant header and library."""
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     paths = cbuild.paths()
     return ([f"-I{paths.generated}", f"-I{CSRC}", f'-DHM_PLANT_HEADER="{paths.name}_plant.h"'],
@@ -209,7 +209,7 @@ def build_mujoco_harness(out=None) -> Path:
     libmujoco.so and our library (one binary per MuJoCo version)."""
     import mujoco
 
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     pkg = Path(mujoco.__file__).resolve().parent
     so = sorted(pkg.glob("libmujoco.so*"))
@@ -301,7 +301,7 @@ def mujoco_instructions(st: States, calls: int = 500) -> dict | None:
         return None
     import mujoco
 
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     from .mujoco_fivebar import MjFiveBar, mjcf
 

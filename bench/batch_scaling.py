@@ -1,6 +1,6 @@
 """Time per state of the batch API against n, from 1 to 1e6 states.
 
-    python -m bench.batch_scaling [--mechanism NAME] [--out DIR] [--quick] [--mj-inverse-ns NS]
+    python -m hmgen.bench.batch_scaling [--mechanism NAME] [--out DIR] [--quick] [--mj-inverse-ns NS]
 
 Builds ``build/batch_scaling_<p>`` (bench/csrc/batch_scaling.c, linked
 against ``build/lib<p>.so``), draws consistent, non-singular states
@@ -23,7 +23,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 
 from .harness import make_states
 
@@ -50,9 +50,9 @@ def build(name: str) -> Path:
 def states_file(name: str, path: Path, n: int = 1024) -> Path:
     import numpy as np
 
-    from sim.binding import Library
-    from verify import parameters as VP
-    from verify.library import load_meta
+    from hmgen.sim.binding import Library
+    from hmgen.verify import parameters as VP
+    from hmgen.verify.library import load_meta
 
     paths = cbuild.paths(name)
     meta = load_meta(paths.meta)
@@ -97,7 +97,7 @@ def table(res: dict, mj_inverse_ns: float | None = None) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.batch_scaling", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m hmgen.bench.batch_scaling", description=__doc__.splitlines()[0])
     ap.add_argument("--mechanism", default=cbuild.default_mechanism())
     ap.add_argument("--out", type=Path, default=cbuild.REPO / "out" / "bench")
     ap.add_argument("--quick", action="store_true", help="fewer states per trial and trials (a smoke run)")

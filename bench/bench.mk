@@ -31,9 +31,9 @@ $(BENCH_RAW): $(BENCH_SRC) $(GEN_SOURCES)
 # benchmark runs without its rows and says why in the report.  bench.extras
 # installs only the missing pins, never an editable copy of the project (the
 # venv may be shared).  The MuJoCo and Pinocchio harnesses are compiled by
-# python -m bench against the installed wheels (build/bench_mujoco_<version>,
+# python -m hmgen.bench against the installed wheels (build/bench_mujoco_<version>,
 # build/bench_pinocchio_<version>; the latter takes minutes, once).
 bench: $(VENV_STAMP) $(LIB) $(HMSIM) $(HMBATCH) $(BENCH_C) $(BENCH_RAW)
-	$(PY) -m bench.extras bench pinocchio || echo "bench: installing an extra failed; its rows will be skipped"
-	$(PY) -m bench --out out/bench
+	$(PY) -m hmgen.bench.extras bench pinocchio || echo "bench: installing an extra failed; its rows will be skipped"
+	$(PY) -m hmgen.bench --out out/bench
 	cp out/bench/report.md BENCHMARKS.md

@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from sim.cloop import Loop
-from sim.scenario import load_scenario
+from hmgen.sim.cloop import Loop
+from hmgen.sim.scenario import load_scenario
 
 from .harness import REPO, stats
 
@@ -133,7 +133,7 @@ def instruction_profile(horizon: float = 0.2, qdep_every: int = 1) -> dict | Non
 
 
 def cbuild_prefix() -> str:
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     return cbuild.default_mechanism()
 

@@ -1,4 +1,4 @@
-"""``python -m bench.extras EXTRA ...``: install the pinned packages of
+"""``python -m hmgen.bench.extras EXTRA ...``: install the pinned packages of
 pyproject.toml's optional extras that are missing, without an editable
 install of the project (the venv may be shared by several worktrees).
 

@@ -249,7 +249,7 @@ def time_pinocchio_c(lib, st: States, repeats, calls) -> dict:
     """constraintDynamics and the null-space inverse-dynamics route in C++,
     next to our library in the same process; refuses to time a Pinocchio
     that disagrees with the library."""
-    from codegen import cbuild
+    from hmgen.codegen import cbuild
 
     meta = json.loads(cbuild.paths().meta.read_text(encoding="utf-8"))
     exe = build_harness()

@@ -1,5 +1,5 @@
 """The CV motor's speed fluctuation against flywheel inertia:
-``python -m sim cv-fluctuation SCENARIO --out DIR [--J J1,J2,...] [--case NAME]``.
+``python -m hmgen.sim cv-fluctuation SCENARIO --out DIR [--J J1,J2,...] [--case NAME]``.
 
 For each flywheel inertia J the scenario's ``[cv_motor]`` case is simulated
 in the C loop (sim/csrc/hmsim.c) and the CV speed's fluctuation over the
@@ -219,7 +219,7 @@ def write(res, out: Path) -> list[str]:
 def main(argv=None) -> int:
     from .scenario import load_scenario
 
-    ap = argparse.ArgumentParser(prog="python -m sim cv-fluctuation", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m hmgen.sim cv-fluctuation", description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario", help="a scenario with a [cv_motor] table (e.g. sim/scenarios/cv_motor.toml)")
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--J", help="comma-separated flywheel inertias [kg m^2] (default: 0 .. 30)")

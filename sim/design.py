@@ -1,4 +1,4 @@
-"""Optimal servo motion for a hybrid machine: ``python -m sim.design SPEC.toml --out DIR``.
+"""Optimal servo motion for a hybrid machine: ``python -m hmgen.sim.design SPEC.toml --out DIR``.
 
 The CV joint turns at a given constant speed; the servo's motion over one
 cycle is free.  Find the periodic servo motion that minimises the servo's
@@ -200,7 +200,7 @@ def optimise(spec, t, q_cv, target, p, start=None):
     """IPOPT on the transcription; returns (qs, dqs, us, stats)."""
     import casadi as ca
 
-    from codegen.casadi_model import casadi_model
+    from hmgen.codegen.casadi_model import casadi_model
 
     m = casadi_model(spec.mechanism)
     sigma = m.sigma(spec.mode)
@@ -279,7 +279,7 @@ def _figures(out, spec, t, target, base, opt, ev_b, ev_o):
 
 def trajectory_toml(spec: Spec, t, q_cv, qs, n_harmonics: int) -> tuple[str, float]:
     """The optimised servo motion as a scenario's [trajectory] tables (the
-    form ``python -m sim run`` takes, for the closed-loop check), and the
+    form ``python -m hmgen.sim run`` takes, for the closed-loop check), and the
     fit's worst error [rad]."""
     theta = t * spec.cv_speed
     c0, a, phi = fourier_fit(theta, qs, n_harmonics)
@@ -290,7 +290,7 @@ def trajectory_toml(spec: Spec, t, q_cv, qs, n_harmonics: int) -> tuple[str, flo
     def vec(xs):
         return "[" + ", ".join(repr(float(x)) for x in xs) + "]"
 
-    text = (f"# optimised by python -m sim.design; {n_harmonics}-harmonic fit, worst error "
+    text = (f"# optimised by python -m hmgen.sim.design; {n_harmonics}-harmonic fit, worst error "
             f"{np.max(np.abs(fit - qs)):.3g} rad\n"
             f"[trajectory.{cv}]\noffset = {spec.cv_phase!r}\nrate = {w!r}\namplitude = []\nomega = []\nphase = []\n\n"
             f"[trajectory.{sv}]\noffset = {c0!r}\nrate = 0.0\namplitude = {vec(a)}\n"
@@ -308,7 +308,7 @@ def run(spec: Spec, out: Path) -> dict:
     ev_o = evaluate(spec, lib, p, t, q_cv, target, qs, dqs, us)
     figs = _figures(out, spec, t, target, base, (qs, dqs, us), ev_b, ev_o)
     # at most MAX_SINES terms: the C loop's trajectory holds no more, and
-    # trajectory.toml is meant for `python -m sim run`
+    # trajectory.toml is meant for `python -m hmgen.sim run`
     traj, fit_error = trajectory_toml(spec, t, q_cv, qs, max(1, min(MAX_SINES, spec.nodes // 4)))
     (out / "trajectory.toml").write_text(traj, encoding="utf-8")
     key = "rms_torque" if spec.objective == "rms_torque" else "energy"
@@ -337,13 +337,13 @@ def run(spec: Spec, out: Path) -> dict:
           f"Saving in {key}: {result['saving']:.1%} (tolerance {spec.tolerance:g} m, {spec.nodes} nodes; "
           "both motions evaluated with the compiled C library).", "", f"Figure: `{figs[0]}`.", "",
           f"`trajectory.toml`: the optimised motion as a scenario's [trajectory] tables (Fourier fit, worst "
-          f"error {fit_error:.2g} rad), for a closed-loop run with `python -m sim run`.", "", *cl_md]
+          f"error {fit_error:.2g} rad), for a closed-loop run with `python -m hmgen.sim run`.", "", *cl_md]
     (out / "design.md").write_text("\n".join(md), encoding="utf-8")
     return result
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim.design", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m hmgen.sim.design", description=__doc__.split("\n\n")[0])
     ap.add_argument("spec", help="design spec (TOML), see sim/designs/")
     ap.add_argument("--out", required=True, help="output directory")
     args = ap.parse_args(argv)

@@ -1,6 +1,6 @@
-"""``python -m sim.excite``: a periodic excitation trajectory for identification.
+"""``python -m hmgen.sim.excite``: a periodic excitation trajectory for identification.
 
-    python -m sim.excite --params params/table1.toml --out excitation.toml \\
+    python -m hmgen.sim.excite --params params/table1.toml --out excitation.toml \\
         [--mechanism fivebar] [--period 4] [--harmonics 4] [--offset 0.39,0] [--rate 1.5,0] \\
         [--vmax 8] [--amax 80] [--margin 0.3] [--maxiter 4000] [--seed 0]
 
@@ -129,7 +129,7 @@ def design(lib, p, mode=1, period=4.0, harmonics=4, offset=None, rate=None, vmax
 
 def fragment(d: Design, q_names, args_text: str) -> str:
     tr = d.trajectory
-    lines = ["# Excitation trajectory from python -m sim.excite " + args_text,
+    lines = ["# Excitation trajectory from python -m hmgen.sim.excite " + args_text,
              f"# condition number of the stacked, column-scaled regressor (friction included): {d.condition_number:.4g}",
              f"# min singularity measure over the period: {d.min_margin:.3g}; "
              f"max |dq| {np.array2string(d.max_speed, precision=3)} rad/s; "
@@ -162,7 +162,7 @@ def _vec(text, n, name):
 
 
 def main(argv=None) -> int:
-    ap = _Parser(prog="python -m sim.excite", description=__doc__.split("\n")[0])
+    ap = _Parser(prog="python -m hmgen.sim.excite", description=__doc__.split("\n")[0])
     ap.add_argument("--params", required=True, help="parameter TOML of the machine (lengths decide the regressor)")
     ap.add_argument("--out", required=True, help="scenario fragment to write")
     ap.add_argument("--mechanism")
@@ -196,7 +196,7 @@ def main(argv=None) -> int:
         Path(args.out).write_text(fragment(d, lib.q_names, " ".join(argv if argv is not None else sys.argv[1:])),
                                   encoding="utf-8")
     except (HmgenError, ValueError, FileNotFoundError) as exc:
-        print(f"python -m sim.excite: {exc}", file=sys.stderr)
+        print(f"python -m hmgen.sim.excite: {exc}", file=sys.stderr)
         return 2
     print(f"excitation: condition number {d.condition_number:.4g}, min singularity measure {d.min_margin:.3g} "
           f"-> {args.out}")

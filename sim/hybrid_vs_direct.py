@@ -14,7 +14,7 @@ seven-bar scenario's dwell motion and process load):
       no flywheel, producing the same ram motion alone (the crank swings
       inside one branch, a servo press's reversing mode).
 
-docs/hybrid_vs_direct.md (written by ``python -m sim.hybrid_vs_direct
+docs/hybrid_vs_direct.md (written by ``python -m hmgen.sim.hybrid_vs_direct
 --out DIR`` as DIR/hybrid_vs_direct.md, deterministic) states the
 definitions and why, the table, the speed and flywheel sweeps and where
 the claim holds.
@@ -462,7 +462,7 @@ def report(setup: Setup, out: Path) -> str:
 
     text = f"""# Hybrid machine vs direct drive: the paper's Fig. 1 as numbers
 
-Written by `python -m sim.hybrid_vs_direct --out DIR`. It computes every
+Written by `python -m hmgen.sim.hybrid_vs_direct --out DIR`. It computes every
 number below: the seven-bar press (`{setup.params}`), with the ram motion and
 process load of `{setup.scenario}`, and torques from the generated library's
 inverse dynamics (motor torque = inverse dynamics - J^T F of the load).
@@ -556,7 +556,7 @@ Figure: `{figs[3]}`.
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim.hybrid_vs_direct", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m hmgen.sim.hybrid_vs_direct", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--omega", type=float, default=Setup.omega, help="CV speed = cycle rate [rad/s]")
     ap.add_argument("--load", type=float, default=Setup.load, help="process load on the ram [N]")

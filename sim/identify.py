@@ -1,6 +1,6 @@
-"""``python -m sim.identify``: base parameters and friction from a measurement CSV.
+"""``python -m hmgen.sim.identify``: base parameters and friction from a measurement CSV.
 
-    python -m sim.identify --data run.csv --geometry params/table1.toml --out out/id \\
+    python -m hmgen.sim.identify --data run.csv --geometry params/table1.toml --out out/id \\
         [--validate run2.csv] [--mechanism fivebar] [--mode 1] [--cutoff HZ] [--decimation K]
         [--coulomb-eps RAD_PER_S]
 
@@ -30,7 +30,7 @@ class _UsageError(Exception):
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="python -m sim.identify", description=__doc__.split("\n")[0])
+    ap = _Parser(prog="python -m hmgen.sim.identify", description=__doc__.split("\n")[0])
     ap.add_argument("--data", required=True, help="measurement CSV: t,<q_ind...>,tau1..")
     ap.add_argument("--geometry", required=True, help="parameter TOML: lengths and g used, inertial values = prior")
     ap.add_argument("--out", required=True, help="output folder")
@@ -71,10 +71,10 @@ def main(argv=None) -> int:
         args = parser().parse_args(argv)
         doc = run(args)
     except _UsageError as exc:
-        print(f"python -m sim.identify: {exc}", file=sys.stderr)
+        print(f"python -m hmgen.sim.identify: {exc}", file=sys.stderr)
         return 2
     except (HmgenError, FilterError, FileNotFoundError, ValueError) as exc:
-        print(f"python -m sim.identify: {exc}", file=sys.stderr)
+        print(f"python -m hmgen.sim.identify: {exc}", file=sys.stderr)
         return 2
     print(f"identified {len(doc['theta'])} base parameters and {len(doc['friction'])} friction coefficients "
           f"from {doc['samples_used']} samples (condition number {doc['condition_number']:.3g}); "

@@ -4,7 +4,7 @@ Outputs in ``out_dir``: metrics.json, metrics.csv, trajectories.npz,
 report.md, fig*.png, optionally ``trajectories/<case>.csv``, and timing.json
 (wall times; the only output that differs between two runs of the same
 scenario).  ``measured_csv`` also writes one case's sensor signals (what
-``python -m sim identify`` reads) to a file of its own.  The folder is written aside and renamed into place whole
+``python -m hmgen.sim identify`` reads) to a file of its own.  The folder is written aside and renamed into place whole
 (:class:`sim.output.StagedDir`), so a run that fails while writing leaves
 ``out_dir`` as it was.
 
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import cbuild
+from hmgen.codegen import cbuild
 
 from . import adaptive, figures, report
 from .binding import Library

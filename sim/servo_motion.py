@@ -83,7 +83,7 @@ def dwell_profile(theta, natural, start, stop, ramp):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim.servo_motion", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m hmgen.sim.servo_motion", description=__doc__.split("\n\n")[0])
     ap.add_argument("--mechanism", default="sevenbar")
     ap.add_argument("--params", required=True)
     ap.add_argument("--mode", type=int, default=0)

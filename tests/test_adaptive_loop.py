@@ -13,10 +13,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from sim.binding import Library
-from sim.cloop import Loop
-from sim.scenario import load_scenario, parse_scenario
+from hmgen.codegen import cbuild
+from hmgen.sim.binding import Library
+from hmgen.sim.cloop import Loop
+from hmgen.sim.scenario import load_scenario, parse_scenario
 from tests.approx import assert_approx
 from tests.scenario_text import paper_doc, paper_text
 
@@ -259,7 +259,7 @@ def _mechanism_scenario(name, tmp_path):
     doc["models"] = {k: str((path.parent / v).resolve()) for k, v in doc["models"].items()}
     doc["simulation"]["horizon"] = 20 * doc["simulation"]["dt"]
     doc.pop("study", None)
-    from sim.scenario import mechanism_meta
+    from hmgen.sim.scenario import mechanism_meta
 
     _, meta, _ = mechanism_meta(doc.get("mechanism"))
     nq, nth = meta["dimensions"]["nq"], meta["dimensions"]["ntheta"]
@@ -278,8 +278,8 @@ def test_adaptive_law_runs_for_every_mechanism(sim_env, name, tmp_path):
     fb = Library(v.lib, v.meta)
     loop = Loop(env.paths.hmsim, env.paths.generated)
     s, nq, nth = _mechanism_scenario(name, tmp_path)
-    from verify.reference import Reference
-    from verify.library import load_meta
+    from hmgen.verify.reference import Reference
+    from hmgen.verify.library import load_meta
 
     ref = Reference(load_meta(v.meta))
     theta = fb.base_parameters(s.p_plant)
@@ -298,7 +298,7 @@ def test_adaptive_law_runs_for_every_mechanism(sim_env, name, tmp_path):
 
 # ------------------------------------------------------------------ the scenario keys
 def test_adaptive_gains_are_checked_by_key(tmp_path):
-    from sim.errors import InvalidScenarioError
+    from hmgen.sim.errors import InvalidScenarioError
 
     doc = paper_doc()
     bad = copy.deepcopy(doc)

@@ -12,10 +12,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sim.binding import Library
-from sim.cloop import Loop
-from sim.errors import InvalidScenarioError
-from sim.scenario import parse_scenario
+from hmgen.sim.binding import Library
+from hmgen.sim.cloop import Loop
+from hmgen.sim.errors import InvalidScenarioError
+from hmgen.sim.scenario import parse_scenario
 from tests.scenario_text import paper_doc
 
 

@@ -11,10 +11,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sim import adaptive
-from sim.binding import Library
-from sim.run import run
-from sim.scenario import Trajectory, load_scenario
+from hmgen.sim import adaptive
+from hmgen.sim.binding import Library
+from hmgen.sim.run import run
+from hmgen.sim.scenario import Trajectory, load_scenario
 from tests.scenario_text import paper_text
 
 QUIET = {"log": lambda *a, **k: None}

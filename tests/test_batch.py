@@ -14,15 +14,15 @@ import subprocess
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from sim import errors
-from sim.batch import Batch, BatchError, build_library
-from sim.binding import Library
-from sim.params import load_params
-from verify.batch import _Batched as VBatched
-from verify.library import Library as VLibrary
-from verify.reference import Reference
-from verify.sampling import sample_states
+from hmgen.codegen import cbuild
+from hmgen.sim import errors
+from hmgen.sim.batch import Batch, BatchError, build_library
+from hmgen.sim.binding import Library
+from hmgen.sim.params import load_params
+from hmgen.verify.batch import _Batched as VBatched
+from hmgen.verify.library import Library as VLibrary
+from hmgen.verify.reference import Reference
+from hmgen.verify.sampling import sample_states
 
 PARAMS = cbuild.REPO / "params"
 FILES = {"fivebar": "table1.toml", "slidercrank": "slidercrank.toml"}

@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from bench import extras
-from bench.pinocchio_fivebar import Tree
-from codegen import cbuild
-from verify import parameters as VP
+from hmgen.bench import extras
+from hmgen.bench.pinocchio_fivebar import Tree
+from hmgen.codegen import cbuild
+from hmgen.verify import parameters as VP
 
 META = json.loads(cbuild.paths().meta.read_text(encoding="utf-8"))
 
@@ -90,7 +90,7 @@ def test_extras_skips_an_undefined_extra(capsys):
 
 def test_mujoco_defaults_model_leaves_solver_settings_to_mujoco():
     mujoco = pytest.importorskip("mujoco")
-    from bench.mujoco_fivebar import mjcf
+    from hmgen.bench.mujoco_fivebar import mjcf
 
     m = mujoco.MjModel.from_xml_string(mjcf(_p(), timestep=None, integrator=None, settings="defaults"))
     # MuJoCo's own defaults, read from an empty model rather than typed in
@@ -103,14 +103,14 @@ def test_mujoco_defaults_model_leaves_solver_settings_to_mujoco():
 
 
 def test_mjcf_rejects_an_unknown_setting():
-    from bench.mujoco_fivebar import mjcf
+    from hmgen.bench.mujoco_fivebar import mjcf
 
     with pytest.raises(ValueError, match="settings"):
         mjcf(_p(), settings="fast")
 
 
 def test_same_process_ratio_is_the_median_of_per_repeat_ratios():
-    from bench.baselines import same_process_ratios
+    from hmgen.bench.baselines import same_process_ratios
 
     raw = {"ours_inverse": [1.0, 2.0, 4.0], "ours_forward": [1.0, 1.0, 1.0],
            "ours_model_inverse": [2.0, 2.0, 2.0], "ours_model_forward": [1.0, 2.0, 1.0]}

@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from crosscheck import verdict as V
+from hmgen.crosscheck import verdict as V
 
 
 def test_roles_verdict_needs_the_cv_joint_at_constant_speed():
@@ -21,13 +21,13 @@ def test_roles_verdict_needs_the_cv_joint_at_constant_speed():
 
 @pytest.fixture(scope="module")
 def ctx():
-    from crosscheck import context
+    from hmgen.crosscheck import context
 
     return context.build(context.FAST)
 
 
 def _run(ctx):
-    from crosscheck import compare
+    from hmgen.crosscheck import compare
 
     return compare.run(ctx, ["motor-roles"])[0]
 

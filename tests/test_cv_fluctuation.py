@@ -10,10 +10,10 @@ import math
 import numpy as np
 import pytest
 
-from sim.binding import Library
-from sim.cloop import REPO, Loop
-from sim import cv_fluctuation
-from sim.scenario import load_scenario
+from hmgen.sim.binding import Library
+from hmgen.sim.cloop import REPO, Loop
+from hmgen.sim import cv_fluctuation
+from hmgen.sim.scenario import load_scenario
 
 SCENARIO = REPO / "sim" / "scenarios" / "cv_motor.toml"
 J_VALUES = (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)

@@ -14,11 +14,11 @@ import tomllib
 import numpy as np
 import pytest
 
-from sim.binding import Library
-from sim.cloop import REPO, Loop
-from sim.cv_motor import cv_struct, flywheel_parameter
-from sim.errors import InvalidScenarioError
-from sim.scenario import load_scenario, parse_scenario
+from hmgen.sim.binding import Library
+from hmgen.sim.cloop import REPO, Loop
+from hmgen.sim.cv_motor import cv_struct, flywheel_parameter
+from hmgen.sim.errors import InvalidScenarioError
+from hmgen.sim.scenario import load_scenario, parse_scenario
 
 SCENARIO = REPO / "sim" / "scenarios" / "cv_motor.toml"
 

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim import design
-from sim.binding import Library
-from sim.cloop import Loop
-from sim.design_closed_loop import closed_loop, required_output
-from sim.params import load_params
+from hmgen.sim import design
+from hmgen.sim.binding import Library
+from hmgen.sim.cloop import Loop
+from hmgen.sim.design_closed_loop import closed_loop, required_output
+from hmgen.sim.params import load_params
 
 REPO = Path(__file__).resolve().parent.parent
 SPEC = REPO / "sim/designs/fivebar_dwell.toml"

@@ -16,9 +16,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen import casadi_emit, sx_algorithm, sx_divisions, sx_schedule
-from codegen.casadi_model import casadi_model
-from codegen.cbuild import REPO
+from hmgen.codegen import casadi_emit, sx_algorithm, sx_divisions, sx_schedule
+from hmgen.codegen.casadi_model import casadi_model
+from hmgen.codegen.cbuild import REPO
 from tests.test_emit_schedule import _call, _casadi_text, _compile
 
 FUNCTIONS = ("inverse_dynamics", "forward_dynamics", "mass_matrix", "sliding_mode", "forward_dynamics_jacobian")

@@ -18,8 +18,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen import casadi_emit, sx_algorithm, sx_schedule
-from codegen.casadi_model import casadi_model
+from hmgen.codegen import casadi_emit, sx_algorithm, sx_schedule
+from hmgen.codegen.casadi_model import casadi_model
 
 FUNCTIONS = ("inverse_dynamics", "forward_dynamics", "sliding_mode", "inverse_dynamics_jacobian", "adaptive")
 

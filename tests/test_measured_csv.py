@@ -1,5 +1,5 @@
-"""``python -m sim run ... --measured-csv FILE``: the sensors' view of one
-case, in the CSV that ``python -m sim identify`` reads back.  Checked
+"""``python -m hmgen.sim run ... --measured-csv FILE``: the sensors' view of one
+case, in the CSV that ``python -m hmgen.sim identify`` reads back.  Checked
 against the run's own trajectories: the encoder keeps q within half a count,
 on the count grid; the torque channel is the applied torque, delayed and
 noisy exactly as [sensors] says."""
@@ -13,9 +13,9 @@ import tomllib
 import numpy as np
 import pytest
 
-from codegen import cbuild
-from sim.identification.data import read_csv
-from sim.run import run
+from hmgen.codegen import cbuild
+from hmgen.sim.identification.data import read_csv
+from hmgen.sim.run import run
 
 EXPERIMENT = cbuild.REPO / "sim" / "scenarios" / "identification_experiment.toml"
 QUIET = {"log": lambda *a, **k: None, "figs": False}
@@ -112,13 +112,13 @@ def test_identify_reads_what_run_writes_and_recovers_theta(env, tmp_path):
     scn = _experiment(tmp_path, horizon=20.0)
     res = run(scn, tmp_path / "out", env.paths, measured_csv=csv, **QUIET)
     out = tmp_path / "id"
-    from sim import identify
+    from hmgen.sim import identify
 
     rc = identify.main(["--data", str(csv), "--geometry", str(cbuild.REPO / "params" / "table1.toml"),
                         "--out", str(out)])
     assert rc == 0
     doc = json.loads((out / "identified.json").read_text())
-    from sim.binding import Library
+    from hmgen.sim.binding import Library
 
     fb = Library(env.verified.lib, env.verified.meta)
     truth = fb.base_parameters(res.scenario.p_plant)

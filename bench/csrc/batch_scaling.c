@@ -1,6 +1,6 @@
 /*
  * Time per state of the batch API (<p>_batch.h) against n, from one state
- * to a million (python -m bench.batch_scaling drives it).  Sizes and names
+ * to a million (python -m hmgen.bench.batch_scaling drives it).  Sizes and names
  * come from the plant and batch headers, so the same source times any
  * mechanism:
  *

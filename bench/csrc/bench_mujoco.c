@@ -1,6 +1,6 @@
 /*
  * mj_inverse / mj_forward timed in C next to our library's inverse and
- * forward dynamics, in one process with interleaved repeats (python -m bench
+ * forward dynamics, in one process with interleaved repeats (python -m hmgen.bench
  * compiles this against the libmujoco.so shipped in the mujoco wheel and
  * against build/lib<p>.so; see bench/baselines.py).
  *

@@ -1,7 +1,7 @@
 /*
  * Pinocchio as a peer, in C++ against the libpinocchio of the `pin` wheel,
  * timed next to our library in one process with interleaved repeats
- * (python -m bench writes the input file from generated/<p>_meta.json and
+ * (python -m hmgen.bench writes the input file from generated/<p>_meta.json and
  * the parameters; see bench/pinocchio_fivebar.py).
  *
  * Usage: bench_pinocchio MODEL_FILE STATES_FILE REPEATS CALLS MU MAX_ITER

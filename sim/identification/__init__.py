@@ -10,5 +10,5 @@ The pipeline, one module per step:
 - :mod:`.experiment`: simulated measurements (tests, demonstrations);
 - :mod:`.outputs`: identified.json, identified.toml, figures, report.md.
 
-``python -m sim.identify`` (:mod:`sim.identify`) runs it end to end.
+``python -m hmgen.sim.identify`` (:mod:`sim.identify`) runs it end to end.
 """

@@ -130,7 +130,7 @@ def solve(Y: np.ndarray, tau: np.ndarray, names, ntheta: int) -> Estimate:
         raise RankDeficientError(
             f"the data excite only {rank} of {ncols} parameter directions (rank {rank}); "
             f"not identifiable from these data: " + "; ".join(f"[{c}]" for c in combos)
-            + " - excite the joints more (see python -m sim.excite), no estimate given",
+            + " - excite the joints more (see python -m hmgen.sim.excite), no estimate given",
             rank, ncols, combos)
     sigma = np.ones(nq)
     for _ in range(1 + WLS_PASSES):

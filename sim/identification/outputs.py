@@ -50,7 +50,7 @@ def _json(ident, validation) -> dict:
 def _toml(ident, geometry_path) -> str:
     lib = ident.lib
     lines = [f"# {lib.prefix}: one physical realisation of identified base parameters",
-             f"# (python -m sim.identify on {ident.measurements.path}; lengths and g from {geometry_path}).",
+             f"# (python -m hmgen.sim.identify on {ident.measurements.path}; lengths and g from {geometry_path}).",
              "# Its base parameters equal theta-hat of identified.json; the split between masses,",
              "# offsets and inertias is the one closest to the geometry file's values, not measured.",
              "", f'mechanism = "{lib.prefix}"', ""]
