@@ -120,7 +120,8 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinoc
 
     log("batch API ...")
     idx = np.arange(cfg["batch_n"]) % st.n
-    q, dq, ddq, tau = (np.ascontiguousarray(st.rows[idx, k:k + 2]) for k in (0, 2, 4, 6))
+    nq = lib.nq
+    q, dq, ddq, tau = (np.ascontiguousarray(st.rows[idx, k * nq:(k + 1) * nq]) for k in range(4))
     ref = np.array([lib.inverse_dynamics(st.p, 1, q[i], dq[i], ddq[i]) for i in range(min(st.n, 64))])
     # The vectorised batch uses libmvec's sin/cos: equal to 1e-14, not bit for bit (verify/batch.py).
     if not np.all(np.abs(bt.inverse_dynamics(st.p, 1, q, dq, ddq)[:len(ref)] - ref)

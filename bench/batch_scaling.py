@@ -96,6 +96,24 @@ def table(res: dict, mj_inverse_ns: float | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def measure(quick: bool, name: str | None = None) -> dict:
+    """The rows ``python -m hmgen.bench`` prints in BENCHMARKS.md's batch section."""
+    name = name or cbuild.default_mechanism()
+    per_trial, trials = (20_000, 3) if quick else (1_000_000, 7)
+    res = run(name, per_trial, trials, NS[:5] if quick else NS)
+    med = res["median_ns_per_state"]
+    rows = []
+    for i, n in enumerate(res["ns"]):
+        row = {"n": f"{n:,}"}
+        row.update({k.replace("_", " "): f"{med[k][i]:.1f}" for k in KERNELS})
+        row["ID speed-up"] = f"{med['scalar_inverse_dynamics'][i] / med['inverse_dynamics'][i]:.1f}x"
+        rows.append(row)
+    text = (f"`{name}_batch_*` ({res['isa']} clone picked at load time), ns per state, median of {trials} trials "
+            f"of {per_trial:,} states each (thread CPU time, C harness `bench/csrc/batch_scaling.c`). "
+            "`scalar inverse dynamics` is the same states through the scalar call in a loop.")
+    return {"text": text, "rows": rows, "raw": res}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m hmgen.bench.batch_scaling", description=__doc__.splitlines()[0])
     ap.add_argument("--mechanism", default=cbuild.default_mechanism())
