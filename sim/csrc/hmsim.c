@@ -11,7 +11,7 @@
 /* The integrated state: [q, dq] and, for the continuous adaptive law, theta_hat. */
 #define NZ (HMSIM_NX + HMSIM_NTHETA)
 
-#ifdef HMPLANT_ADAPTIVE
+#ifdef HMPLANT_MODEL_ADAPTIVE
 #define HAS_ADAPTIVE 1
 #else
 #define HAS_ADAPTIVE 0
@@ -77,13 +77,37 @@ const char *hmsim_status_message(int status)
     return HMPLANT_STATUS_MESSAGE(status);
 }
 
+/* The three validated models of one run and the statuses of their
+ * HMPLANT_MODEL_INIT.  A model that failed to initialise is not used: every
+ * call that would have taken it returns its init status instead, at the
+ * same step and from the same source as the flat call would have (it runs
+ * the same checks, mode then parameters, before anything else). */
+typedef struct {
+    HMPLANT_MODEL plant; /* the plant with the flywheel: forward dynamics, output force */
+    HMPLANT_MODEL kin;   /* the plant as given: the q_dep output (the flywheel's inertia is no geometry) */
+    HMPLANT_MODEL model; /* the controllers' */
+    int plant_st, kin_st, model_st;
+} loop_models;
+
+typedef struct {
+    const loop_models *m;
+    const hmsim_trajectory *traj;
+    const hmsim_controller *ctrl;
+    const hmsim_load *load; /* NULL: none */
+    const hmsim_actuation *act; /* NULL: ideal actuators, no friction */
+    const hmsim_cv_motor *cv; /* NULL: every joint driven by the controller */
+    int nz;     /* integrated entries: NX, or NZ for the continuous adaptive law */
+    int source; /* set on failure */
+} loop_ctx;
+
 /* Torque of the control law at (time, x); des (if not NULL) receives
  * [q_des, dq_des, ddq_des].  The adaptive law reads the estimate theta and
  * writes its rate to theta_dot; the other laws touch neither. */
-static int control(const double p_model[], const hmsim_trajectory *traj, const hmsim_controller *ctrl, int mode,
-                   double time, const double x[NX], const double theta[NTH], double tau[NQ], double theta_dot[NTH],
-                   double des[3 * NQ])
+static int control(const loop_ctx *c, const hmsim_trajectory *traj, double time, const double x[NX],
+                   const double theta[NTH], double tau[NQ], double theta_dot[NTH], double des[3 * NQ])
 {
+    const hmsim_controller *ctrl = c->ctrl;
+    const HMPLANT_MODEL *model = &c->m->model;
     double qd[NQ], dqd[NQ], ddqd[NQ];
     int i;
     int st = hmsim_desired(traj, time, qd, dqd, ddqd);
@@ -97,33 +121,23 @@ static int control(const double p_model[], const hmsim_trajectory *traj, const h
             des[2 * NQ + i] = ddqd[i];
         }
     }
-    if (ctrl->law == HMSIM_COMPUTED_TORQUE) {
-        return HMPLANT_COMPUTED_TORQUE(p_model, mode, ctrl->Kp, ctrl->Kv, x, x + NQ, qd, dqd, ddqd, tau);
+    if (c->m->model_st != HMPLANT_OK) {
+        return c->m->model_st;
     }
-#ifdef HMPLANT_ADAPTIVE
+    if (ctrl->law == HMSIM_COMPUTED_TORQUE) {
+        return HMPLANT_MODEL_COMPUTED_TORQUE(model, ctrl->Kp, ctrl->Kv, x, x + NQ, qd, dqd, ddqd, tau);
+    }
+#ifdef HMPLANT_MODEL_ADAPTIVE
     if (ctrl->law == HMSIM_ADAPTIVE) {
-        return HMPLANT_ADAPTIVE(p_model, mode, ctrl->P, ctrl->KD, ctrl->Gamma, theta, x, x + NQ, qd, dqd, ddqd, tau,
-                                theta_dot);
+        return HMPLANT_MODEL_ADAPTIVE(model, ctrl->P, ctrl->KD, ctrl->Gamma, theta, x, x + NQ, qd, dqd, ddqd, tau,
+                                      theta_dot);
     }
 #else
     (void)theta;
     (void)theta_dot;
 #endif
-    return HMPLANT_SLIDING_MODE(p_model, mode, ctrl->P, ctrl->Ks, ctrl->phi, x, x + NQ, qd, dqd, ddqd, tau);
+    return HMPLANT_MODEL_SLIDING_MODE(model, ctrl->P, ctrl->Ks, ctrl->phi, x, x + NQ, qd, dqd, ddqd, tau);
 }
-
-typedef struct {
-    const double *p_plant;
-    const double *p_model;
-    const hmsim_trajectory *traj;
-    const hmsim_controller *ctrl;
-    const hmsim_load *load; /* NULL: none */
-    const hmsim_actuation *act; /* NULL: ideal actuators, no friction */
-    const hmsim_cv_motor *cv; /* NULL: every joint driven by the controller */
-    int mode;
-    int nz;     /* integrated entries: NX, or NZ for the continuous adaptive law */
-    int source; /* set on failure */
-} loop_ctx;
 
 static double smoothstep(double u)
 {
@@ -239,7 +253,7 @@ static int rhs(loop_ctx *c, double time, const double x[NZ], const double tau_ho
         hmsim_trajectory scaled;
         double tr;
         const hmsim_trajectory *ref = reference(c, time, x, &scaled, &tr);
-        st = control(c->p_model, ref, c->ctrl, c->mode, tr, x, x + NX, tau, dx + NX, NULL);
+        st = control(c, ref, tr, x, x + NX, tau, dx + NX, NULL);
         if (st != HMSIM_OK) {
             c->source = HMSIM_SOURCE_CONTROLLER;
             return st;
@@ -264,7 +278,7 @@ static int rhs(loop_ctx *c, double time, const double x[NZ], const double tau_ho
     if (c->load != NULL) {
         double F[2], tau_ext[NQ];
         hmsim_load_force(c->load, time, F);
-        st = HMPLANT_OUTPUT_FORCE(c->p_plant, c->mode, x, F, tau_ext);
+        st = c->m->plant_st != HMPLANT_OK ? c->m->plant_st : HMPLANT_MODEL_OUTPUT_FORCE(&c->m->plant, x, F, tau_ext);
         if (st != HMPLANT_OK) {
             c->source = HMSIM_SOURCE_PLANT;
             return st;
@@ -281,7 +295,8 @@ static int rhs(loop_ctx *c, double time, const double x[NZ], const double tau_ho
         }
         u = tau;
     }
-    st = HMPLANT_FORWARD_DYNAMICS(c->p_plant, c->mode, x, x + NQ, u, dx + NQ);
+    st = c->m->plant_st != HMPLANT_OK ? c->m->plant_st
+                                      : HMPLANT_MODEL_FORWARD_DYNAMICS(&c->m->plant, x, x + NQ, u, dx + NQ);
     if (st != HMPLANT_OK) {
         c->source = HMSIM_SOURCE_PLANT;
         return st;
@@ -395,6 +410,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
 {
     static const double zero[NX] = {0.0};
     loop_ctx c;
+    loop_models models;
     /* xk[NX..NZ) is theta_hat for the adaptive law (unused by the others). */
     double xk[NZ], xn[NZ], h;
     double p_fly[HMPLANT_NP]; /* the plant with the flywheel */
@@ -418,14 +434,16 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
     }
     for (i = 0; i < HMPLANT_NP; ++i) p_fly[i] = p_plant[i];
     if (cv != NULL && cv->inertia_index >= 0) p_fly[cv->inertia_index] += cv->J;
-    c.p_plant = p_fly;
-    c.p_model = p_model;
+    /* Each model is checked here, once per run, instead of at every call. */
+    models.plant_st = HMPLANT_MODEL_INIT(&models.plant, p_fly, timing->mode);
+    models.kin_st = HMPLANT_MODEL_INIT(&models.kin, p_plant, timing->mode);
+    models.model_st = HMPLANT_MODEL_INIT(&models.model, p_model, timing->mode);
+    c.m = &models;
     c.traj = traj;
     c.ctrl = ctrl;
     c.load = load;
     c.act = act;
     c.cv = cv;
-    c.mode = timing->mode;
     c.source = HMSIM_SOURCE_NONE;
     adaptive = ctrl->law == HMSIM_ADAPTIVE;
     c.nz = adaptive && ctrl->continuous ? NZ : NX;
@@ -439,7 +457,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
         double uk[NQ], dk[3 * NQ], rk[NTH], tr;
         hmsim_trajectory scaled;
         const hmsim_trajectory *ref = reference(&c, tk, xk, &scaled, &tr);
-        st = control(p_model, ref, ctrl, c.mode, tr, xk, xk + NX, uk, rk, dk);
+        st = control(&c, ref, tr, xk, xk + NX, uk, rk, dk);
         if (st != HMSIM_OK) {
             return fail(result, st, HMSIM_SOURCE_CONTROLLER, k, k, tk, xk);
         }
@@ -450,7 +468,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
          * forward dynamics checks the configuration at every step anyway. */
         if (k % timing->qdep_every == 0 || k == timing->nsteps) {
             double ak[HMPLANT_NDEP];
-            st = HMPLANT_DEPENDENT_ANGLES(p_plant, c.mode, xk, ak);
+            st = models.kin_st != HMPLANT_OK ? models.kin_st : HMPLANT_MODEL_DEPENDENT_ANGLES(&models.kin, xk, ak);
             if (st != HMPLANT_OK) {
                 return fail(result, st, HMSIM_SOURCE_KINEMATICS, k, k, tk, xk);
             }
