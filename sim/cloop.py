@@ -35,6 +35,10 @@ CSTD = cbuild.FLAGS["strict"]
 # Must match sim/csrc/hmsim.h.
 COMPUTED_TORQUE, SLIDING_MODE, ADAPTIVE = 0, 1, 2
 HMSIM_ERR_CONFIG, HMSIM_ERR_NONFINITE_STATE = -100, -101
+#: hmsim_timing.integrator codes; "rk4" is the default, "rk2" (explicit
+#: midpoint, half the plant calls) an option whose error
+#: bench/closedloop.py measures against RK4.
+INTEGRATORS = {"rk4": 0, "rk2": 1}
 SOURCES = {0: "none", 1: "controller", 2: "plant (forward dynamics)", 3: "kinematics (dependent coordinates)",
            4: "integrator (non-finite state)", 5: "configuration"}
 
@@ -98,7 +102,7 @@ def structs(nq: int, max_sines: int = MAX_SINES, ntheta: int | None = None) -> S
 
         class Timing(ctypes.Structure):
             _fields_ = [("dt", _D), ("substeps", ctypes.c_int), ("nsteps", ctypes.c_long), ("mode", ctypes.c_int),
-                        ("qdep_every", ctypes.c_long)]
+                        ("qdep_every", ctypes.c_long), ("integrator", ctypes.c_int)]
 
         class Result(ctypes.Structure):
             _fields_ = [("status", ctypes.c_int), ("source", ctypes.c_int), ("step", ctypes.c_long),
@@ -348,13 +352,17 @@ class Loop:
         return out
 
     def run_case(self, scenario: Scenario, case: Case, raise_on_fault: bool = True,
-                 qdep_every: int | None = None) -> Run:
+                 qdep_every: int | None = None, integrator: str = "rk4") -> Run:
         """Simulate ``case`` over the scenario's horizon in one C call.
 
-        ``qdep_every`` (default 1): record the plant's dependent coordinates
-        only at every that many samples (and the last); the others stay NaN.
-        They feed nothing else, so states, torques and metrics do not change,
-        and ``scenario.output_every`` saves one library call per sample.
+        ``qdep_every`` (default ``scenario.output_every``, the samples the
+        saved files keep): record the plant's dependent coordinates only at
+        every that many samples (and the last); the others stay NaN.  They
+        feed nothing else, so states, torques and metrics do not change; 1
+        records every sample.
+
+        ``integrator``: "rk4" (default) or "rk2" (explicit midpoint, an
+        option: two plant calls per step instead of four, at O(h^2) error).
 
         Raises
         ------
@@ -379,8 +387,11 @@ class Loop:
             raise ValueError(f"case {case.name!r}: {self.name}'s library has no adaptive law (no HMPLANT_ADAPTIVE "
                              "in its plant header); regenerate it with `make derive`")
         traj = trajectory_struct(scenario, S)
-        every = 1 if qdep_every is None else int(qdep_every)
-        timing = S.timing(scenario.dt, scenario.substeps, scenario.nsteps, scenario.mode, every)
+        every = max(int(scenario.output_every), 1) if qdep_every is None else int(qdep_every)
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
+        timing = S.timing(scenario.dt, scenario.substeps, scenario.nsteps, scenario.mode, every,
+                          INTEGRATORS[integrator])
         p_plant = np.ascontiguousarray(scenario.p_plant, dtype=np.float64)
         p_model = np.ascontiguousarray(case.p_model, dtype=np.float64)
         for what, p in (("plant", p_plant), (f"case {case.name!r} model", p_model)):

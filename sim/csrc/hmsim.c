@@ -305,6 +305,28 @@ static int rhs(loop_ctx *c, double time, const double x[NZ], const double tau_ho
     return HMSIM_OK;
 }
 
+/* One explicit midpoint (RK2) step of length h from (time, x) into xn:
+ * two plant calls instead of RK4's four, second-order accurate. */
+static int midpoint(loop_ctx *c, double time, double h, const double x[NZ], const double tau[NQ], double xn[NZ])
+{
+    double k1[NZ], k2[NZ], xs[NZ];
+    const int n = c->nz;
+    int i, st;
+    for (i = n; i < NZ; ++i) xs[i] = x[i];
+    if ((st = rhs(c, time, x, tau, k1)) != HMSIM_OK) return st;
+    for (i = 0; i < n; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
+    if ((st = rhs(c, time + 0.5 * h, xs, tau, k2)) != HMSIM_OK) return st;
+    for (i = n; i < NZ; ++i) xn[i] = x[i];
+    for (i = 0; i < n; ++i) {
+        xn[i] = x[i] + h * k2[i];
+        if (!isfinite(xn[i])) {
+            c->source = HMSIM_SOURCE_INTEGRATOR;
+            return HMSIM_ERR_NONFINITE_STATE;
+        }
+    }
+    return HMSIM_OK;
+}
+
 /* One classical RK4 step of length h from (time, x) into xn. */
 static int rk4(loop_ctx *c, double time, double h, const double x[NZ], const double tau[NQ], double xn[NZ])
 {
@@ -413,6 +435,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
     loop_models models;
     /* xk[NX..NZ) is theta_hat for the adaptive law (unused by the others). */
     double xk[NZ], xn[NZ], h;
+    long qdep_due = 0; /* samples until the next recorded q_dep (a counter, not k % qdep_every) */
     double p_fly[HMPLANT_NP]; /* the plant with the flywheel */
     long k;
     int i, j, st, adaptive;
@@ -423,6 +446,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
     if (p_plant == NULL || p_model == NULL || traj == NULL || ctrl == NULL || timing == NULL || x0 == NULL ||
         t == NULL || x == NULL || xdes == NULL || tau == NULL || qdep == NULL || !(timing->dt > 0.0) ||
         !isfinite(timing->dt) || timing->substeps < 1 || timing->nsteps < 1 || timing->qdep_every < 1 ||
+        (timing->integrator != HMSIM_RK4 && timing->integrator != HMSIM_RK2) ||
         (ctrl->law != HMSIM_COMPUTED_TORQUE && ctrl->law != HMSIM_SLIDING_MODE && ctrl->law != HMSIM_ADAPTIVE) ||
         (ctrl->law == HMSIM_ADAPTIVE && !adaptive_ok(ctrl))
 #ifndef HMPLANT_OUTPUT_FORCE
@@ -466,14 +490,16 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
         /* The dependent coordinates feed no later step, only the output, so
          * they are computed at the samples that are kept; the plant's
          * forward dynamics checks the configuration at every step anyway. */
-        if (k % timing->qdep_every == 0 || k == timing->nsteps) {
+        if (qdep_due == 0 || k == timing->nsteps) {
             double ak[HMPLANT_NDEP];
             st = models.kin_st != HMPLANT_OK ? models.kin_st : HMPLANT_MODEL_DEPENDENT_ANGLES(&models.kin, xk, ak);
             if (st != HMPLANT_OK) {
                 return fail(result, st, HMSIM_SOURCE_KINEMATICS, k, k, tk, xk);
             }
             for (i = 0; i < HMPLANT_NDEP; ++i) qdep[HMPLANT_NDEP * k + i] = ak[i];
+            qdep_due = timing->qdep_every;
         }
+        --qdep_due;
         t[k] = tk;
         for (i = 0; i < NX; ++i) x[NX * k + i] = xk[i];
         for (i = 0; i < 3 * NQ; ++i) xdes[3 * NQ * k + i] = dk[i];
@@ -486,7 +512,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
         }
         for (j = 0; j < timing->substeps; ++j) {
             const double ts = tk + (double)j * h;
-            st = rk4(&c, ts, h, xk, uk, xn);
+            st = timing->integrator == HMSIM_RK2 ? midpoint(&c, ts, h, xk, uk, xn) : rk4(&c, ts, h, xk, uk, xn);
             if (st != HMSIM_OK) {
                 /* The sample k was recorded; the step from it failed. */
                 return fail(result, st, c.source, k, k + 1, ts, xk);

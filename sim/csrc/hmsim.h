@@ -15,7 +15,8 @@
  * Time discretisation
  *   The controller is sampled every dt seconds and its torque is held
  *   constant over the period (zero-order hold).  The plant is integrated with
- *   classical fixed-step RK4, `substeps` steps of dt/substeps per period.
+ *   classical fixed-step RK4, `substeps` steps of dt/substeps per period
+ *   (or, as an option, the explicit midpoint rule: HMSIM_RK2).
  *   With `continuous` set, the control law is instead re-evaluated at every
  *   RK4 stage (a continuous-time controller, for comparison).
  *
@@ -65,6 +66,13 @@
 #define HMSIM_SLIDING_MODE 1
 #define HMSIM_ADAPTIVE 2 /* Slotine-Li; needs HMPLANT_ADAPTIVE in the plant header */
 
+/* Integrators (hmsim_timing.integrator).  RK2 is the explicit midpoint
+ * rule: half RK4's plant calls per step, error O(h^2) instead of O(h^4);
+ * an option for studies that accept it (bench/closedloop.py measures its
+ * error against RK4), never the default. */
+#define HMSIM_RK4 0
+#define HMSIM_RK2 1
+
 /* Statuses of hmsim itself; library statuses are passed through unchanged. */
 #define HMSIM_OK 0
 #define HMSIM_ERR_CONFIG (-100) /* bad hmsim_* argument (null, count, dt) */
@@ -113,6 +121,7 @@ typedef struct {
     long nsteps;       /* control periods; outputs hold nsteps + 1 rows */
     int mode;          /* assembly mode of the plant and the model (+1 / -1) */
     long qdep_every;   /* q_dep is recorded at samples k = 0, e, 2e, ... and k = nsteps; >= 1 */
+    int integrator;    /* HMSIM_RK4 (0, the default of a zeroed struct) or HMSIM_RK2 */
 } hmsim_timing;
 
 /* A process load on the output point (a stamping or cutting force): the
