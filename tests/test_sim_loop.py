@@ -119,7 +119,7 @@ def test_dependent_coordinates_are_the_plants_at_every_recorded_sample(five):
     fb, loop = five
     s = _scenario(horizon=0.05)
     c = s.case("ct_estimated")
-    full = loop.run_case(s, c)
+    full = loop.run_case(s, c, qdep_every=1)
     sparse = loop.run_case(s, c, qdep_every=7)
     # Recording fewer samples changes nothing else, bit for bit.
     for k in ("t", "x", "xdes", "tau"):
