@@ -1,8 +1,11 @@
 """10 s of the paper's sliding-mode scenario: our C loop vs a MuJoCo loop.
 
 * ours: ``sim.cloop`` (build/libhmsim.so): controller sampled at dt = 1e-4 s
-  with zero-order hold, plant integrated by RK4 with fivebar_forward_dynamics,
-  the whole horizon in one C call.
+  with zero-order hold, plant integrated by RK4 with the validated-model
+  fivebar_model_forward_dynamics (parameters checked once per run), q_dep
+  recorded every ``output_every`` samples (the default), the whole horizon in
+  one C call.  The RK2 option (explicit midpoint, 2 plant calls per step) is
+  timed next to it with its error against RK4.
 * MuJoCo, Python loop: the MJCF plant stepped by ``mj_step`` with MuJoCo's
   RK4 integrator at the same dt; the same controller (fivebar_sliding_mode of
   our library through sim.binding, estimated parameters, sgn(s)) evaluated in
@@ -31,6 +34,7 @@ from .harness import REPO, stats
 
 SCENARIO = REPO / "sim" / "scenarios" / "paper.toml"
 CASE = "smc_estimated"
+SMOOTH_CASE = "smc_estimated_boundary_layer"
 
 
 def scenario(horizon: float | None = None):
@@ -49,7 +53,8 @@ def _loop() -> Loop:
 def run_ours(sc, repeats: int, qdep_every: int | None = None) -> dict:
     """Seconds per run of the case: the C call's wall time (``Run.wall_time``)
     and this thread's CPU time around ``run_case`` (the time it ran, not the
-    time other jobs held the core)."""
+    time other jobs held the core).  ``qdep_every`` None: the loop's default
+    (``output_every``).  Also ``rk2_option``: see :func:`integrator_option`."""
     loop = _loop()
     case = sc.case(CASE)
     walls, cpus, run = [], [], None
@@ -59,9 +64,45 @@ def run_ours(sc, repeats: int, qdep_every: int | None = None) -> dict:
         cpus.append(time.thread_time() - c0)
         walls.append(run.wall_time)
     s = stats(np.array(walls))
+    every = int(qdep_every) if qdep_every is not None else max(int(sc.output_every), 1)
     return {"seconds": s, "cpu_seconds": stats(np.array(cpus)), "steps": sc.nsteps,
             "ns_per_step": s["median"] / sc.nsteps * 1e9, "real_time_factor": sc.horizon / s["median"], "run": run,
-            "max_abs_error": float(np.max(np.abs(run.error))), "qdep_every": qdep_every or 1}
+            "max_abs_error": float(np.max(np.abs(run.error))), "qdep_every": every,
+            "rk2_option": integrator_option(sc, max(3, repeats // 2), reference=run)}
+
+
+def integrator_option(sc, repeats: int, reference=None) -> dict:
+    """The RK2 option (explicit midpoint) against the default RK4, repeats
+    interleaved in this process: CPU time of each and RK2's deviation from
+    the RK4 run (max |q_rk2 - q_rk4| over the horizon, and the two tracking
+    errors).  The sampled sgn(s) law switches on the state, so the deviation
+    is that of two closed loops, not RK2's truncation error alone."""
+    loop = _loop()
+    case = sc.case(CASE)
+    cpu = {"rk4": [], "rk2": []}
+    runs = {}
+    for _ in range(repeats):
+        for name in cpu:
+            c0 = time.thread_time()
+            runs[name] = loop.run_case(sc, case, integrator=name)
+            cpu[name].append(time.thread_time() - c0)
+    rk4 = reference if reference is not None else runs["rk4"]
+    rk2 = runs["rk2"]
+    nq = rk4.nq
+    # The boundary-layer variant of the same law is smooth, so there the
+    # difference is RK2's truncation error.
+    smooth = sc.case(SMOOTH_CASE)
+    s4, s2 = loop.run_case(sc, smooth), loop.run_case(sc, smooth, integrator="rk2")
+    return {"smooth_case": SMOOTH_CASE,
+            "smooth_max_abs_q_diff_vs_rk4": float(np.max(np.abs(s2.x[:, :nq] - s4.x[:, :nq]))),
+            "smooth_max_abs_dq_diff_vs_rk4": float(np.max(np.abs(s2.x[:, nq:] - s4.x[:, nq:]))),
+            "smooth_max_abs_error_rk4": float(np.max(np.abs(s4.error))),
+"rk4_cpu_seconds": stats(np.array(cpu["rk4"])), "rk2_cpu_seconds": stats(np.array(cpu["rk2"])),
+            "rk2_relative_cpu": float(np.median(np.array(cpu["rk2"]) / np.array(cpu["rk4"]))),
+            "max_abs_q_diff_vs_rk4": float(np.max(np.abs(rk2.x[:, :nq] - rk4.x[:, :nq]))),
+            "max_abs_dq_diff_vs_rk4": float(np.max(np.abs(rk2.x[:, nq:] - rk4.x[:, nq:]))),
+            "max_abs_error_rk4": float(np.max(np.abs(rk4.error))),
+            "max_abs_error_rk2": float(np.max(np.abs(rk2.error)))}
 
 
 def qdep_variants(sc, repeats: int) -> dict:
@@ -91,10 +132,12 @@ def qdep_variants(sc, repeats: int) -> dict:
             for name, every in everies.items()}
 
 
-def instruction_profile(horizon: float = 0.2, qdep_every: int = 1) -> dict | None:
+def instruction_profile(horizon: float = 0.2, qdep_every: int | None = None, integrator: str = "rk4") -> dict | None:
     """Instructions per closed-loop step by part (callgrind, inclusive,
     collected inside hmsim's loop only) over a short horizon; deterministic,
-    so it says where the time goes even on a loaded machine.  None without
+    so it says where the time goes even on a loaded machine.  ``qdep_every``
+    None: the loop's default (``output_every``).  Each part counts the
+    library's flat and validated-model forms of its function.  None without
     valgrind."""
     import re
     import shutil
@@ -104,30 +147,37 @@ def instruction_profile(horizon: float = 0.2, qdep_every: int = 1) -> dict | Non
 
     if not shutil.which("valgrind") or not shutil.which("callgrind_annotate"):
         return None
+    sc = scenario(horizon)
+    every = int(qdep_every) if qdep_every is not None else max(int(sc.output_every), 1)
     driver = ("import sys\nfrom bench import closedloop as c\nsc = c.scenario(float(sys.argv[1]))\n"
-              "c._loop().run_case(sc, sc.case(c.CASE), qdep_every=int(sys.argv[2]))\n")
+              "c._loop().run_case(sc, sc.case(c.CASE), qdep_every=int(sys.argv[2]), integrator=sys.argv[3])\n")
     with tempfile.TemporaryDirectory() as tmp:
         out = f"{tmp}/cg.out"
         subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
                         "--toggle-collect=hmsim_run_actuated", sys.executable, "-c", driver, repr(horizon),
-                        str(qdep_every)], check=True, capture_output=True, cwd=REPO)
+                        str(every), integrator], check=True, capture_output=True, cwd=REPO)
         text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", out], check=True,
                               capture_output=True, text=True).stdout
     incl = {}
     for m in re.finditer(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*?:(\w+) \[", text, re.M):
         incl.setdefault(m.group(2), int(m.group(1).replace(",", "")))
-    steps = scenario(horizon).nsteps
+    steps = sc.nsteps
     total = incl.get("hmsim_run_actuated", 0)
     prefix = cbuild_prefix()
-    parts = {"forward dynamics (4 per step, RK4)": incl.get(f"{prefix}_forward_dynamics", 0),
-             "controller (sliding mode)": incl.get(f"{prefix}_sliding_mode", 0),
-             "dependent angles (q_dep output)": incl.get(f"{prefix}_dependent_angles", 0),
+
+    def both(fn):
+        return incl.get(f"{prefix}_{fn}", 0) + incl.get(f"{prefix}_model_{fn}", 0)
+
+    fd = "forward dynamics (4 per step, RK4)" if integrator == "rk4" else f"forward dynamics ({integrator})"
+    parts = {fd: both("forward_dynamics"),
+             "controller (sliding mode)": both("sliding_mode"),
+             "dependent angles (q_dep output)": both("dependent_angles"),
              "desired trajectory (sin/cos)": incl.get("hmsim_desired", 0)}
     parts["loop, RK4 arithmetic, stores"] = total - sum(parts.values())
     checks = 0
     for m in re.finditer(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*?:check_params \[", text, re.M):
         checks = int(m.group(1).replace(",", ""))
-    return {"horizon": horizon, "steps": steps, "qdep_every": qdep_every,
+    return {"horizon": horizon, "steps": steps, "qdep_every": every, "integrator": integrator,
             "per_step": {k: v / steps for k, v in parts.items()}, "total_per_step": total / steps,
             "parameter_checks_per_step": checks / steps}
 

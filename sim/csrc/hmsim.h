@@ -9,8 +9,11 @@
  *
  * One call of hmsim_run simulates one case (one controller, one model) over
  * the whole horizon, calling only the public functions of the verified
- * library.  The caller preallocates every output array; nothing here
- * allocates memory.
+ * library, in their validated-model form (HMPLANT_MODEL_*): the plant's and
+ * the controllers' parameters are checked once per run by HMPLANT_MODEL_INIT,
+ * not at every call, with the same results bit for bit and the same faults
+ * at the same step.  The caller preallocates every output array; nothing
+ * here allocates memory.
  *
  * Time discretisation
  *   The controller is sampled every dt seconds and its torque is held
