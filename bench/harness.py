@@ -229,7 +229,7 @@ def derivation_cost(quick: bool, cc: str = "cc") -> dict:
         else:
             tj = Path(tmp) / "timings.json"
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "codegen", "--out", str(gen), "--timings-json", str(tj),
+            subprocess.run([sys.executable, "-m", "hmgen.codegen", "--out", str(gen), "--timings-json", str(tj),
                             "--quiet"], check=True, cwd=REPO)
             res["wall"] = time.perf_counter() - t0
             info = json.loads(tj.read_text())

@@ -73,7 +73,7 @@ def tree_env(tree: Path) -> dict:
 
 
 def module_name(path: str) -> str:
-    return path[:-3].replace("/", ".").removesuffix(".__init__")
+    return "hmgen." + path[:-3].replace("/", ".").removesuffix(".__init__")
 
 
 def scope_lines(source: str, scope: tuple[str, ...], path: str) -> list[str]:

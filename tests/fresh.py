@@ -53,15 +53,34 @@ def available(tree: Path = TREE) -> list[str]:
     """Registered mechanisms whose description module exists in ``tree``
     (an older checkout may predate some)."""
     return [n for n, spec in cbuild.mechanisms().items()
-            if (tree / (spec.partition(":")[0].replace(".", "/") + ".py")).exists()]
+            if (tree / (_in_tree(spec, tree).partition(":")[0].replace(".", "/") + ".py")).exists()]
+
+
+def _namespaced(tree: Path) -> bool:
+    """Whether ``tree`` is laid out under the hmgen namespace (older checkouts are not)."""
+    return (tree / "hmgen" / "__init__.py").is_file()
+
+
+def _in_tree(spec: str, tree: Path) -> str:
+    """A registry spec as ``tree`` spells it: the folder path, without the namespace."""
+    return spec.removeprefix("hmgen.")
+
+
+def _module(tree: Path, spec: str) -> tuple[str, str]:
+    """(the codegen module, the spec) to run in ``tree``."""
+    return ("hmgen.codegen", spec) if _namespaced(tree) else ("codegen", _in_tree(spec, tree))
 
 
 def generate(folder: Path, names, seed: str = HASH_SEED, tree: Path = TREE) -> None:
     """Generate mechanisms ``names`` into ``folder/<name>/``."""
     env = {**os.environ, "PYTHONPATH": str(tree), "PYTHONHASHSEED": seed}
     specs = cbuild.mechanisms()
-    run_parallel([(n, [sys.executable, "-m", "codegen", "--mechanism", specs[n], "--out", str(folder / n), "--quiet"],
-                   tree, env) for n in names], "codegen")
+    jobs = []
+    for n in names:
+        module, spec = _module(tree, specs[n])
+        jobs.append((n, [sys.executable, "-m", module, "--mechanism", spec, "--out", str(folder / n), "--quiet"],
+                     tree, env))
+    run_parallel(jobs, "codegen")
 
 
 def folder(name: str) -> Path:

@@ -170,7 +170,7 @@ def test_cli_unknown_cv_joint_exits_2_naming_the_key(env, tmp_path):
     text = SCENARIO.read_text().replace('joint = "q1"', 'joint = "q7"')
     bad.write_text(text.replace('"../../params/', f'"{REPO / "params"}/'))
     p = env.paths
-    r = subprocess.run([sys.executable, "-m", "sim", "run", str(bad), "--out", str(tmp_path / "out"), "--lib",
+    r = subprocess.run([sys.executable, "-m", "hmgen.sim", "run", str(bad), "--out", str(tmp_path / "out"), "--lib",
                         str(p.lib), "--hmsim", str(p.hmsim), "--generated", str(p.generated), "--stamp",
                         str(p.stamp)], capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 2, r.stdout + r.stderr

@@ -40,7 +40,7 @@ def _experiment(tmp_path, horizon=0.6, sensors=None, extra_case=False) -> str:
 
 def _cli(env, *args):
     p = env.paths
-    return subprocess.run([sys.executable, "-m", "sim", "run", *map(str, args), "--lib", str(p.lib), "--hmsim",
+    return subprocess.run([sys.executable, "-m", "hmgen.sim", "run", *map(str, args), "--lib", str(p.lib), "--hmsim",
                            str(p.hmsim), "--generated", str(p.generated), "--stamp", str(p.stamp), "--no-figures"],
                           capture_output=True, text=True, cwd=cbuild.REPO)
 

@@ -33,8 +33,11 @@ P = _load("policy")
 
 # --------------------------------------------------------------- the suite catches the mutations
 def _pytest_on_copy(tmp_path, patch):
-    for d in ("sim", "tests"):
+    for d in ("hmgen", "sim", "tests"):
         shutil.copytree(REPO / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__"))
+    # The rest of the namespace, unmutated: hmgen.<pkg> resolves next to the copied hmgen/.
+    for d in ("derive", "codegen", "verify", "crosscheck", "bench"):
+        (tmp_path / d).symlink_to(REPO / d)
     src = tmp_path / "sim" / "metrics.py"
     text = src.read_text(encoding="utf-8")
     old, new = patch

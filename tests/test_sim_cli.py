@@ -19,7 +19,7 @@ from hmgen.sim.stamp import require_verified
 
 def _cli(env_paths, scenario, out, *extra, stamp=None):
     p = env_paths
-    cmd = [sys.executable, "-m", "sim", "run", str(scenario), "--out", str(out), "--lib", str(p.lib),
+    cmd = [sys.executable, "-m", "hmgen.sim", "run", str(scenario), "--out", str(out), "--lib", str(p.lib),
            "--hmsim", str(p.hmsim), "--generated", str(p.generated), "--stamp", str(stamp or p.stamp), *extra]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
 

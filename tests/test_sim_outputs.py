@@ -45,7 +45,7 @@ def _one_case(tmp_path):
 
 def _cli(env, scenario, out, *extra):
     p = env.paths
-    cmd = [sys.executable, "-m", "sim", "run", str(scenario), "--out", str(out), "--lib", str(p.lib),
+    cmd = [sys.executable, "-m", "hmgen.sim", "run", str(scenario), "--out", str(out), "--lib", str(p.lib),
            "--hmsim", str(p.hmsim), "--generated", str(p.generated), "--stamp", str(p.stamp), *extra]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
 

@@ -56,6 +56,8 @@ def paper_cases() -> list[Case]:
     for c in sc["case"]:
         if c.get("control") != "sampled" or any(k in c for k in ("Kp", "Kv", "P", "Ks", "phi")):
             continue  # continuous-control and re-tuned variants are not the paper's
+        if c["controller"] not in ("computed_torque", "sliding_mode"):
+            continue  # the adaptive law is not one of the paper's, and has no float loop here
         bl = bool(c.get("boundary_layer", False))
         out.append(Case(c["name"], c["label"], c["controller"], c["model"], phi if bl else 0.0))
     return out
