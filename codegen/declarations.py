@@ -271,6 +271,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     ]
     ex += _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq,
                                 inertia_guard)
+    ex += _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard)
     ex += _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard)
     if mech.output is not None:
         ex += _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X)
@@ -300,6 +301,67 @@ def _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, g
                            [J_fd, guard, inertia_guard], ["p", "sigma", "q", "dq", "tau"],
                            ["o0", "guard", "inertia_guard"]),
                  ("p", "sigma", "q", "dq", "tau"), kind="forward_dynamics"),
+    ]
+
+
+def _stage_min(vectors):
+    """Elementwise minimum over the RK4 stages.  fmin drops a NaN operand,
+    so 0 * (the sum) is added to carry a NaN of any stage through."""
+    m = vectors[0]
+    for v in vectors[1:]:
+        m = ca.fmin(m, v)
+    return m + 0 * sum(vectors[1:], vectors[0])
+
+
+def _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard):
+    """One classical RK4 step of x = [q, dq] with the torque held over the
+    step (zero-order hold), and its Jacobian, as direct multiple shooting
+    in an MPC solver uses them.  The forward dynamics body is evaluated at
+    each of the four stage states; the guards returned are the worst over
+    the stages (smallest closure margin, smallest |singularity measure|,
+    smallest diagonal of D and Hadamard ratio), so a step whose stages
+    leave the workspace or touch a singularity is refused like the forward
+    dynamics there."""
+    x = ca.SX.sym("x", 2 * n)
+    h = ca.SX.sym("h")
+    fd = ca.Function("fd", [p, sigma, X["q"], X["dq"], X["tau"]], [ddq, guard, inertia_guard])
+
+    def f(xs):
+        a, g, ig = fd(p, sigma, xs[:n], xs[n:], X["tau"])
+        return ca.vertcat(xs[n:], a), g, ig
+
+    k1, g1, i1 = f(x)
+    k2, g2, i2 = f(x + h / 2 * k1)
+    k3, g3, i3 = f(x + h / 2 * k2)
+    k4, g4, i4 = f(x + h * k3)
+    x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    gs = [g1, g2, g3, g4]
+    nm = guard.numel() - 1
+    step_guard = ca.vertcat(_stage_min([g[:nm] for g in gs]), _stage_min([ca.fabs(g[nm]) for g in gs]))
+    step_inertia = _stage_min([i1, i2, i3, i4])
+    J = ca.jacobian(x_next, ca.vertcat(x, X["tau"]))
+    X_ = Arg("x", "state", 2 * n, "state [q, dq] at the start of the step [rad, rad/s]", f"2 * {P}_NQ")
+    TAU = Arg("tau", "state", n, "joint torques, held over the step [N m]", f"{P}_NQ")
+    H = Arg("h", "phi", 0, "step length [s] (>= 0)")
+    XN = Arg("x_next", "out", 2 * n, "state [q, dq] after the step", f"2 * {P}_NQ")
+    JA = Arg("J", "out", 6 * n * n, "d x_next / d[x, tau], 2 NQ x 3 NQ column-major: columns 0 .. 2 NQ - 1 "
+             "are d/dx (q then dq), the last NQ d/dtau", f"2 * {P}_NQ * 3 * {P}_NQ", (2 * n, 3 * n))
+    ins = [p, sigma, x, X["tau"], h]
+    names = ["p", "sigma", "x", "tau", "h"]
+    return [
+        Exported(f"{prefix}_rk4_step",
+                 "one RK4 step of x = [q, dq] over h with tau held (zero-order hold); "
+                 "refused if any of the four stages is not assembled or singular",
+                 (P_, MODE, X_, TAU, H, XN),
+                 _function(f"{prefix}_cg_rk4_step", ins, [x_next, step_guard, step_inertia], names,
+                           ["o0", "guard", "inertia_guard"]),
+                 tuple(names), kind="forward_dynamics"),
+        Exported(f"{prefix}_rk4_step_jacobian",
+                 "the RK4 step and its Jacobian d x_next / d[x, tau] (CasADi AD through the four stages)",
+                 (P_, MODE, X_, TAU, H, XN, JA),
+                 _function(f"{prefix}_cg_rk4_step_jacobian", ins, [x_next, J, step_guard, step_inertia], names,
+                           ["o0", "o1", "guard", "inertia_guard"]),
+                 tuple(names), kind="forward_dynamics"),
     ]
 
 

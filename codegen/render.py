@@ -32,7 +32,7 @@ STATUS = (
     ("ERR_SINGULAR", -6, "singular configuration: {singularity}"),
     ("ERR_SINGULAR_INERTIA", -7, "the mass matrix is not numerically positive definite"),
     ("ERR_NONFINITE_OUTPUT", -8, "the evaluation produced a non-finite value"),
-    ("ERR_INVALID_GAIN", -9, "a gain is negative or phi is negative"),
+    ("ERR_INVALID_GAIN", -9, "a gain is negative, or phi or the step h is negative"),
 )
 
 # The singularity measure (|det A34| / (L3 L4) = |sin(q4 - q3)| for the
@@ -131,6 +131,7 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
     params_arg = next(a.name for a in e.args if a.role == "params")
     base = e.name[len(prefix) + 1:]
     others = [a for a in e.args if a.role not in ("params", "mode")]
+    scalars = {a.name for a in e.args if a.role == "phi"}
     return {
         "name": e.name + pr.suffix,
         "model_name": f"{prefix}_model_{base}{pr.suffix}",
@@ -147,9 +148,10 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "mode_arg": "mode" if any(a.role == "mode" for a in e.args) else None,
         "state_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "state"],
         "gain_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "gain"],
-        "phi_arg": "phi" if any(a.role == "phi" for a in e.args) else None,
+        "phi_arg": next((a.name for a in e.args if a.role == "phi"), None),
         "outputs": [{"name": a.name, "length": a.length} for a in e.outputs],
-        "cg_args": list(e.casadi_inputs),
+        # a scalar (phi, the step h) is passed to CasADi by address
+        "cg_args": [f"&{a}" if a in scalars else a for a in e.casadi_inputs],
         "work": work[e.name],
         "op_count": op_counts[e.name],
         "statuses": [f"{P}_{s}" for s in _statuses(e, model_form=False)],

@@ -117,6 +117,71 @@ def _inertial_mask(meta):
 
 
 # ----------------------------------------------------------------------------- per-function checks
+def difference_jacobian(f, z0, rel_step=1e-5):
+    """Jacobian of ``f`` at ``z0`` by central differences at two steps,
+    Richardson-combined, and an estimate of its error (the spread between
+    the combined and the finer difference).  The error grows where ``f``
+    is strongly curved (near the assembly boundary), so callers bound the
+    comparison by 1e-8 of the entries' size plus ten times the estimate; a
+    wrong derivative misses by O(1)."""
+    z0 = np.asarray(z0, float)
+    h = rel_step * np.maximum(1.0, np.abs(z0))
+
+    def central(c, hc):
+        z1, z2 = z0.copy(), z0.copy()
+        z1[c] += hc
+        z2[c] -= hc
+        return (np.asarray(f(z1), float) - np.asarray(f(z2), float)) / (2 * hc)
+
+    cols, est = [], 0.0
+    for c in range(z0.size):
+        coarse, fine = central(c, h[c]), central(c, h[c] / 2)
+        col = (4 * fine - coarse) / 3
+        est = max(est, float(np.max(np.abs(col - fine))))
+        cols.append(col)
+    return np.column_stack(cols), est
+
+
+def rk4_reference(S_at, x0, tau, h, nq):
+    """One classical RK4 step of x = [q, dq] with tau held, on the
+    reference's forward dynamics ``S_at(q, dq).forward_dynamics``; also the
+    sum of the stage derivatives' magnitudes (for the error scale)."""
+    def f(x):
+        return np.concatenate([x[nq:], S_at(x[:nq], x[nq:]).forward_dynamics(tau)])
+
+    k1 = f(x0)
+    k2 = f(x0 + h / 2 * k1)
+    k3 = f(x0 + h / 2 * k2)
+    k4 = f(x0 + h * k3)
+    return x0 + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), sum(_l1(k) for k in (k1, k2, k3, k4))
+
+
+def check_rk4(lib, ref, s, S, kw, tally, rng, w, have, checked):
+    """The library's RK4 step against an RK4 on the reference's forward
+    dynamics, and its Jacobian against differences of the library's step."""
+    nq = ref.nq
+    h = float(rng.choice([1e-3, 4e-3]))
+    x0 = np.concatenate([s.q, s.dq])
+    try:
+        x_ref, ksum = rk4_reference(lambda q, dq: ref.state(s.p, s.mode, q, dq), x0, s.tau, h, nq)
+    except (NotAssembled, Singular):
+        return  # a stage left the workspace: the C refuses it too (checked in the status paths)
+    Dinv = np.linalg.inv(S.D)
+    scale = _l1(x0) + h * (ksum + float(np.max(np.sum(np.abs(Dinv), axis=1))) * _l1(s.tau))
+    xn = lib.call("rk4_step", **kw, x=x0, h=h)
+    tally.add("rk4_step vs reference RK4", xn, x_ref, scale, w)
+    checked.add("rk4_step")
+    if have("rk4_step_jacobian"):
+        xj, J = lib.call("rk4_step_jacobian", **kw, x=x0, h=h)
+        tally.add("prop: rk4_step_jacobian's x_next = rk4_step", xj, xn, scale, w)
+        z0 = np.concatenate([x0, s.tau])
+        Jn, est = difference_jacobian(lambda z: lib.call("rk4_step", **{**kw, "x": z[:2 * nq], "tau": z[2 * nq:]},
+                                                         h=h), z0)
+        jscale = float(np.max(np.abs(Jn))) or 1.0
+        tally.add("rk4_step_jacobian vs central differences", J, Jn, jscale, w, rtol=1e-8 + 10 * est / jscale)
+        checked.add("rk4_step_jacobian")
+
+
 def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
     """Every exported model function vs the reference at every sample.
     Returns the suffixes it checked."""
@@ -267,24 +332,10 @@ def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
             if have(jname, base_fn):
                 J = lib.call(jname, **kw)
                 z0 = np.concatenate([s.q, s.dq, kw[third]])
-                # Central differences of the library's own function at two steps, Richardson-combined;
-                # their spread estimates the differencing error, which grows where the dynamics are
-                # strongly curved (near the assembly boundary), so the bound is 1e-6 of the entries'
-                # size plus ten times that estimate.  A wrong derivative misses by O(1).
-                def central(c, h):
-                    z1, z2 = z0.copy(), z0.copy()
-                    z1[c] += h
-                    z2[c] -= h
-                    f1 = lib.call(base_fn, **{**kw, "q": z1[:nq], "dq": z1[nq:2 * nq], third: z1[2 * nq:]})
-                    f2 = lib.call(base_fn, **{**kw, "q": z2[:nq], "dq": z2[nq:2 * nq], third: z2[2 * nq:]})
-                    return (f1 - f2) / (2 * h)
+                def base(z):
+                    return lib.call(base_fn, **{**kw, "q": z[:nq], "dq": z[nq:2 * nq], third: z[2 * nq:]})
 
-                h = 1e-5 * np.maximum(1.0, np.abs(z0))
-                Jn, est = np.empty_like(J), 0.0
-                for c in range(z0.size):
-                    coarse, fine = central(c, h[c]), central(c, h[c] / 2)
-                    Jn[:, c] = (4 * fine - coarse) / 3
-                    est = max(est, float(np.max(np.abs(Jn[:, c] - fine))))
+                Jn, est = difference_jacobian(base, z0)
                 jscale = float(np.max(np.abs(Jn))) or 1.0
                 tally.add(f"{jname} vs central differences", J, Jn, jscale, w, rtol=1e-8 + 10 * est / jscale)
                 # The velocity block is exact: C(q, dq) dq is quadratic in dq with the symmetric
@@ -296,6 +347,8 @@ def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
                 tally.add(f"prop: {jname}'s last block = " + ("D" if base_fn == "inverse_dynamics" else "D^-1"),
                           J[:, 2 * nq:], blk, float(np.max(np.abs(blk))), w)
                 checked.add(jname)
+        if have("rk4_step"):
+            check_rk4(lib, ref, s, S, kw, tally, rng, w, have, checked)
         if have("output_kinematics"):
             x, v, a, J = lib.call("output_kinematics", **kw)
             xr, vr, ar, Jr = ref.output(s.p, s.mode, s.q, s.dq, s.ddq)
@@ -407,6 +460,8 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
                 inputs[nm] = np.full(int(a["length"]), 10.0)
             elif nm in ("q", "q_des"):
                 inputs[nm] = q_ok
+            elif nm == "x" and a["role"] == "state":  # [q, dq] of the RK4 step
+                inputs[nm] = np.concatenate([q_ok, np.full(nq, 0.3)])
             elif a["role"] != "out":
                 inputs[nm] = np.full(int(a["length"]), 0.3)
         name = fn["name"]
@@ -456,12 +511,16 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
                     v = np.array(inputs[nm], float)
                     v[-1] = math.inf if nm != "q" else math.nan
                     expect("status: non-finite state", (codes["ERR_NONFINITE_INPUT"],), f"{name} {nm}", **{nm: v})
-        if "q" in args and pn:
+        # the configuration comes in as q, or as the first half of the RK4 state x
+        cfg = next((nm for nm in ("q", "x") if nm in args and args[nm]["role"] == "state"), None)
+        if cfg and pn:
+            at = (lambda q: q) if cfg == "q" else (lambda q: np.concatenate([q, np.zeros(nq)]))  # noqa: E731
             if q_bad is not None and "ERR_NOT_ASSEMBLED" in codes:
-                expect("status: not assembled", (codes["ERR_NOT_ASSEMBLED"],), name, **{pn: boundary_p, "q": q_bad})
+                expect("status: not assembled", (codes["ERR_NOT_ASSEMBLED"],), name, **{pn: boundary_p, cfg: at(q_bad)})
             if q_sing is not None and "ERR_SINGULAR" in codes:
+                # h = 0 keeps every RK4 stage at the singular configuration
                 expect("status: singular configuration", (codes["ERR_SINGULAR"],), name,
-                       **{pn: boundary_p, "q": q_sing})
+                       **{pn: boundary_p, cfg: at(q_sing), **({"h": 0.0} if cfg == "x" else {})})
     return q_bad is not None, q_sing is not None
 
 
