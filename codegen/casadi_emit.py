@@ -52,6 +52,41 @@ def work_sizes(f: ca.Function) -> dict:
     return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": int(f.sz_w())}
 
 
+# The CasADi external API (casadi.external) reads casadi_int as long long:
+# an int-indexed library makes it read sizes out of 32-bit slots as 64-bit
+# ones ("cannot create std::vector larger than max_size()").
+EXTERNAL_OPTIONS = {**CASADI_OPTIONS, "casadi_int": "long long int", "casadi_real": "double"}
+
+
+def emit_external(exported, stem: str, banner: str, out_dir: Path) -> str:
+    """Generate ``<stem>_bodies.inc`` with CasADi's full external API for
+    every body (``<name>``, ``_n_in``, ``_n_out``, ``_sparsity_in/out``,
+    ``_work``, ...), long long indices, into ``out_dir``; return its name."""
+    name = f"{stem}_bodies"
+    cg = ca.CodeGenerator(f"{name}.c", EXTERNAL_OPTIONS)
+    for e in exported:
+        cg.add(e.casadi)
+    with tempfile.TemporaryDirectory() as tmp:
+        cg.generate(tmp + "/")
+        body = _all_static((Path(tmp) / f"{name}.c").read_text(encoding="utf-8"))
+    write_if_changed(out_dir / f"{name}.inc", banner + body)
+    return f"{name}.inc"
+
+
+def save_functions(functions: dict, prefix: str, out_dir: Path) -> list[str]:
+    """Serialise each ``casadi.Function`` as ``<prefix>_<short>.casadi``
+    (Function.save; the bytes depend only on the expression graph and the
+    CasADi version, not on the hash seed or the time); return the names."""
+    names = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for short, f in sorted(functions.items()):
+            fname = f"{prefix}_{short}.casadi"
+            f.save(str(Path(tmp) / fname))
+            write_if_changed(out_dir / fname, (Path(tmp) / fname).read_bytes().decode("ascii"))
+            names.append(fname)
+    return names
+
+
 def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double") -> str:
     """Generate ``<stem>_bodies.inc`` into ``out_dir``; return its name."""
     name = f"{stem}_bodies"

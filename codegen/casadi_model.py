@@ -75,10 +75,22 @@ class CasadiModel:
 
 def _without_guard(short: str, body: ca.Function, out_names) -> ca.Function:
     ins = [ca.SX.sym(body.name_in(i), body.sparsity_in(i)) for i in range(body.n_in())]
-    outs = body(*ins)
+    outs = body.call(ins)  # a list even for one output (body(*ins) would return the bare SX)
     keep = [i for i in range(body.n_out()) if body.name_out(i) not in GUARD_OUTPUTS]
     return ca.Function(short, ins, [outs[i] for i in keep], [body.name_in(i) for i in range(body.n_in())],
                        list(out_names))
+
+
+def functions_of(exported, prefix: str) -> dict:
+    """short name -> Function without guard outputs, for every exported
+    function but sliding mode (the C adds its switching term)."""
+    funcs = {}
+    for e in exported:
+        if e.kind == "sliding_mode":
+            continue
+        short = e.name.removeprefix(prefix + "_")
+        funcs[short] = _without_guard(short, e.casadi, [a.name for a in e.outputs])
+    return funcs
 
 
 @lru_cache(maxsize=None)
@@ -90,12 +102,6 @@ def casadi_model(mechanism: str = "fivebar") -> CasadiModel:
     mod, attr = REGISTRY[mechanism].split(":")
     mech = getattr(importlib.import_module(mod), attr)
     exported = declarations.build(derive_model(mech), mechanism)
-    funcs, raws = {}, {}
-    for e in exported:
-        short = e.name.removeprefix(mechanism + "_")
-        raws[short] = e.casadi
-        if e.kind == "sliding_mode":
-            # its body is only the model part; the C layer adds the switching term
-            continue
-        funcs[short] = _without_guard(short, e.casadi, [a.name for a in e.outputs])
+    raws = {e.name.removeprefix(mechanism + "_"): e.casadi for e in exported}
+    funcs = functions_of(exported, mechanism)
     return CasadiModel(mechanism, len(mech.q_ind), len(mech.mode_symbols), funcs, raws)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import sympy as sp
 
+from derive.inverse_kinematics import inverse_kinematics
 from derive.model import DerivedModel
 
 from .sympy_to_casadi import Converter
@@ -53,7 +54,7 @@ class Exported:
     args: tuple
     casadi: ca.Function | None
     casadi_inputs: tuple
-    kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters
+    kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters | inverse_kinematics
     needs_configuration: bool = True
 
     @property
@@ -275,7 +276,86 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     ex += _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard)
     if mech.output is not None:
         ex += _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X)
+    ik = inverse_kinematics(mech)
+    if not isinstance(ik, str):
+        ex += _ik_functions(ik, mech, prefix, P, p, P_)
     return tuple(ex)
+
+
+def ik_record(mech) -> dict:
+    """meta.json's "inverse_kinematics": whether the library has it, why
+    not, and the chains and branch convention if it does."""
+    ik = inverse_kinematics(mech)
+    if isinstance(ik, str):
+        return {"available": False, "reason": ik}
+    names = [str(q) for q in mech.q_ind]
+    return {
+        "available": True,
+        "chains": [{"coordinate": str(c.coordinate), "ground": c.ground, "elbow": c.elbow, "coupler": c.coupler}
+                   for c in ik.chains],
+        "branch": "one sign per chain (q_ind order), given as branch[i] >= 0 (+1) or < 0 (-1): +1 puts the "
+                  "crank's distal joint (elbow) to the left of the directed line from its ground pivot to the target",
+        "servo_functions": {f"servo_angle_given_{names[k]}": {"cv": names[k], "servo": names[1 - k]}
+                            for k in sorted(ik.servo)},
+    }
+
+
+def _ik_functions(ik, mech, prefix, P, p, P_) -> list:
+    """P -> q for a branch of every proximal dyad, and, with the CV
+    coordinate given, P -> the servo coordinate (derive/inverse_kinematics.py).
+    Their guard: each proximal dyad's margin (negative: out of reach), then
+    the smallest of the dyads' |sin| and the assembled configuration's
+    singularity measure."""
+    n = len(mech.q_ind)
+    target = ca.SX.sym("target", 2)
+    branch = ca.SX.sym("branch", n)
+    q_cv = ca.SX.sym("q_cv")
+    cv = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})
+    for i in range(2):
+        cv.bind(ik.target[i], target[i])
+    for i, b in enumerate(ik.beta):
+        cv.bind(b, ca.if_else(branch[i] >= 0, 1, -1))
+    cv.bind(ik.q_cv, q_cv)
+    out_name = mech.output
+    qnames = [str(q) for q in mech.q_ind]
+
+    def smallest(xs):
+        m = xs[0]
+        for x in xs[1:]:
+            m = ca.fmin(m, x)
+        return m
+
+    guard = ca.vertcat(*[cv(m) for m in ik.margins], smallest([cv(m) for m in (*ik.measures, ik.fk_measure)]))
+    side = cv(ik.fk_mode)
+    TARGET = Arg("target", "state", 2, f"position of {out_name} [m]", "2")
+    ex = [Exported(
+        f"{prefix}_inverse_kinematics",
+        f"independent coordinates that put {out_name} at target, on the branch chosen per proximal dyad "
+        "(see the header's conventions); also the assembly mode of the result",
+        (P_, Arg("branch", "state", n, "one sign per proximal dyad, q_ind order: >= 0 puts the crank's distal "
+                 "joint left of the line from its ground pivot to the target, < 0 right", f"{P}_NQ"),
+         TARGET, Arg("q", "out", n, "independent coordinates [rad], in (-pi, pi]", f"{P}_NQ"),
+         Arg("mode_out", "out", 1, "assembly mode of the result (+1 / -1), for the other functions", "1")),
+        _function(f"{prefix}_cg_inverse_kinematics", [p, branch, target],
+                  [ca.vertcat(*[cv(q) for q in ik.q]), side, guard], ["p", "branch", "target"],
+                  ["o0", "o1", "guard"]),
+        ("p", "branch", "target"), kind="inverse_kinematics")]
+    for k, (ang, gap, w2, meas, fm) in sorted(ik.servo.items()):
+        sv = qnames[1 - k]
+        g = ca.vertcat(cv(w2), ca.fmin(cv(meas), cv(fm)))
+        ex.append(Exported(
+            f"{prefix}_servo_angle_given_{qnames[k]}",
+            f"with the CV coordinate {qnames[k]} given, the servo coordinate {sv} that puts {out_name} at "
+            f"target; gap says how far target is from where {out_name} can be at that {qnames[k]}",
+            (P_, Arg("branch", "state", 1, f"the {sv} proximal dyad's sign (see the inverse kinematics)", "1"),
+             Arg("q_cv", "state", 1, f"the CV coordinate {qnames[k]} [rad]", "1"), TARGET,
+             Arg("q_servo", "out", 1, f"the servo coordinate {sv} [rad], in (-pi, pi]", "1"),
+             Arg("gap", "out", 1, f"|target - elbow({qnames[k]})| - coupler length [m]: 0 when target is "
+                 f"reachable at this {qnames[k]}, else the distance it misses by", "1")),
+            _function(f"{prefix}_cg_servo_angle_given_{qnames[k]}", [p, branch[:1], q_cv, target],
+                      [cv(ang), cv(gap), g], ["p", "branch", "q_cv", "target"], ["o0", "o1", "guard"]),
+            ("p", "branch", "q_cv", "target"), kind="inverse_kinematics"))
+    return ex
 
 
 def _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq, inertia_guard):

@@ -12,7 +12,7 @@ import casadi as ca
 
 from derive.model import derive_model
 
-from . import casadi_emit, declarations, render
+from . import casadi_emit, casadi_model, declarations, render
 from .files import write_if_changed
 
 REPO = Path(__file__).resolve().parent.parent
@@ -66,6 +66,10 @@ def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = Fals
     bodies = {pr.suffix: casadi_emit.emit(exported, mechanism.name + pr.suffix, c_banner, out_dir, pr.real)
               for pr in render.PRECISIONS}
     work = {e.name: casadi_emit.work_sizes(e.casadi) for e in exported}
+    casadi_dir = out_dir / render.CASADI_DIR  # casadi.external's TU and the .casadi Functions
+    casadi_dir.mkdir(exist_ok=True)
+    casadi_emit.emit_external(exported, mechanism.name + "_casadi", c_banner, casadi_dir)
+    casadi_emit.save_functions(casadi_model.functions_of(exported, mechanism.name), mechanism.name, casadi_dir)
     ops = declarations.operation_counts(exported)
     ctx = render.context(model, exported, mechanism.name, bodies, lines, ops, work,
                          library_version(), input_hash())

@@ -15,6 +15,7 @@ import jinja2
 
 from derive.model import DerivedModel
 
+from .declarations import ik_record
 from .dimensions import dimensions
 from .geometry import geometry
 
@@ -33,6 +34,7 @@ STATUS = (
     ("ERR_SINGULAR_INERTIA", -7, "the mass matrix is not numerically positive definite"),
     ("ERR_NONFINITE_OUTPUT", -8, "the evaluation produced a non-finite value"),
     ("ERR_INVALID_GAIN", -9, "a gain is negative, or phi or the step h is negative"),
+    ("ERR_UNREACHABLE", -10, "the target is out of reach: a proximal dyad cannot close on it"),
 )
 
 # The singularity measure (|det A34| / (L3 L4) = |sin(q4 - q3)| for the
@@ -106,7 +108,9 @@ def _statuses(e, model_form: bool) -> list[str]:
         out.append("ERR_NONFINITE_INPUT")
     if roles & {"gain", "phi"}:
         out.append("ERR_INVALID_GAIN")
-    if e.needs_configuration:
+    if e.kind == "inverse_kinematics":
+        out += ["ERR_UNREACHABLE", "ERR_SINGULAR"]
+    elif e.needs_configuration:
         out += ["ERR_NOT_ASSEMBLED", "ERR_SINGULAR"]
     if e.kind == "forward_dynamics":
         out.append("ERR_SINGULAR_INERTIA")
@@ -132,6 +136,8 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
     base = e.name[len(prefix) + 1:]
     others = [a for a in e.args if a.role not in ("params", "mode")]
     scalars = {a.name for a in e.args if a.role == "phi"}
+    outs = [e.casadi.name_out(i) for i in range(e.casadi.n_out())]
+    n_guard = int(e.casadi.numel_out(outs.index("guard"))) if "guard" in outs else 0
     return {
         "name": e.name + pr.suffix,
         "model_name": f"{prefix}_model_{base}{pr.suffix}",
@@ -141,6 +147,10 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "doc": e.doc,
         "kind": e.kind,
         "needs_configuration": e.needs_configuration,
+        "n_guard": n_guard,
+        "n_margins": n_guard - 1,
+        # a negative margin: the loop cannot close, or (IK) the target is out of reach
+        "open_status": f"{P}_ERR_UNREACHABLE" if e.kind == "inverse_kinematics" else f"{P}_ERR_NOT_ASSEMBLED",
         "args": [{"name": a.name, "role": a.role, "doc": a.doc, "decl": _decl(a, pr.real)} for a in e.args],
         "other_args": [{"name": a.name, "role": a.role, "decl": _decl(a, pr.real)} for a in others],
         "pointer_args": [a.name for a in others if a.role not in ("phi",)],
@@ -180,6 +190,20 @@ def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bo
         "model_type": f"{prefix}_model{pr.suffix}",
         "functions": [_function(e, prefix, P, pr, op_counts, work) for e in exported],
     }
+
+
+# Where the CasADi-external translation unit and the .casadi files go,
+# inside a mechanism's generated folder (a subfolder, so that builds taking
+# <folder>/*.c do not compile it into the C library).
+CASADI_DIR = "casadi"
+
+
+def _externals(exported) -> list[dict]:
+    return [{"name": e.casadi.name(),
+             "inputs": [e.casadi.name_in(i) for i in range(e.casadi.n_in())],
+             "outputs": [f"{e.casadi.name_out(i)} = {a.name}" for i, a in enumerate(e.outputs)]
+             + [e.casadi.name_out(i) for i in range(len(e.outputs), e.casadi.n_out())]}
+            for e in exported]
 
 
 def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lines, op_counts, work,
@@ -242,6 +266,11 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
         "q_ind": list(dims.q_names),
         "q_dep": list(dims.qdep_names),
         "common_header": f"{prefix}_common.h",
+        "externals": _externals(exported),
+        "ik": ik_record(mech),
+        "external_bodies": f"{prefix}_casadi_bodies.inc",
+        "casadi_dir": CASADI_DIR,
+        "cflags": "-std=c99 -O2 -fPIC -shared",
     }
     ctx["meta_json"] = json.dumps(_meta(ctx, exported), indent=2, sort_keys=True)
     return MappingProxyType(ctx)
@@ -279,6 +308,13 @@ def _meta(ctx, exported) -> dict:
         "modes": {"count": ctx["nmodes"], "encoding": "sign" if ctx["nmodes"] == 1 else "bitmask",
                   "values": ctx["mode_values"]},
         "output": ctx["output"],
+        "inverse_kinematics": ctx["ik"],
+        "casadi": {"external_source": f"{ctx['casadi_dir']}/{ctx['prefix']}_casadi.c",
+                   "external_functions": [{"name": f["name"], "function": e.name, "inputs": f["inputs"],
+                                           "outputs": [o.split(" = ")[0] for o in f["outputs"]]}
+                                          for f, e in zip(ctx["externals"], exported)],
+                   "casadi_int": "long long",
+                   "function_files": f"{ctx['casadi_dir']}/{ctx['prefix']}_<name>.casadi (casadi.Function.load)"},
     }
 
 
@@ -291,4 +327,6 @@ def render_all(ctx) -> list[RenderedFile]:
         out.append(RenderedFile(pr["source"], env.get_template("library.c.jinja").render(**ctx, pr=pr)))
     out.append(RenderedFile(f"{prefix}_plant.h", env.get_template("plant.h.jinja").render(**ctx)))
     out.append(RenderedFile(f"{prefix}_meta.json", env.get_template("meta.json.jinja").render(**ctx)))
+    out.append(RenderedFile(f"{CASADI_DIR}/{prefix}_casadi.c",
+                            env.get_template("casadi_external.c.jinja").render(**ctx)))
     return out

@@ -27,7 +27,7 @@ from . import parameters as P
 from .inertia_bounds import DEFAULT_GRID, inertia_bounds
 from .library import StatusError
 from .machine import geometric_parameters
-from .reference import RANK_GAP, NotAssembled, Reference, Singular
+from .reference import RANK_GAP, NotAssembled, Reference, Singular, kinematics, solve
 from .sampling import MIN_MEASURE, TOLERANCE_REL, sample_states, wrap
 
 EPS = np.finfo(float).eps
@@ -117,6 +117,74 @@ def _inertial_mask(meta):
 
 
 # ----------------------------------------------------------------------------- per-function checks
+def _cross(a, b):
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+def ik_geometry(ref, p, mode, q):
+    """From the reference's own positions at a consistent state: the output
+    point X, and per IK chain (meta "inverse_kinematics") the branch sign
+    (+1: the elbow left of ground pivot -> X), the |sin| at the elbow, the
+    elbow and the coupler length."""
+    M = ref.machine(p)
+    qf, _, _ = solve(M, int(mode), np.asarray(q, float))
+    pts = kinematics(M, qf).points
+    X = pts[ref.meta["output"]["point"]][0]
+    out = []
+    for c in ref.meta["inverse_kinematics"]["chains"]:
+        G, E = np.array(M.ground[c["ground"]]), pts[c["elbow"]][0]
+        a, b = E - G, X - E
+        out.append({"branch": 1.0 if _cross(X - G, a) > 0 else -1.0, "elbow": E, "coupler_length": float(np.hypot(*b)),
+                    "measure": abs(_cross(a, b)) / (np.hypot(*a) * np.hypot(*b))})
+    return X, out
+
+
+def check_inverse_kinematics(lib, ref, s, tally, w, have, checked):
+    """IK(FK(q)) = q on q's own branch, FK(IK(P)) = P on every branch (the
+    reference's forward kinematics), and the servo angle with the CV angle
+    given, with its gap, against the reference's geometry."""
+    meta = ref.meta
+    nq = ref.nq
+    X, chains = ik_geometry(ref, s.p, s.mode, s.q)
+    L = ref.machine(s.p).length_scale
+    tol = float(meta["singularity_tol"])
+    if min(c["measure"] for c in chains) < 100 * tol:
+        return  # an elbow nearly straight: the C may rightly refuse (the status paths check that)
+    br = np.array([c["branch"] for c in chains])
+    q_ik, mode_out = lib.call("inverse_kinematics", p=s.p, branch=br, target=X)
+    tally.add("inverse_kinematics: IK(FK(q)) = q", wrap(q_ik - s.q), np.zeros(nq), 1.0, w)
+    tally.ok("inverse_kinematics: mode_out = the state's mode", mode_out[0] == s.mode, w, f"got {mode_out}")
+    for bits in range(2 ** nq):
+        b = np.array([-1.0 if (bits >> i) & 1 else 1.0 for i in range(nq)])
+        st, outs = lib.raw("inverse_kinematics", {"p": s.p, "branch": b, "target": X})
+        if st != lib.status_codes["OK"]:
+            # every chain reaches X, so only a singular assembled configuration may be refused
+            tally.ok("inverse_kinematics: other branches OK or singular", st == lib.status_codes["ERR_SINGULAR"], w,
+                     f"branch {b}: {lib.status_name(st)}")
+            continue
+        try:
+            xr = ref.output(s.p, int(outs["mode_out"][0]), outs["q"], np.zeros(nq), np.zeros(nq))[0]
+        except (NotAssembled, Singular):
+            continue
+        tally.add("inverse_kinematics: FK(IK(P)) = P, every branch", xr - X, np.zeros(2), L, w)
+    checked.add("inverse_kinematics")
+    for fname, roles in meta["inverse_kinematics"]["servo_functions"].items():
+        if not have(fname):
+            continue
+        k, sv = meta["q_ind"].index(roles["cv"]), meta["q_ind"].index(roles["servo"])
+        q_s, gap = lib.call(fname, p=s.p, branch=br[sv:sv + 1], q_cv=s.q[k:k + 1], target=X)
+        tally.add(f"{fname}: = q_{roles['servo']} at FK(q)", wrap(q_s - s.q[sv]), np.zeros(1), 1.0, w)
+        tally.add(f"{fname}: gap = 0 at FK(q)", gap, np.zeros(1), L, w)
+        # a target moved off the CV side's reach by delta along the coupler: the gap says delta
+        E = chains[k]["elbow"]
+        delta = 0.01 * L
+        X2 = X + delta * (X - E) / chains[k]["coupler_length"]
+        st, outs = lib.raw(fname, {"p": s.p, "branch": br[sv:sv + 1], "q_cv": s.q[k:k + 1], "target": X2})
+        if st == lib.status_codes["OK"]:
+            tally.add(f"{fname}: gap of a target moved by delta", outs["gap"], np.array([delta]), L, w)
+        checked.add(fname)
+
+
 def difference_jacobian(f, z0, rel_step=1e-5):
     """Jacobian of ``f`` at ``z0`` by central differences at two steps,
     Richardson-combined, and an estimate of its error (the spread between
@@ -349,6 +417,8 @@ def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
                 checked.add(jname)
         if have("rk4_step"):
             check_rk4(lib, ref, s, S, kw, tally, rng, w, have, checked)
+        if have("inverse_kinematics"):
+            check_inverse_kinematics(lib, ref, s, tally, w, have, checked)
         if have("output_kinematics"):
             x, v, a, J = lib.call("output_kinematics", **kw)
             xr, vr, ar, Jr = ref.output(s.p, s.mode, s.q, s.dq, s.ddq)
@@ -446,6 +516,14 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
     valid_modes = set(ref.mode_values)
     # Values just outside the encoding (sign: +-1; bit mask: 0 .. 2^k - 1).
     bad_modes = [m for m in (0, 2, -3, -1, max(valid_modes) + 1) if m not in valid_modes]
+    ik_at = None
+    if meta.get("inverse_kinematics", {}).get("available"):
+        X, chains = ik_geometry(ref, p_ok, good["mode"], q_ok)
+        br = np.array([c["branch"] for c in chains])
+        servo = meta["inverse_kinematics"]["servo_functions"]
+        ik_at = {"target": X, "branch": br,
+                 "q_cv": {f: q_ok[meta["q_ind"].index(r["cv"])][None] for f, r in servo.items()}}
+        ik_at["branch"] = br
     for suffix, fn in lib.functions.items():
         args = {a["name"]: a for a in fn["args"]}
         inputs = {}
@@ -462,6 +540,8 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
                 inputs[nm] = q_ok
             elif nm == "x" and a["role"] == "state":  # [q, dq] of the RK4 step
                 inputs[nm] = np.concatenate([q_ok, np.full(nq, 0.3)])
+            elif nm in ("target", "branch", "q_cv") and ik_at is not None:  # IK at q_ok's own output point
+                inputs[nm] = ik_at[nm][suffix] if nm == "q_cv" else ik_at[nm]
             elif a["role"] != "out":
                 inputs[nm] = np.full(int(a["length"]), 0.3)
         name = fn["name"]
@@ -475,7 +555,14 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
             tally.ok(check, st in want, where, f"got {st} ({lib.status_name(st)}), want "
                      + " or ".join(lib.status_name(x) for x in want))
 
+        if ik_at is not None and suffix in meta["inverse_kinematics"]["servo_functions"]:
+            r = meta["inverse_kinematics"]["servo_functions"][suffix]
+            sv = meta["q_ind"].index(r["servo"])
+            inputs["branch"] = ik_at["branch"][sv:sv + 1]
         expect("status: OK at valid input", (codes["OK"],), name)
+        if "target" in args and "ERR_UNREACHABLE" in codes:
+            far = np.array([1e3, 0.0]) * ref.machine(p_ok).length_scale
+            expect("status: target out of reach", (codes["ERR_UNREACHABLE"],), name, target=far)
         outs = [nm for nm, a in args.items() if a["role"] == "out"]
         ins = [nm for nm, a in args.items() if a["ctype"] == "const double *"]
         if "ERR_NULL_POINTER" in codes:
