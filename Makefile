@@ -49,8 +49,8 @@ check-generated: $(VENV_STAMP)
 	for m in $(MECHANISMS); do \
 	  g=$$($(CBUILD) path generated --mechanism $$m); \
 	  $(PY) -m codegen --mechanism $$m --out $$tmp/$$m --quiet; \
-	  for f in $$tmp/$$m/*; do cmp -s $$f $$g/$$(basename $$f) || { diff -u $$g/$$(basename $$f) $$f | head -40; status=1; }; done; \
-	  for f in $$g/*.c $$g/*.h $$g/*.json; do [ -e $$tmp/$$m/$$(basename $$f) ] || { echo "stale: $$f"; status=1; }; done; \
+	  for f in $$(cd $$tmp/$$m && find . -type f); do cmp -s $$tmp/$$m/$$f $$g/$$f || { diff -u $$g/$$f $$tmp/$$m/$$f | head -40; status=1; }; done; \
+	  for f in $$g/*.c $$g/*.h $$g/*.json $$g/casadi/*; do [ -e $$tmp/$$m/$$(realpath --relative-to=$$g $$f) ] || { echo "stale: $$f"; status=1; }; done; \
 	done; rm -rf $$tmp; \
 	if [ $$status = 0 ]; then echo "generated/ is current for: $(MECHANISMS)"; \
 	else echo "generated/ differs from a fresh derivation (see above)"; exit 1; fi

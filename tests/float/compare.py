@@ -100,7 +100,7 @@ def variants(h: harness.Harness):
     out = []
     for short in h.functions():
         e = h.entries[(short, "double", "flat")]
-        if any(a.role == "phi" for a in e.inputs):
+        if any(a.role == "phi" and a.name != "h" for a in e.inputs):  # h: the RK4 step, fixed
             out += [(f"{short} (phi=0.2)", short, 0.2), (f"{short} (sgn)", short, 0.0)]
         else:
             out.append((short, short, None))
@@ -133,7 +133,7 @@ def compare(h, label, short, phi, state, rng, p32=None) -> Point:
     state's p) replaces the float library's parameters, so a test can
     check that a wrong float result is caught."""
     e = h.entries[(short, "double", "flat")]
-    vals = S.input_values(e, state, rng, phi=phi)
+    vals = S.input_values(e, state, rng, phi=phi, meta=h.meta)
     p = fl32(state.p)
     x = fl32(h.pack(e.key, vals))
     st64, f64, _ = h.call((short, "double", "flat"), p, state.mode, x)

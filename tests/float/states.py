@@ -182,14 +182,41 @@ _GAINS = {"Kp": (10.0, 200.0), "Kv": (5.0, 50.0), "P": (20.0, 300.0), "Ks": (0.5
 _THETA = (1e-3, 5e-2)
 
 
-def input_values(entry, state: State, rng, phi: float | None = None) -> dict:
+# The RK4 step's h (a phi-role scalar): short, so its stages stay near the state.
+RK4_STEP = 1e-3
+
+
+def _ik_inputs(meta, state: State) -> dict:
+    """The inverse kinematics' inputs at the state's own output point: its
+    target, the chains' branch signs, the CV angle (verify/gate.py's
+    reading of the reference geometry)."""
+    from verify.gate import ik_geometry
+
+    X, chains = ik_geometry(Reference(meta), state.p, state.mode, state.q)
+    return {"target": X, "branch": np.array([c["branch"] for c in chains])}
+
+
+def input_values(entry, state: State, rng, phi: float | None = None, meta: dict | None = None) -> dict:
     """{argument name: value} for every input of ``entry`` at ``state``."""
     nq = len(state.q)
     vals = {}
+    ik = _ik_inputs(meta, state) if meta is not None and any(a.name == "target" for a in entry.inputs) else None
+    servo = (meta or {}).get("inverse_kinematics", {}).get("servo_functions", {}).get(entry.short)
     for a in entry.inputs:
         n = a.slots
         if a.name == "q":
             vals[a.name] = state.q
+        elif a.name == "x":  # the RK4 step's [q, dq], moderate speeds
+            vals[a.name] = np.concatenate([state.q, rng.uniform(-1.0, 1.0, nq)])
+        elif a.name == "h" and a.role == "phi":
+            vals[a.name] = RK4_STEP
+        elif a.name == "target" and ik is not None:
+            vals[a.name] = ik["target"]
+        elif a.name == "branch" and ik is not None:
+            sv = meta["q_ind"].index(servo["servo"]) if servo else None
+            vals[a.name] = ik["branch"] if sv is None else ik["branch"][sv:sv + 1]
+        elif a.name == "q_cv" and servo:
+            vals[a.name] = state.q[meta["q_ind"].index(servo["cv"]):][:1]
         elif a.name == "q_des":
             # Near the configuration, as a tracking controller sees it.
             vals[a.name] = state.q + rng.normal(0.0, 0.05, nq)
