@@ -13,6 +13,7 @@ import pytest
 
 from codegen import cbuild
 from tests import fresh
+from verify.gate import ik_geometry
 from verify.library import Library, load_meta
 from verify.parameters import files_for, load
 from verify.reference import Reference
@@ -48,14 +49,26 @@ def _sigma(meta, mode):
     return [-1.0 if (mode >> j) & 1 else 1.0 for j in range(modes["count"])]
 
 
-def _inputs(fn, s, rng, nq):
+def _inputs(fn, s, rng, nq, ref):
     """{C argument name: value} for every input of meta function ``fn`` at
     sample ``s``: gains positive, the switching gain Ks zero (the CasADi
-    body of sliding mode is its model part only), a short RK4 step."""
+    body of sliding mode is its model part only), a short RK4 step, the
+    inverse kinematics at the sample's own output point."""
     vals = {}
+    names = {a["name"] for a in fn["args"]}
+    if "target" in names:
+        X, chains = ik_geometry(ref, s.p, s.mode, s.q)
+        br = np.array([c["branch"] for c in chains])
+        servo = ref.meta["inverse_kinematics"]["servo_functions"].get(fn["name"].split("_", 1)[1])
+        vals["target"] = X
+        if servo:
+            k, sv = (ref.meta["q_ind"].index(servo[r]) for r in ("cv", "servo"))
+            vals["branch"], vals["q_cv"] = br[sv:sv + 1], s.q[k:k + 1]
+        else:
+            vals["branch"] = br
     for a in fn["args"]:
         nm, role, n = a["name"], a["role"], int(a["length"])
-        if role == "out":
+        if role == "out" or nm in vals:
             continue
         if role == "params":
             vals[nm] = s.p
@@ -103,7 +116,7 @@ def test_casadi_external_matches_the_c_api_and_the_casadi_functions(built):
         g = ca.Function.load(str(path)) if path.exists() else None
         nout = sum(1 for a in fn["args"] if a["role"] == "out")
         for s in samples:
-            vals = _inputs(fn, s, rng, lib.nq)
+            vals = _inputs(fn, s, rng, lib.nq, ref)
             c = lib.call(suffix, **vals)
             c = c if isinstance(c, tuple) else (c,)
             args = _external_args(f, fn, vals, meta, s.mode)
@@ -175,6 +188,7 @@ def test_function_files_load_back_to_the_casadi_model_functions():
             assert np.array_equal(x, y), f"{path.name}: loaded {y} vs built {x}"
 
 
+@pytest.mark.slow
 def test_function_files_are_byte_stable_across_hash_seeds(tmp_path):
     """Function.save depends only on the expression graph: two fresh
     generations under different hash seeds write the same .casadi bytes,

@@ -34,11 +34,17 @@ def fivebar(tmp_path_factory):
     return lib, Reference(meta), p
 
 
-def _grid_targets(ref, p, n=41):
-    """A square grid around the ground pivots, out to the longest reach."""
+def _grid_targets(ref, p, n=61):
+    """A square grid around the ground pivots, out to just beyond the longest reach."""
     M = ref.machine(p)
     ground = np.array(list(M.ground.values()), float)
-    c, R = ground.mean(axis=0), 2.2 * M.length_scale
+    c = ground.mean(axis=0)
+    reach = 0.0
+    for ch in ref.meta["inverse_kinematics"]["chains"]:
+        crank = next(b for b in ref.meta["mechanism"]["bodies"] if b["coordinate"] == ch["coordinate"])
+        coupler = next(b for b in ref.meta["mechanism"]["bodies"] if b["name"] == ch["coupler"])
+        reach = max(reach, _length(ref, p, crank, ch["elbow"]) + _length(ref, p, coupler, coupler["points"][0]["name"]))
+    R = 1.1 * (reach + float(np.max(np.hypot(*(ground - c).T))))
     xs = np.linspace(c[0] - R, c[0] + R, n)
     ys = np.linspace(c[1] - R, c[1] + R, n)
     return [np.array([x, y]) for x in xs for y in ys]
@@ -64,7 +70,7 @@ def test_fk_of_ik_is_the_target_on_every_branch_over_the_workspace(fivebar):
             crank = next(b for b in ref.meta["mechanism"]["bodies"] if b["coordinate"] == c["coordinate"])
             coupler = next(b for b in ref.meta["mechanism"]["bodies"] if b["name"] == c["coupler"])
             lc = _length(ref, p, crank, c["elbow"])
-            lk = _length(ref, p, coupler, ref.meta["output"]["point"])
+            lk = _length(ref, p, coupler, coupler["points"][0]["name"])  # its one distal point
             r = np.hypot(*(X - G))
             margin = min(r - abs(lc - lk), lc + lk - r)
             reach &= margin > 0
@@ -142,7 +148,7 @@ def test_ik_refuses_a_target_on_the_reach_circle_as_singular_or_unreachable(five
     c = ref.meta["inverse_kinematics"]["chains"][0]
     crank = next(b for b in ref.meta["mechanism"]["bodies"] if b["coordinate"] == c["coordinate"])
     coupler = next(b for b in ref.meta["mechanism"]["bodies"] if b["name"] == c["coupler"])
-    R = _length(ref, p, crank, c["elbow"]) + _length(ref, p, coupler, ref.meta["output"]["point"])
+    R = _length(ref, p, crank, c["elbow"]) + _length(ref, p, coupler, coupler["points"][0]["name"])
     G = np.array(M.ground[c["ground"]])
     X = G + R * np.array([np.cos(1.3), np.sin(1.3)])
     st, _ = lib.raw("inverse_kinematics", {"p": p, "branch": np.ones(lib.nq), "target": X})
