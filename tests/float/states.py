@@ -182,8 +182,12 @@ _GAINS = {"Kp": (10.0, 200.0), "Kv": (5.0, 50.0), "P": (20.0, 300.0), "Ks": (0.5
 _THETA = (1e-3, 5e-2)
 
 
-# The RK4 step's h (a phi-role scalar): short, so its stages stay near the state.
+# The RK4 step's h (a phi-role scalar): short, so its stages stay near the
+# state; zero below RK4_MIN_MEASURE, where a stage moved by h dq could cross
+# the float threshold or the assembly boundary that the state was sampled
+# against (the step is then x itself, its statuses those of the state).
 RK4_STEP = 1e-3
+RK4_MIN_MEASURE = 0.05
 
 
 def _ik_inputs(meta, state: State) -> dict:
@@ -209,7 +213,7 @@ def input_values(entry, state: State, rng, phi: float | None = None, meta: dict 
         elif a.name == "x":  # the RK4 step's [q, dq], moderate speeds
             vals[a.name] = np.concatenate([state.q, rng.uniform(-1.0, 1.0, nq)])
         elif a.name == "h" and a.role == "phi":
-            vals[a.name] = RK4_STEP
+            vals[a.name] = RK4_STEP if state.measure >= RK4_MIN_MEASURE else 0.0
         elif a.name == "target" and ik is not None:
             vals[a.name] = ik["target"]
         elif a.name == "branch" and ik is not None:
