@@ -295,7 +295,9 @@ def ik_record(mech) -> dict:
                    for c in ik.chains],
         "branch": "one sign per chain (q_ind order), given as branch[i] >= 0 (+1) or < 0 (-1): +1 puts the "
                   "crank's distal joint (elbow) to the left of the directed line from its ground pivot to the target",
-        "servo_functions": {f"servo_angle_given_{names[k]}": {"cv": names[k], "servo": names[1 - k]}
+        # input names are unique per length across the API (the harnesses share buffers by name)
+        "servo_functions": {f"servo_angle_given_{names[k]}": {"cv": names[k], "servo": names[1 - k],
+                                                               "cv_arg": names[k], "branch_arg": f"branch_{names[1 - k]}"}
                             for k in sorted(ik.servo)},
     }
 
@@ -347,14 +349,14 @@ def _ik_functions(ik, mech, prefix, P, p, P_) -> list:
             f"{prefix}_servo_angle_given_{qnames[k]}",
             f"with the CV coordinate {qnames[k]} given, the servo coordinate {sv} that puts {out_name} at "
             f"target; gap says how far target is from where {out_name} can be at that {qnames[k]}",
-            (P_, Arg("branch", "state", 1, f"the {sv} proximal dyad's sign (see the inverse kinematics)", "1"),
-             Arg("q_cv", "state", 1, f"the CV coordinate {qnames[k]} [rad]", "1"), TARGET,
+            (P_, Arg(f"branch_{sv}", "state", 1, f"the {sv} proximal dyad's sign (see the inverse kinematics)", "1"),
+             Arg(qnames[k], "state", 1, f"the CV coordinate {qnames[k]} [rad]", "1"), TARGET,
              Arg("q_servo", "out", 1, f"the servo coordinate {sv} [rad], in (-pi, pi]", "1"),
              Arg("gap", "out", 1, f"|target - elbow({qnames[k]})| - coupler length [m]: 0 when target is "
                  f"reachable at this {qnames[k]}, else the distance it misses by", "1")),
             _function(f"{prefix}_cg_servo_angle_given_{qnames[k]}", [p, branch[:1], q_cv, target],
-                      [cv(ang), cv(gap), g], ["p", "branch", "q_cv", "target"], ["o0", "o1", "guard"]),
-            ("p", "branch", "q_cv", "target"), kind="inverse_kinematics"))
+                      [cv(ang), cv(gap), g], ["p", f"branch_{sv}", qnames[k], "target"], ["o0", "o1", "guard"]),
+            ("p", f"branch_{sv}", qnames[k], "target"), kind="inverse_kinematics"))
     return ex
 
 

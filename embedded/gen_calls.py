@@ -121,6 +121,25 @@ def libraries(metas: list[tuple[Path, dict]], wanted: tuple[str, ...] = ("double
     return out
 
 
+def _ik_inputs(meta: dict, p, fname: str) -> dict:
+    """Inverse-kinematics inputs at STATE's own output point (the reference's
+    geometry, as the gate reads it): target, branch signs, the CV angle."""
+    ik = meta.get("inverse_kinematics", {})
+    if not ik.get("available"):
+        return {}
+    import sys
+    sys.path.insert(0, str(REPO))
+    from verify.gate import ik_geometry, servo_inputs
+    from verify.reference import Reference
+
+    X, chains = ik_geometry(Reference(meta), p, MODE, STATE["q"])
+    br = tuple(c["branch"] for c in chains)
+    short = fname.removeprefix(meta["prefix"] + "_")
+    if short in ik["servo_functions"]:
+        return {"target": tuple(X), **{k: tuple(v) for k, v in servo_inputs(meta, short, br, STATE["q"]).items()}}
+    return {"target": tuple(X), "branch": br}
+
+
 def render(metas: list[tuple[Path, dict]]) -> str:
     table1 = tomllib.loads(TABLE1.read_text())
     lines = [
@@ -152,7 +171,9 @@ def render(metas: list[tuple[Path, dict]]) -> str:
         p_unclosed = _param_vector(meta, table1, UNCLOSED_OVERRIDES, where)
         for fn in meta["functions"]:
             name = fn["name"] + lib.suffix
-            has_state = any(a["role"] == "state" for a in fn["args"])
+            # a configuration input (q, or the RK4 state x) can be made not to close
+            has_state = any(a["role"] == "state" and a["name"] in ("q", "x") for a in fn["args"])
+            ik_vals = _ik_inputs(meta, p_valid, fn["name"])
             for case in ("valid", "unclosed"):
                 if case == "unclosed" and not has_state:
                     continue
@@ -168,13 +189,21 @@ def render(metas: list[tuple[Path, dict]]) -> str:
                     elif role == "state":
                         if case == "unclosed" and aname == "q":
                             vals = UNCLOSED_Q
+                        elif case == "unclosed" and aname == "x":
+                            vals = UNCLOSED_Q + (0.0,) * len(UNCLOSED_Q)
+                        elif aname in ik_vals:
+                            vals = ik_vals[aname]
+                        elif aname == "x":  # the RK4 state [q, dq]
+                            vals = STATE["q"] + OTHER_STATE
                         elif aname in STATE:
                             vals = STATE[aname]
                         else:  # velocities, torques, forces, a parameter estimate: sized by the meta
                             vals = tuple(OTHER_STATE[i % len(OTHER_STATE)] for i in range(a["length"]))
                         tag = {"q": "Q", "q_des": "Q_DES"}.get(aname, f"OTHER{len(vals)}")
-                        if case == "unclosed" and aname == "q":
-                            tag = "Q_UNCLOSED"
+                        if case == "unclosed" and aname in ("q", "x"):
+                            tag = f"{aname.upper()}_UNCLOSED"
+                        elif aname == "x" or aname in ik_vals:  # constants are shared by tag: make it unique
+                            tag = f"{aname.upper()}_{fn['name'].upper()}"
                         if a["length"] != len(vals):
                             raise MetaError(f"{where}: {name}.{aname} has length {a['length']}, expected {len(vals)}")
                         args.append(const(real, tag, vals))

@@ -13,7 +13,7 @@ import pytest
 
 from codegen import cbuild
 from tests import fresh
-from verify.gate import ik_geometry
+from verify.gate import ik_geometry, servo_inputs
 from verify.library import Library, load_meta
 from verify.parameters import files_for, load
 from verify.reference import Reference
@@ -59,11 +59,10 @@ def _inputs(fn, s, rng, nq, ref):
     if "target" in names:
         X, chains = ik_geometry(ref, s.p, s.mode, s.q)
         br = np.array([c["branch"] for c in chains])
-        servo = ref.meta["inverse_kinematics"]["servo_functions"].get(fn["name"].split("_", 1)[1])
+        short = fn["name"].split("_", 1)[1]
         vals["target"] = X
-        if servo:
-            k, sv = (ref.meta["q_ind"].index(servo[r]) for r in ("cv", "servo"))
-            vals["branch"], vals["q_cv"] = br[sv:sv + 1], s.q[k:k + 1]
+        if short in ref.meta["inverse_kinematics"]["servo_functions"]:
+            vals.update(servo_inputs(ref.meta, short, br, s.q))
         else:
             vals["branch"] = br
     for a in fn["args"]:

@@ -204,14 +204,26 @@ def _parameter_sets(lib):
     return sets[:2]
 
 
-def _inputs(sample, rng, nq, fns=()):
+def _inputs(sample, rng, nq, fns=(), ref=None, mode=None):
     """Values of every input name the API uses, at one consistent sample;
-    an input this test does not know gets values by role and length."""
+    an input this test does not know gets values by role and length.  With
+    ``ref`` and ``mode``, the inverse kinematics' inputs at the sample's own
+    output point."""
     q, dq = sample.q, sample.dq
-    known = {"p": sample.p, "q": q, "dq": dq, "ddq": sample.ddq, "tau": sample.tau,
+    known = {}
+    if ref is not None and ref.meta.get("inverse_kinematics", {}).get("available"):
+        from verify.gate import ik_geometry, servo_inputs
+
+        X, chains = ik_geometry(ref, sample.p, mode, q)
+        br = np.array([c["branch"] for c in chains])
+        known = {"target": X, "branch": br}
+        for fname in ref.meta["inverse_kinematics"]["servo_functions"]:
+            known.update(servo_inputs(ref.meta, fname, br, q))
+    known.update({"p": sample.p, "q": q, "dq": dq, "ddq": sample.ddq, "tau": sample.tau,
+                  "x": np.concatenate([q, 0.01 * dq]),  # the RK4 state, slow so its stages stay near q
             "q_des": q + rng.uniform(-0.2, 0.2, nq), "dq_des": dq + rng.uniform(-1, 1, nq),
             "ddq_des": rng.uniform(-20, 20, nq), "Kp": rng.uniform(1, 400, nq), "Kv": rng.uniform(1, 40, nq),
-            "P": rng.uniform(1, 40, nq), "Ks": rng.uniform(0.1, 5, nq), "F": rng.uniform(-5, 5, 2)}
+            "P": rng.uniform(1, 40, nq), "Ks": rng.uniform(0.1, 5, nq), "F": rng.uniform(-5, 5, 2)})
     for f in fns:
         for b, role, n in f["inputs"]:
             if b not in known:
@@ -288,9 +300,10 @@ def test_every_function_matches_the_reference_at_consistent_states(lib):
     per_mode = max(1, STATES // (len(sets) * len(lib.ref.mode_values)))
     for label, p in sets:
         for s in sample_states(lib.ref, rng, p, per_mode, label):
-            x = _inputs(s, rng, nq, lib.fns)
+            x = _inputs(s, rng, nq, lib.fns, lib.ref, s.mode)
             for f in lib.fns:
-                for phi in ((0.0, 0.05) if f["has_phi"] else (0.0,)):
+                # phi, or the RK4 step's h: short, so its stages stay near the sampled state
+                for phi in ((0.0, 1e-3 if f["short"].startswith("rk4") else 0.05) if f["has_phi"] else (0.0,)):
                     jobs.append((f, s, x, phi))
                     records.append((f["short"], s.mode, phi, -1, x))
     results = lib.run(records)
@@ -346,7 +359,7 @@ def test_each_broken_rule_gives_its_status_and_leaves_the_output_alone(lib):
     nq = lib.ref.nq
     label, p = _parameter_sets(lib)[0]
     s = sample_states(lib.ref, rng, p, 1, label)[0]
-    x = _inputs(s, rng, nq, lib.fns)
+    x = _inputs(s, rng, nq, lib.fns, lib.ref, s.mode)
     roles = [prm["role"] for prm in lib.meta["parameters"]]
     St = lib.status
     cases = []  # (record, expected status, what)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from codegen import cbuild
-from verify.gate import ik_geometry
+from verify.gate import ik_geometry, servo_inputs
 from verify.library import Library, load_meta
 from verify.parameters import files_for, load
 from verify.reference import NotAssembled, Reference, Singular
@@ -133,7 +133,7 @@ def test_ik_of_fk_is_q_on_its_own_branch_over_the_workspace(fivebar):
                 assert err < 1e-10 and m[0] == mode, (q, mode, qi, m)
                 for fname, r in servo.items():
                     k, sv = ref.meta["q_ind"].index(r["cv"]), ref.meta["q_ind"].index(r["servo"])
-                    qs, gap = lib.call(fname, p=p, branch=br[sv:sv + 1], q_cv=q[k:k + 1], target=X)
+                    qs, gap = lib.call(fname, p=p, target=X, **servo_inputs(ref.meta, fname, br, q))
                     assert abs(_wrap(qs[0] - q[sv])) < 1e-10 and abs(gap[0]) < 1e-12, (fname, q, qs, gap)
                 n += 1
     assert n > 500, n

@@ -139,6 +139,14 @@ def ik_geometry(ref, p, mode, q):
     return X, out
 
 
+def servo_inputs(meta, fname, branch, q) -> dict:
+    """The servo form's branch and CV-angle inputs (named in meta's
+    "servo_functions") from the full branch signs and q."""
+    r = meta["inverse_kinematics"]["servo_functions"][fname]
+    k, sv = meta["q_ind"].index(r["cv"]), meta["q_ind"].index(r["servo"])
+    return {r["branch_arg"]: np.asarray(branch, float)[sv:sv + 1], r["cv_arg"]: np.asarray(q, float)[k:k + 1]}
+
+
 def check_inverse_kinematics(lib, ref, s, tally, w, have, checked):
     """IK(FK(q)) = q on q's own branch, FK(IK(P)) = P on every branch (the
     reference's forward kinematics), and the servo angle with the CV angle
@@ -172,14 +180,15 @@ def check_inverse_kinematics(lib, ref, s, tally, w, have, checked):
         if not have(fname):
             continue
         k, sv = meta["q_ind"].index(roles["cv"]), meta["q_ind"].index(roles["servo"])
-        q_s, gap = lib.call(fname, p=s.p, branch=br[sv:sv + 1], q_cv=s.q[k:k + 1], target=X)
+        si = servo_inputs(meta, fname, br, s.q)
+        q_s, gap = lib.call(fname, p=s.p, target=X, **si)
         tally.add(f"{fname}: = q_{roles['servo']} at FK(q)", wrap(q_s - s.q[sv]), np.zeros(1), 1.0, w)
         tally.add(f"{fname}: gap = 0 at FK(q)", gap, np.zeros(1), L, w)
         # a target moved off the CV side's reach by delta along the coupler: the gap says delta
         E = chains[k]["elbow"]
         delta = 0.01 * L
         X2 = X + delta * (X - E) / chains[k]["coupler_length"]
-        st, outs = lib.raw(fname, {"p": s.p, "branch": br[sv:sv + 1], "q_cv": s.q[k:k + 1], "target": X2})
+        st, outs = lib.raw(fname, {"p": s.p, "target": X2, **si})
         if st == lib.status_codes["OK"]:
             tally.add(f"{fname}: gap of a target moved by delta", outs["gap"], np.array([delta]), L, w)
         checked.add(fname)
@@ -521,9 +530,7 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
         X, chains = ik_geometry(ref, p_ok, good["mode"], q_ok)
         br = np.array([c["branch"] for c in chains])
         servo = meta["inverse_kinematics"]["servo_functions"]
-        ik_at = {"target": X, "branch": br,
-                 "q_cv": {f: q_ok[meta["q_ind"].index(r["cv"])][None] for f, r in servo.items()}}
-        ik_at["branch"] = br
+        ik_at = {"target": X, "branch": br, **{f: servo_inputs(meta, f, br, q_ok) for f in servo}}
     for suffix, fn in lib.functions.items():
         args = {a["name"]: a for a in fn["args"]}
         inputs = {}
@@ -540,8 +547,10 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
                 inputs[nm] = q_ok
             elif nm == "x" and a["role"] == "state":  # [q, dq] of the RK4 step
                 inputs[nm] = np.concatenate([q_ok, np.full(nq, 0.3)])
-            elif nm in ("target", "branch", "q_cv") and ik_at is not None:  # IK at q_ok's own output point
-                inputs[nm] = ik_at[nm][suffix] if nm == "q_cv" else ik_at[nm]
+            elif ik_at is not None and nm in ik_at.get(suffix, {}):  # the servo form at q_ok's output point
+                inputs[nm] = ik_at[suffix][nm]
+            elif ik_at is not None and nm in ("target", "branch"):  # IK at q_ok's own output point
+                inputs[nm] = ik_at[nm]
             elif a["role"] != "out":
                 inputs[nm] = np.full(int(a["length"]), 0.3)
         name = fn["name"]
@@ -555,10 +564,6 @@ def check_status_codes(lib, ref: Reference, tally: Tally, p_ok, q_ok, boundary_p
             tally.ok(check, st in want, where, f"got {st} ({lib.status_name(st)}), want "
                      + " or ".join(lib.status_name(x) for x in want))
 
-        if ik_at is not None and suffix in meta["inverse_kinematics"]["servo_functions"]:
-            r = meta["inverse_kinematics"]["servo_functions"][suffix]
-            sv = meta["q_ind"].index(r["servo"])
-            inputs["branch"] = ik_at["branch"][sv:sv + 1]
         expect("status: OK at valid input", (codes["OK"],), name)
         if "target" in args and "ERR_UNREACHABLE" in codes:
             far = np.array([1e3, 0.0]) * ref.machine(p_ok).length_scale

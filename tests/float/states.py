@@ -194,10 +194,14 @@ def _ik_inputs(meta, state: State) -> dict:
     """The inverse kinematics' inputs at the state's own output point: its
     target, the chains' branch signs, the CV angle (verify/gate.py's
     reading of the reference geometry)."""
-    from verify.gate import ik_geometry
+    from verify.gate import ik_geometry, servo_inputs
 
     X, chains = ik_geometry(Reference(meta), state.p, state.mode, state.q)
-    return {"target": X, "branch": np.array([c["branch"] for c in chains])}
+    br = np.array([c["branch"] for c in chains])
+    out = {"target": X, "branch": br}
+    for f in meta["inverse_kinematics"]["servo_functions"]:
+        out[f] = servo_inputs(meta, f, br, state.q)
+    return out
 
 
 def input_values(entry, state: State, rng, phi: float | None = None, meta: dict | None = None) -> dict:
@@ -216,11 +220,10 @@ def input_values(entry, state: State, rng, phi: float | None = None, meta: dict 
             vals[a.name] = RK4_STEP if state.measure >= RK4_MIN_MEASURE else 0.0
         elif a.name == "target" and ik is not None:
             vals[a.name] = ik["target"]
+        elif servo and a.name in ik[entry.short]:
+            vals[a.name] = ik[entry.short][a.name]
         elif a.name == "branch" and ik is not None:
-            sv = meta["q_ind"].index(servo["servo"]) if servo else None
-            vals[a.name] = ik["branch"] if sv is None else ik["branch"][sv:sv + 1]
-        elif a.name == "q_cv" and servo:
-            vals[a.name] = state.q[meta["q_ind"].index(servo["cv"]):][:1]
+            vals[a.name] = ik["branch"]
         elif a.name == "q_des":
             # Near the configuration, as a tracking controller sees it.
             vals[a.name] = state.q + rng.normal(0.0, 0.05, nq)
