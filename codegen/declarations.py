@@ -395,6 +395,11 @@ def _stage_min(vectors):
     return m + 0 * sum(vectors[1:], vectors[0])
 
 
+# |q| [rad or m] beyond which an RK4 stage is refused (ERR_NOT_ASSEMBLED):
+# no machine turns a million radians in one step.
+STAGE_BOUND = 1e6
+
+
 def _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard):
     """One classical RK4 step of x = [q, dq] with the torque held over the
     step (zero-order hold), and its Jacobian, as direct multiple shooting
@@ -408,8 +413,16 @@ def _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guar
     h = ca.SX.sym("h")
     fd = ca.Function("fd", [p, sigma, X["q"], X["dq"], X["tau"]], [ddq, guard, inertia_guard])
 
+    stage_q = []
+
     def f(xs):
-        a, g, ig = fd(p, sigma, xs[:n], xs[n:], X["tau"])
+        # A stage's coordinates beyond STAGE_BOUND (an absurd h or dq) are
+        # replaced by 0 before any sin/cos sees them - libm would set errno
+        # on an infinite argument - and the step is refused through the
+        # guard's extra margin below.
+        q_s = ca.if_else(ca.fabs(xs[:n]) <= STAGE_BOUND, xs[:n], 0)
+        stage_q.append(xs[:n])
+        a, g, ig = fd(p, sigma, q_s, xs[n:], X["tau"])
         return ca.vertcat(xs[n:], a), g, ig
 
     k1, g1, i1 = f(x)
@@ -419,7 +432,9 @@ def _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guar
     x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     gs = [g1, g2, g3, g4]
     nm = guard.numel() - 1
-    step_guard = ca.vertcat(_stage_min([g[:nm] for g in gs]), _stage_min([ca.fabs(g[nm]) for g in gs]))
+    # margin >= 0 iff every stage's coordinates stayed within STAGE_BOUND (NaN if one is NaN)
+    bound = _stage_min([STAGE_BOUND - ca.mmax(ca.fabs(qs)) for qs in stage_q])
+    step_guard = ca.vertcat(_stage_min([g[:nm] for g in gs]), bound, _stage_min([ca.fabs(g[nm]) for g in gs]))
     step_inertia = _stage_min([i1, i2, i3, i4])
     J = ca.jacobian(x_next, ca.vertcat(x, X["tau"]))
     X_ = Arg("x", "state", 2 * n, "state [q, dq] at the start of the step [rad, rad/s]", f"2 * {P}_NQ")

@@ -33,7 +33,7 @@ STATUS = (
     ("ERR_SINGULAR", -6, "singular configuration: {singularity}"),
     ("ERR_SINGULAR_INERTIA", -7, "the mass matrix is not numerically positive definite"),
     ("ERR_NONFINITE_OUTPUT", -8, "the evaluation produced a non-finite value"),
-    ("ERR_INVALID_GAIN", -9, "a gain is negative, or phi or the step h is negative"),
+    ("ERR_INVALID_GAIN", -9, "a gain is negative or phi is negative (phi: also the RK4 step h)"),
     ("ERR_UNREACHABLE", -10, "the target is out of reach: a proximal dyad cannot close on it"),
 )
 

@@ -38,6 +38,9 @@ def _meta_functions():
 FUNCS = _meta_functions()
 FN = {f["name"]: f for f in FUNCS}
 WITH_MODE = [f["name"] for f in FUNCS if any(a["role"] == "mode" for a in f["args"])]
+# the configuration as q (the RK4 step takes x = [q, dq]; the gate checks its geometry statuses)
+WITH_Q = [f["name"] for f in FUNCS if f["name"] in WITH_MODE and any(a["name"] == "q" and a["role"] == "state"
+                                                                     for a in f["args"])]
 
 
 def _sized(v, n: int) -> np.ndarray:
@@ -226,7 +229,7 @@ def test_invalid_mode(fb, name, mode):
 
 
 # ---------------------------------------------------------------- geometry
-@pytest.mark.parametrize("name", WITH_MODE)
+@pytest.mark.parametrize("name", WITH_Q)
 def test_not_assembled(fb, name):
     """q = (pi, 0) puts the crank tips 0.43 m apart; L3 + L4 = 0.4 m."""
     vals = default_args(FN[name], SHORT)
@@ -263,7 +266,7 @@ def singular_q(fb):
     pytest.fail("no SINGULAR configuration found by bisection")
 
 
-@pytest.mark.parametrize("name", WITH_MODE)
+@pytest.mark.parametrize("name", WITH_Q)
 @pytest.mark.parametrize("mode", [1, -1])
 def test_near_singular(fb, singular_q, name, mode):
     vals = default_args(FN[name], SHORT)

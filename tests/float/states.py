@@ -235,6 +235,12 @@ def input_values(entry, state: State, rng, phi: float | None = None, meta: dict 
             vals[a.name] = rng.uniform(*_GAINS[a.name], n)
         elif a.role == "phi":
             vals[a.name] = rng.choice([0.0, 0.05, 0.2, 1.0]) if phi is None else phi
+        elif meta is None and a.name == "target":  # IK without the meta: any point, reachable or not
+            vals[a.name] = rng.uniform(-0.3, 0.3, 2)
+        elif meta is None and a.name.startswith("branch"):
+            vals[a.name] = rng.choice([-1.0, 1.0], n)
+        elif meta is None and a.name[:1] == "q" and a.name[1:].isdigit():  # the servo form's CV angle
+            vals[a.name] = rng.uniform(-np.pi, np.pi, n)
         else:
             raise KeyError(f"{entry.function}: no sampling rule for input {a.name!r} (role {a.role!r}); "
                            "add one to tests/float/states.py")
