@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import sympy as sp
 
+from hmgen.derive.inverse_kinematics import inverse_kinematics
 from hmgen.derive.model import DerivedModel
 
 from .sympy_to_casadi import Converter
@@ -53,7 +54,7 @@ class Exported:
     args: tuple
     casadi: ca.Function | None
     casadi_inputs: tuple
-    kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters
+    kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters | inverse_kinematics
     needs_configuration: bool = True
 
     @property
@@ -271,10 +272,92 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     ]
     ex += _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq,
                                 inertia_guard)
+    ex += _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard)
     ex += _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard)
     if mech.output is not None:
         ex += _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X)
+    ik = inverse_kinematics(mech)
+    if not isinstance(ik, str):
+        ex += _ik_functions(ik, mech, prefix, P, p, P_)
     return tuple(ex)
+
+
+def ik_record(mech) -> dict:
+    """meta.json's "inverse_kinematics": whether the library has it, why
+    not, and the chains and branch convention if it does."""
+    ik = inverse_kinematics(mech)
+    if isinstance(ik, str):
+        return {"available": False, "reason": ik}
+    names = [str(q) for q in mech.q_ind]
+    return {
+        "available": True,
+        "chains": [{"coordinate": str(c.coordinate), "ground": c.ground, "elbow": c.elbow, "coupler": c.coupler}
+                   for c in ik.chains],
+        "branch": "one sign per chain (q_ind order), given as branch[i] >= 0 (+1) or < 0 (-1): +1 puts the "
+                  "crank's distal joint (elbow) to the left of the directed line from its ground pivot to the target",
+        # input names are unique per length across the API (the harnesses share buffers by name)
+        "servo_functions": {f"servo_angle_given_{names[k]}": {"cv": names[k], "servo": names[1 - k],
+                                                               "cv_arg": names[k], "branch_arg": f"branch_{names[1 - k]}"}
+                            for k in sorted(ik.servo)},
+    }
+
+
+def _ik_functions(ik, mech, prefix, P, p, P_) -> list:
+    """P -> q for a branch of every proximal dyad, and, with the CV
+    coordinate given, P -> the servo coordinate (derive/inverse_kinematics.py).
+    Their guard: each proximal dyad's margin (negative: out of reach), then
+    the smallest of the dyads' |sin| and the assembled configuration's
+    singularity measure."""
+    n = len(mech.q_ind)
+    target = ca.SX.sym("target", 2)
+    branch = ca.SX.sym("branch", n)
+    q_cv = ca.SX.sym("q_cv")
+    cv = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})
+    for i in range(2):
+        cv.bind(ik.target[i], target[i])
+    for i, b in enumerate(ik.beta):
+        cv.bind(b, ca.if_else(branch[i] >= 0, 1, -1))
+    cv.bind(ik.q_cv, q_cv)
+    out_name = mech.output
+    qnames = [str(q) for q in mech.q_ind]
+
+    def smallest(xs):
+        m = xs[0]
+        for x in xs[1:]:
+            m = ca.fmin(m, x)
+        return m
+
+    guard = ca.vertcat(*[cv(m) for m in ik.margins], smallest([cv(m) for m in (*ik.measures, ik.fk_measure)]))
+    side = cv(ik.fk_mode)
+    TARGET = Arg("target", "state", 2, f"position of {out_name} [m]", "2")
+    ex = [Exported(
+        f"{prefix}_inverse_kinematics",
+        f"independent coordinates that put {out_name} at target, on the branch chosen per proximal dyad "
+        "(see the header's conventions); also the assembly mode of the result",
+        (P_, Arg("branch", "state", n, "one sign per proximal dyad, q_ind order: >= 0 puts the crank's distal "
+                 "joint left of the line from its ground pivot to the target, < 0 right", f"{P}_NQ"),
+         TARGET, Arg("q", "out", n, "independent coordinates [rad], in (-pi, pi]", f"{P}_NQ"),
+         Arg("mode_out", "out", 1, "assembly mode of the result (+1 / -1), for the other functions", "1")),
+        _function(f"{prefix}_cg_inverse_kinematics", [p, branch, target],
+                  [ca.vertcat(*[cv(q) for q in ik.q]), side, guard], ["p", "branch", "target"],
+                  ["o0", "o1", "guard"]),
+        ("p", "branch", "target"), kind="inverse_kinematics")]
+    for k, (ang, gap, w2, meas, fm) in sorted(ik.servo.items()):
+        sv = qnames[1 - k]
+        g = ca.vertcat(cv(w2), ca.fmin(cv(meas), cv(fm)))
+        ex.append(Exported(
+            f"{prefix}_servo_angle_given_{qnames[k]}",
+            f"with the CV coordinate {qnames[k]} given, the servo coordinate {sv} that puts {out_name} at "
+            f"target; gap says how far target is from where {out_name} can be at that {qnames[k]}",
+            (P_, Arg(f"branch_{sv}", "state", 1, f"the {sv} proximal dyad's sign (see the inverse kinematics)", "1"),
+             Arg(qnames[k], "state", 1, f"the CV coordinate {qnames[k]} [rad]", "1"), TARGET,
+             Arg("q_servo", "out", 1, f"the servo coordinate {sv} [rad], in (-pi, pi]", "1"),
+             Arg("gap", "out", 1, f"|target - elbow({qnames[k]})| - coupler length [m]: 0 when target is "
+                 f"reachable at this {qnames[k]}, else the distance it misses by", "1")),
+            _function(f"{prefix}_cg_servo_angle_given_{qnames[k]}", [p, branch[:1], q_cv, target],
+                      [cv(ang), cv(gap), g], ["p", f"branch_{sv}", qnames[k], "target"], ["o0", "o1", "guard"]),
+            ("p", f"branch_{sv}", qnames[k], "target"), kind="inverse_kinematics"))
+    return ex
 
 
 def _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq, inertia_guard):
@@ -300,6 +383,82 @@ def _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, g
                            [J_fd, guard, inertia_guard], ["p", "sigma", "q", "dq", "tau"],
                            ["o0", "guard", "inertia_guard"]),
                  ("p", "sigma", "q", "dq", "tau"), kind="forward_dynamics"),
+    ]
+
+
+def _stage_min(vectors):
+    """Elementwise minimum over the RK4 stages.  fmin drops a NaN operand,
+    so 0 * (the sum) is added to carry a NaN of any stage through."""
+    m = vectors[0]
+    for v in vectors[1:]:
+        m = ca.fmin(m, v)
+    return m + 0 * sum(vectors[1:], vectors[0])
+
+
+# |q| [rad or m] beyond which an RK4 stage is refused (ERR_NOT_ASSEMBLED):
+# no machine turns a million radians in one step.
+STAGE_BOUND = 1e6
+
+
+def _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard):
+    """One classical RK4 step of x = [q, dq] with the torque held over the
+    step (zero-order hold), and its Jacobian, as direct multiple shooting
+    in an MPC solver uses them.  The forward dynamics body is evaluated at
+    each of the four stage states; the guards returned are the worst over
+    the stages (smallest closure margin, smallest |singularity measure|,
+    smallest diagonal of D and Hadamard ratio), so a step whose stages
+    leave the workspace or touch a singularity is refused like the forward
+    dynamics there."""
+    x = ca.SX.sym("x", 2 * n)
+    h = ca.SX.sym("h")
+    fd = ca.Function("fd", [p, sigma, X["q"], X["dq"], X["tau"]], [ddq, guard, inertia_guard])
+
+    stage_q = []
+
+    def f(xs):
+        # A stage's coordinates beyond STAGE_BOUND (an absurd h or dq) are
+        # replaced by 0 before any sin/cos sees them - libm would set errno
+        # on an infinite argument - and the step is refused through the
+        # guard's extra margin below.
+        q_s = ca.if_else(ca.fabs(xs[:n]) <= STAGE_BOUND, xs[:n], 0)
+        stage_q.append(xs[:n])
+        a, g, ig = fd(p, sigma, q_s, xs[n:], X["tau"])
+        return ca.vertcat(xs[n:], a), g, ig
+
+    k1, g1, i1 = f(x)
+    k2, g2, i2 = f(x + h / 2 * k1)
+    k3, g3, i3 = f(x + h / 2 * k2)
+    k4, g4, i4 = f(x + h * k3)
+    x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    gs = [g1, g2, g3, g4]
+    nm = guard.numel() - 1
+    # margin >= 0 iff every stage's coordinates stayed within STAGE_BOUND (NaN if one is NaN)
+    bound = _stage_min([STAGE_BOUND - ca.mmax(ca.fabs(qs)) for qs in stage_q])
+    step_guard = ca.vertcat(_stage_min([g[:nm] for g in gs]), bound, _stage_min([ca.fabs(g[nm]) for g in gs]))
+    step_inertia = _stage_min([i1, i2, i3, i4])
+    J = ca.jacobian(x_next, ca.vertcat(x, X["tau"]))
+    X_ = Arg("x", "state", 2 * n, "state [q, dq] at the start of the step [rad, rad/s]", f"2 * {P}_NQ")
+    TAU = Arg("tau", "state", n, "joint torques, held over the step [N m]", f"{P}_NQ")
+    H = Arg("h", "phi", 0, "step length [s] (>= 0)")
+    XN = Arg("x_next", "out", 2 * n, "state [q, dq] after the step", f"2 * {P}_NQ")
+    JA = Arg("J", "out", 6 * n * n, "d x_next / d[x, tau], 2 NQ x 3 NQ column-major: columns 0 .. 2 NQ - 1 "
+             "are d/dx (q then dq), the last NQ d/dtau", f"2 * {P}_NQ * 3 * {P}_NQ", (2 * n, 3 * n))
+    ins = [p, sigma, x, X["tau"], h]
+    names = ["p", "sigma", "x", "tau", "h"]
+    return [
+        Exported(f"{prefix}_rk4_step",
+                 "one RK4 step of x = [q, dq] over h with tau held (zero-order hold); "
+                 "refused if any of the four stages is not assembled or singular",
+                 (P_, MODE, X_, TAU, H, XN),
+                 _function(f"{prefix}_cg_rk4_step", ins, [x_next, step_guard, step_inertia], names,
+                           ["o0", "guard", "inertia_guard"]),
+                 tuple(names), kind="forward_dynamics"),
+        Exported(f"{prefix}_rk4_step_jacobian",
+                 "the RK4 step and its Jacobian d x_next / d[x, tau] (CasADi AD through the four stages)",
+                 (P_, MODE, X_, TAU, H, XN, JA),
+                 _function(f"{prefix}_cg_rk4_step_jacobian", ins, [x_next, J, step_guard, step_inertia], names,
+                           ["o0", "o1", "guard", "inertia_guard"]),
+                 tuple(names), kind="forward_dynamics"),
     ]
 
 

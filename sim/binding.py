@@ -41,6 +41,7 @@ STATUS_CLASSES = {
     "ERR_SINGULAR_INERTIA": errors.SingularInertiaError,
     "ERR_NONFINITE_OUTPUT": errors.NonFiniteOutputError,
     "ERR_INVALID_GAIN": errors.InvalidGainError,
+    "ERR_UNREACHABLE": errors.UnreachableTargetError,
 }
 
 

@@ -87,6 +87,10 @@ class InvalidGainError(LibraryStatusError, ValueError):
     pass
 
 
+class UnreachableTargetError(LibraryStatusError, ValueError):
+    """Inverse kinematics: a proximal dyad cannot close on the target."""
+
+
 class SimulationFault(HmgenError, RuntimeError):
     """A closed-loop simulation stopped early.
 

@@ -182,14 +182,48 @@ _GAINS = {"Kp": (10.0, 200.0), "Kv": (5.0, 50.0), "P": (20.0, 300.0), "Ks": (0.5
 _THETA = (1e-3, 5e-2)
 
 
-def input_values(entry, state: State, rng, phi: float | None = None) -> dict:
+# The RK4 step's h (a phi-role scalar): short, so its stages stay near the
+# state; zero below RK4_MIN_MEASURE, where a stage moved by h dq could cross
+# the float threshold or the assembly boundary that the state was sampled
+# against (the step is then x itself, its statuses those of the state).
+RK4_STEP = 1e-3
+RK4_MIN_MEASURE = 0.05
+
+
+def _ik_inputs(meta, state: State) -> dict:
+    """The inverse kinematics' inputs at the state's own output point: its
+    target, the chains' branch signs, the CV angle (verify/gate.py's
+    reading of the reference geometry)."""
+    from hmgen.verify.gate import ik_geometry, servo_inputs
+
+    X, chains = ik_geometry(Reference(meta), state.p, state.mode, state.q)
+    br = np.array([c["branch"] for c in chains])
+    out = {"target": X, "branch": br}
+    for f in meta["inverse_kinematics"]["servo_functions"]:
+        out[f] = servo_inputs(meta, f, br, state.q)
+    return out
+
+
+def input_values(entry, state: State, rng, phi: float | None = None, meta: dict | None = None) -> dict:
     """{argument name: value} for every input of ``entry`` at ``state``."""
     nq = len(state.q)
     vals = {}
+    ik = _ik_inputs(meta, state) if meta is not None and any(a.name == "target" for a in entry.inputs) else None
+    servo = (meta or {}).get("inverse_kinematics", {}).get("servo_functions", {}).get(entry.short)
     for a in entry.inputs:
         n = a.slots
         if a.name == "q":
             vals[a.name] = state.q
+        elif a.name == "x":  # the RK4 step's [q, dq], moderate speeds
+            vals[a.name] = np.concatenate([state.q, rng.uniform(-1.0, 1.0, nq)])
+        elif a.name == "h" and a.role == "phi":
+            vals[a.name] = RK4_STEP if state.measure >= RK4_MIN_MEASURE else 0.0
+        elif a.name == "target" and ik is not None:
+            vals[a.name] = ik["target"]
+        elif servo and a.name in ik[entry.short]:
+            vals[a.name] = ik[entry.short][a.name]
+        elif a.name == "branch" and ik is not None:
+            vals[a.name] = ik["branch"]
         elif a.name == "q_des":
             # Near the configuration, as a tracking controller sees it.
             vals[a.name] = state.q + rng.normal(0.0, 0.05, nq)
@@ -201,6 +235,12 @@ def input_values(entry, state: State, rng, phi: float | None = None) -> dict:
             vals[a.name] = rng.uniform(*_GAINS[a.name], n)
         elif a.role == "phi":
             vals[a.name] = rng.choice([0.0, 0.05, 0.2, 1.0]) if phi is None else phi
+        elif meta is None and a.name == "target":  # IK without the meta: any point, reachable or not
+            vals[a.name] = rng.uniform(-0.3, 0.3, 2)
+        elif meta is None and a.name.startswith("branch"):
+            vals[a.name] = rng.choice([-1.0, 1.0], n)
+        elif meta is None and a.name[:1] == "q" and a.name[1:].isdigit():  # the servo form's CV angle
+            vals[a.name] = rng.uniform(-np.pi, np.pi, n)
         else:
             raise KeyError(f"{entry.function}: no sampling rule for input {a.name!r} (role {a.role!r}); "
                            "add one to tests/float/states.py")
