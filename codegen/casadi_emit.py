@@ -27,11 +27,18 @@ from pathlib import Path
 
 import casadi as ca
 
-from . import sx_algorithm, sx_divisions, sx_schedule
+from . import sx_algorithm, sx_divisions, sx_schedule, sx_split
 from .files import write_if_changed
 
 # x/d, y/d -> r = 1./d, x*r, y*r for every denominator used twice or more
 SHARED_RECIPROCALS = True
+
+# A body needing more simultaneous values than this is split into a chain of
+# non-inlined parts of about this many values each (codegen/sx_split.py);
+# None: never split.  Values whose cone is at most SPLIT_RECOMPUTE_OPS
+# operations are recomputed in each part instead of passed.
+SPLIT_BUDGET: int | None = 24
+SPLIT_RECOMPUTE_OPS = 8
 
 CASADI_OPTIONS = {
     "with_header": False,
@@ -75,10 +82,13 @@ def work_sizes(f: ca.Function) -> dict:
     return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": w}
 
 
-def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False) -> str:
+def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False,
+                split_budget: int | None = None, recompute_ops: int = SPLIT_RECOMPUTE_OPS) -> str:
     """Replace the body of every function in ``functions`` (name -> SX
-    Function) by its re-ordered algorithm (with shared reciprocals if asked)."""
+    Function) by its re-ordered algorithm (with shared reciprocals if asked),
+    split into parts when it needs more than ``split_budget`` values."""
     entries = dict(_ENTRY.findall(text))
+    split_any = False
     for name, f in functions.items():
         if not f.is_a("SXFunction"):
             continue                  # only an SX body prints one statement per instruction
@@ -88,13 +98,31 @@ def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False) ->
         alg = sx_algorithm.read(f, text[start:end])
         if shared_reciprocals:
             alg, _ = sx_divisions.shared_reciprocals(alg)
-        lines, _ = sx_schedule.render(alg, sx_schedule.order(alg))
-        text = text[:start] + "\n".join(lines + ["  return 0;"]) + text[end:]
+        seq = sx_schedule.order(alg)
+        sp = None if split_budget is None else sx_split.split(alg, seq, split_budget, recompute_ops)
+        if sp is None:
+            lines, _ = sx_schedule.render(alg, seq)
+            text = text[:start] + "\n".join(lines + ["  return 0;"]) + text[end:]
+            continue
+        helpers, calls = sx_split.render(entries[name], sp)
+        text = text[:start] + "\n".join(calls + ["  return 0;"]) + text[end:]
+        at = text.index(head)
+        text = text[:at] + "\n".join(helpers) + "\n" + text[at:]
+        split_any = True
+    if split_any:
+        at = _first_body(text)
+        text = text[:at] + sx_split.NOINLINE + "\n" + text[at:]
     return text
 
 
+def _first_body(text: str) -> int:
+    """Where the first function definition starts (the macro goes before it)."""
+    m = re.search(r"^(static )?(HMGEN_NOINLINE void|int|casadi_real) casadi_", text, re.MULTILINE)
+    return m.start() if m else 0
+
+
 def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
-         shared_reciprocals: bool | None = None) -> str:
+         shared_reciprocals: bool | None = None, split_budget: int | None | str = "default") -> str:
     """Generate ``<stem>_bodies.inc`` into ``out_dir``; return its name."""
     name = f"{stem}_bodies"
     cg = ca.CodeGenerator(f"{name}.c", {**CASADI_OPTIONS, "casadi_real": real})
@@ -105,7 +133,10 @@ def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
         body = (Path(tmp) / f"{name}.c").read_text(encoding="utf-8")
     if shared_reciprocals is None:
         shared_reciprocals = SHARED_RECIPROCALS
-    body = _all_static(_reschedule(body, {e.casadi.name(): e.casadi for e in exported}, shared_reciprocals))
+    if split_budget == "default":
+        split_budget = SPLIT_BUDGET
+    body = _all_static(_reschedule(body, {e.casadi.name(): e.casadi for e in exported}, shared_reciprocals,
+                                   split_budget))
     if real == "float":
         body = _single_precision(body)
     write_if_changed(out_dir / f"{name}.inc", banner + body)

@@ -16,7 +16,7 @@ re-ordered body compute bit-identical results.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 
@@ -85,7 +85,7 @@ class Algorithm:
             if keep[i]:
                 nodes.append(Node(n.op, tuple(where[a] for a in n.args), n.pieces))
                 where[i] = len(nodes) - 1
-        return Algorithm(tuple(nodes), tuple(Store(s.out, s.nz, where[s.node]) for s in self.stores))
+        return Algorithm(tuple(nodes), tuple(replace(s, node=where[s.node]) for s in self.stores))
 
     def uses(self) -> list[list[int]]:
         """For each node, the nodes that read it (repeats kept)."""

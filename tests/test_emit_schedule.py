@@ -78,14 +78,19 @@ def test_reordered_body_is_bit_identical_to_casadis(model, short, real, tmp_path
                 f"{f.name()} output {i} differs in bits:\n{x}\n{y}")
 
 
-@pytest.mark.parametrize("short", FUNCTIONS)
-def test_schedule_never_needs_more_values_than_casadis_order(model, short):
-    f = model.raws[short]
+def _algorithm_of(f: ca.Function) -> sx_algorithm.Algorithm:
+    """The graph of ``f`` read back from CasADi's print (no rewrite)."""
     text = _casadi_text(f, "double")
     entries = dict(casadi_emit._ENTRY.findall(text))
     head = casadi_emit._BODY.format(entries[f.name()])
     start = text.index(head) + len(head)
-    alg = sx_algorithm.read(f, text[start:text.index("\n}\n", start)])
+    return sx_algorithm.read(f, text[start:text.index("\n}\n", start)])
+
+
+@pytest.mark.parametrize("short", FUNCTIONS)
+def test_schedule_never_needs_more_values_than_casadis_order(model, short):
+    f = model.raws[short]
+    alg = _algorithm_of(f)
     seq = sx_schedule.order(alg)
     assert sorted(seq) == list(range(len(alg.nodes)))
     casadi_live = sx_schedule.live_count(alg, list(range(len(alg.nodes))))

@@ -1,0 +1,66 @@
+"""A body split into non-inlined parts (codegen/sx_split.py) computes the
+same bits as the unsplit re-ordered body, and each part needs at most about
+the budget's values.
+
+The reference is the same function re-printed without splitting (itself
+bit-identical to CasADi's print, tests/test_emit_schedule.py); both are
+compiled and called on random inputs, NaN-producing ones included.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import pytest
+
+from hmgen.codegen import casadi_emit, sx_schedule, sx_split
+from hmgen.codegen.casadi_model import casadi_model
+from tests.test_emit_schedule import _algorithm_of, _call, _casadi_text, _compile
+
+FUNCTIONS = ("sliding_mode", "inverse_dynamics_jacobian", "adaptive", "mass_matrix")
+
+
+@pytest.fixture(scope="module")
+def model():
+    return casadi_model("fivebar")
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("short", FUNCTIONS)
+def test_split_body_is_bit_identical_to_the_unsplit_one(model, short, real, tmp_path):
+    f = model.raws[short]
+    original = _casadi_text(f, real)
+    whole = casadi_emit._reschedule(original, {f.name(): f}, True, None)
+    parts = casadi_emit._reschedule(original, {f.name(): f}, True, 12)
+    assert "HMGEN_NOINLINE" in parts and "HMGEN_NOINLINE" not in whole
+    ctype = ctypes.c_double if real == "double" else ctypes.c_float
+    a, b = _compile(whole, tmp_path, "whole"), _compile(parts, tmp_path, "parts")
+    rng = np.random.default_rng(12)
+    dt, view = (np.float64, np.uint64) if real == "double" else (np.float32, np.uint32)
+    for _ in range(200):
+        inputs = [rng.uniform(-2.0, 2.0, f.nnz_in(i)) for i in range(f.n_in())]
+        inputs[0] = rng.uniform(0.05, 1.5, f.nnz_in(0))
+        for i, (x, y) in enumerate(zip(_call(a, f, ctype, inputs), _call(b, f, ctype, inputs))):
+            assert np.array_equal(x.astype(dt).view(view), y.astype(dt).view(view)), (
+                f"{f.name()} output {i} differs in bits:\n{x}\n{y}")
+
+
+@pytest.mark.parametrize("short", FUNCTIONS)
+def test_every_part_keeps_within_the_budget_and_every_value_is_computed(model, short):
+    alg = _algorithm_of(model.raws[short])
+    seq = sx_schedule.order(alg)
+    sp = sx_split.split(alg, seq, 16)
+    assert sp is not None and len(sp.parts) > 1
+    for p in sp.parts:
+        # the greedy closes a part once one more node would break the budget;
+        # the final re-ordering of a part can only lower its count
+        assert sx_schedule.live_count(p.alg, p.seq) <= 16
+    stored = sorted((s.out, s.nz) for p in sp.parts for s in p.alg.stores if hasattr(s, "out"))
+    assert stored == sorted((s.out, s.nz) for s in alg.stores)
+
+
+def test_a_body_within_the_budget_is_not_split(model):
+    alg = _algorithm_of(model.raws["base_parameters"])
+    seq = sx_schedule.order(alg)
+    assert sx_split.split(alg, seq, sx_schedule.live_count(alg, seq)) is None
