@@ -34,11 +34,14 @@ from .files import write_if_changed
 SHARED_RECIPROCALS = True
 
 # A body needing more simultaneous values than this is split into a chain of
-# non-inlined parts of about this many values each (codegen/sx_split.py);
-# None: never split.  Values whose cone is at most SPLIT_RECOMPUTE_OPS
-# operations are recomputed in each part instead of passed.
-SPLIT_BUDGET: int | None = 24
-SPLIT_RECOMPUTE_OPS = 8
+# non-inlined parts of about this many values each (codegen/sx_split.py),
+# where that saves enough; None: never split.  Values whose cone (down to
+# the inputs and the passed values) is at most SPLIT_RECOMPUTE_OPS
+# operations are recomputed in each part instead of passed.  16 and 30: the
+# smallest M4 frames of the five-bar's Jacobians among the settings tried
+# (12-24 values, 8-100 operations).
+SPLIT_BUDGET: int | None = 16
+SPLIT_RECOMPUTE_OPS = 30
 
 CASADI_OPTIONS = {
     "with_header": False,
@@ -83,7 +86,8 @@ def work_sizes(f: ca.Function) -> dict:
 
 
 def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False,
-                split_budget: int | None = None, recompute_ops: int = SPLIT_RECOMPUTE_OPS) -> str:
+                split_budget: int | None = None, recompute_ops: int = SPLIT_RECOMPUTE_OPS,
+                max_ratio: float | None = 0.7) -> str:
     """Replace the body of every function in ``functions`` (name -> SX
     Function) by its re-ordered algorithm (with shared reciprocals if asked),
     split into parts when it needs more than ``split_budget`` values."""
@@ -99,7 +103,7 @@ def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False,
         if shared_reciprocals:
             alg, _ = sx_divisions.shared_reciprocals(alg)
         seq = sx_schedule.order(alg)
-        sp = None if split_budget is None else sx_split.split(alg, seq, split_budget, recompute_ops)
+        sp = None if split_budget is None else sx_split.split(alg, seq, split_budget, recompute_ops, max_ratio)
         if sp is None:
             lines, _ = sx_schedule.render(alg, seq)
             text = text[:start] + "\n".join(lines + ["  return 0;"]) + text[end:]

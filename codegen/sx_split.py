@@ -7,14 +7,14 @@ non-inlined function ``void <body>_pN(arg, res, x)``; the body itself only
 declares ``x`` and calls the parts in turn.  What a part needs from an
 earlier part arrives one of two ways:
 
-- *recomputed*: a value whose whole cone down to the inputs is at most
-  ``recompute_ops`` operations (input reads, constants, sin/cos of an input)
-  is computed again inside every part that reads it.  The function boundary
-  is what makes this stick: in one function GCC would merge the copies back
-  into one long-lived value.
-- *passed*: any other value is written to a slot of ``x`` (the body's
-  array) by the part that makes it and read back where it is used.  Slots
-  are reused once a value's last reading part has run.
+- *recomputed*: a value whose cone, taken down to the inputs and to the
+  passed values, is at most ``recompute_ops`` operations is computed again
+  inside every part that reads it.  The function boundary is what makes
+  this stick: in one function GCC would merge the copies back into one
+  long-lived value.
+- *passed*: any other value (an *anchor*) is written to a slot of ``x``
+  (the body's array) by the part that makes it and read back where it is
+  used.  Slots are reused once a value's last reading part has run.
 
 The worst stack is then the body's frame (``x`` and the calls) plus the
 largest part's frame, instead of one frame holding everything.  Cuts are
@@ -24,15 +24,17 @@ read) would exceed ``budget``.  Every operation keeps CasADi's text and
 operand order, and a recomputation repeats the same operations on the same
 operands, so the results stay bit-identical (``tests/test_emit_split.py``).
 
-Splitting cannot go below what the passed values need at one cut: a value
-with a large cone that many later terms read (the dependent angles, the
-velocity map, the inertia terms) is passed, and costs its slot for as long
-as it is read.
+Splitting trades operations for stack, and only pays where the anchors at
+a cut are few against the whole body's width: the five-bar's Jacobians
+(157/186 values whole, 82/113 split, 3.3x/4.1x the operations) shrink,
+while its sliding mode (65 whole, 72 split) would grow, because ``x`` and a
+part's frame are not shared and each part saves its own registers.
+:func:`split` declines a split above ``max_ratio`` of the whole width.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 
@@ -63,19 +65,29 @@ class Split:
     slots: int              # length of x
 
 
-def _cone_ops(alg: Algorithm, cap: int = 64) -> list[int]:
-    """Operations (leaves left out) in each node's cone; ``cap + 1`` for any
-    larger cone, which keeps this linear."""
+def _cheap(alg: Algorithm, recompute_ops: int) -> list[bool]:
+    """Which values a part recomputes rather than reads from ``x``.
+
+    In order, each value's cone is taken down to the inputs and to the
+    *anchors* before it; a value whose cone has more than ``recompute_ops``
+    operations becomes an anchor itself (computed once, passed).  So a value
+    just past an expensive one (a product of two sines of the dependent
+    angles) is cheap again, relative to its anchors."""
     cones: list = []
+    cheap: list[bool] = []
     for i, n in enumerate(alg.nodes):
         if n.is_leaf:
             cones.append(frozenset())
-        elif any(cones[a] is None for a in n.args):
-            cones.append(None)
-        else:
-            s = {i}.union(*(cones[a] for a in n.args))
-            cones.append(frozenset(s) if len(s) <= cap else None)
-    return [cap + 1 if c is None else len(c) for c in cones]
+            cheap.append(True)
+            continue
+        s = {i}
+        for a in n.args:
+            if cheap[a]:
+                s |= cones[a]
+        ok = len(s) <= recompute_ops
+        cheap.append(ok)
+        cones.append(frozenset(s) if ok else frozenset())
+    return cheap
 
 
 class _Builder:
@@ -89,18 +101,19 @@ class _Builder:
             self.stores_of.setdefault(s.node, []).append(s)
         self.users = alg.uses()
 
-    def build(self, seg: list[int], later: set[int] | None, slot_of: dict[int, int] | None):
-        """The part computing ``seg`` (in order).  ``later``: nodes of later
-        parts (None: every node after ``seg`` is later); ``slot_of`` maps a
-        passed value to its slot (None: slot 0 for all, to size a draft).
-        Returns (Algorithm, order of its nodes, values it must pass on)."""
+    def build(self, seg: list[int], writes, slot_of: dict[int, int] | None):
+        """The part computing ``seg`` (in order).  ``writes``: the values of
+        ``seg`` later parts read from ``x`` (None: every anchor of ``seg``
+        with a reader outside it, to size a draft); ``slot_of`` maps a
+        passed value to its slot (None: slot 0 for all, for a draft).
+        Returns the part's Algorithm and the anchors it reads from ``x``."""
         alg = self.alg
         inseg = set(seg)
         nodes: list[Node] = []
         where: dict[int, int] = {}
+        reads: set[int] = set()
 
         def pull(i: int) -> int:
-            """Local index of original node i, recomputing or reading x as needed."""
             if i in where:
                 return where[i]
             n = alg.nodes[i]
@@ -108,6 +121,7 @@ class _Builder:
                 args = tuple(pull(a) for a in n.args)
                 nodes.append(Node(n.op, args, n.pieces))
             else:
+                reads.add(i)
                 k = 0 if slot_of is None else slot_of[i]
                 nodes.append(Node(ca.OP_INPUT, (), (f"x[{k}]",)))
             where[i] = len(nodes) - 1
@@ -116,28 +130,31 @@ class _Builder:
         for i in seg:
             pull(i)
         stores: list = []
-        passed = []
         for i in seg:
             for s in self.stores_of.get(i, ()):
-                stores.append(type(s)(s.out, s.nz, where[i]))
+                stores.append(replace(s, node=where[i]))
             if self.cheap[i]:
                 continue
-            out = [u for u in self.users[i] if u not in inseg and (later is None or u in later)]
-            if out:
-                passed.append(i)
+            if (i in writes) if writes is not None else any(u not in inseg for u in self.users[i]):
                 k = 0 if slot_of is None else slot_of[i]
                 stores.append(SlotStore(k, where[i]))
-        part = Algorithm(tuple(nodes), tuple(stores)).pruned()
-        return part, passed
+        return Algorithm(tuple(nodes), tuple(stores)).pruned(), reads
 
 
-def split(alg: Algorithm, seq: list[int], budget: int, recompute_ops: int = 1) -> Split | None:
+def split(alg: Algorithm, seq: list[int], budget: int, recompute_ops: int = 30,
+          max_ratio: float | None = 0.7) -> Split | None:
     """Cut ``alg`` (run in ``seq``) into parts of at most about ``budget``
-    live values each; None when the whole body already fits."""
-    if sx_schedule.live_count(alg, seq) <= budget:
+    live values each.  None when the whole body already fits, or when the
+    split would need more than ``max_ratio`` times the whole body's values
+    (``x`` plus the largest part): a part's frame carries its own saved
+    registers and the caller's ``x`` is not shared with it, so a split that
+    saves little costs stack (measured: the five-bar's sliding mode at 72
+    values against 65 whole grew by 64-128 B; its inverse-dynamics Jacobian
+    at 82 against 157 shrank by 520 B on the M4)."""
+    whole = sx_schedule.live_count(alg, seq)
+    if whole <= budget:
         return None
-    sizes = _cone_ops(alg)
-    cheap = [s <= recompute_ops for s in sizes]
+    cheap = _cheap(alg, recompute_ops)
     b = _Builder(alg, cheap)
     segs: list[list[int]] = []
     cur: list[int] = []
@@ -153,22 +170,18 @@ def split(alg: Algorithm, seq: list[int], budget: int, recompute_ops: int = 1) -
     if len(segs) == 1:
         return None
 
-    # which part each node runs in, then each passed value's span of parts
-    part_of = {i: k for k, s in enumerate(segs) for i in s}
-    users = alg.uses()
-    spans = []
-    for k, s in enumerate(segs):
-        for i in s:
-            if cheap[i]:
-                continue
-            last = max((part_of[u] for u in users[i] if part_of[u] != k), default=None)
-            if last is not None:
-                spans.append((k, last, i))
+    # the anchors each part reads from x, then each one's span of parts
+    part_of = {i: k for k, sg in enumerate(segs) for i in sg}
+    last: dict[int, int] = {}
+    for k, sg in enumerate(segs):
+        for i in b.build(sg, None, None)[1]:
+            last[i] = max(last.get(i, k), k)
+    spans = sorted((part_of[i], end, i) for i, end in last.items())
     # interval colouring over parts (closed spans: a slot read and written in
     # the same part would depend on the part's order)
     free_at: list[int] = []          # slot -> first part it is free again
     slot_of: dict[int, int] = {}
-    for start, end, i in sorted(spans):
+    for start, end, i in spans:
         for k, f in enumerate(free_at):
             if f <= start:
                 slot_of[i] = k
@@ -178,11 +191,18 @@ def split(alg: Algorithm, seq: list[int], budget: int, recompute_ops: int = 1) -
             slot_of[i] = len(free_at)
             free_at.append(end + 1)
     parts = []
-    for k, s in enumerate(segs):
-        later = {i for t in segs[k + 1:] for i in t}
-        part, _ = b.build(s, later, slot_of)
+    for sg in segs:
+        part, _ = b.build(sg, set(last), slot_of)
         parts.append(Part(part, sx_schedule.order(part)))
-    return Split(tuple(parts), max(len(free_at), 1))
+    sp = Split(tuple(parts), max(len(free_at), 1))
+    if max_ratio is not None and needed(sp) > max_ratio * whole:
+        return None
+    return sp
+
+
+def needed(sp: Split) -> int:
+    """Values the split needs at its worst: all of ``x`` plus the largest part."""
+    return sp.slots + max(sx_schedule.live_count(p.alg, p.seq) for p in sp.parts)
 
 
 NOINLINE = ("#if defined(__GNUC__)\n#define HMGEN_NOINLINE __attribute__((noinline))\n#else\n"

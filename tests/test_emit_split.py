@@ -32,7 +32,7 @@ def test_split_body_is_bit_identical_to_the_unsplit_one(model, short, real, tmp_
     f = model.raws[short]
     original = _casadi_text(f, real)
     whole = casadi_emit._reschedule(original, {f.name(): f}, True, None)
-    parts = casadi_emit._reschedule(original, {f.name(): f}, True, 12)
+    parts = casadi_emit._reschedule(original, {f.name(): f}, True, 12, 30, None)
     assert "HMGEN_NOINLINE" in parts and "HMGEN_NOINLINE" not in whole
     ctype = ctypes.c_double if real == "double" else ctypes.c_float
     a, b = _compile(whole, tmp_path, "whole"), _compile(parts, tmp_path, "parts")
@@ -47,17 +47,29 @@ def test_split_body_is_bit_identical_to_the_unsplit_one(model, short, real, tmp_
 
 
 @pytest.mark.parametrize("short", FUNCTIONS)
-def test_every_part_keeps_within_the_budget_and_every_value_is_computed(model, short):
+def test_every_part_is_far_narrower_than_the_body_and_every_output_is_stored_once(model, short):
     alg = _algorithm_of(model.raws[short])
     seq = sx_schedule.order(alg)
-    sp = sx_split.split(alg, seq, 16)
+    whole = sx_schedule.live_count(alg, seq)
+    sp = sx_split.split(alg, seq, 16, max_ratio=None)
     assert sp is not None and len(sp.parts) > 1
     for p in sp.parts:
-        # the greedy closes a part once one more node would break the budget;
-        # the final re-ordering of a part can only lower its count
-        assert sx_schedule.live_count(p.alg, p.seq) <= 16
+        # the greedy measures a draft of the part; a first node's recomputed
+        # cone may overshoot by a little, never by the body's width
+        assert sx_schedule.live_count(p.alg, p.seq) <= min(16 + 4, whole - 1)
     stored = sorted((s.out, s.nz) for p in sp.parts for s in p.alg.stores if hasattr(s, "out"))
     assert stored == sorted((s.out, s.nz) for s in alg.stores)
+
+
+def test_the_jacobians_split_and_the_sliding_mode_does_not(model):
+    """The gate that declines a split saving too little (max_ratio)."""
+    for short, splits in (("inverse_dynamics_jacobian", True), ("sliding_mode", False)):
+        alg = _algorithm_of(model.raws[short])
+        seq = sx_schedule.order(alg)
+        sp = sx_split.split(alg, seq, casadi_emit.SPLIT_BUDGET, casadi_emit.SPLIT_RECOMPUTE_OPS)
+        assert (sp is not None) == splits, short
+        if sp is not None:
+            assert sx_split.needed(sp) <= 0.7 * sx_schedule.live_count(alg, seq)
 
 
 def test_a_body_within_the_budget_is_not_split(model):
