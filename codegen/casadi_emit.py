@@ -37,10 +37,12 @@ SHARED_RECIPROCALS = True
 # non-inlined parts of about this many values each (codegen/sx_split.py),
 # where that saves enough; None: never split.  Values whose cone (down to
 # the inputs and the passed values) is at most SPLIT_RECOMPUTE_OPS
-# operations are recomputed in each part instead of passed.  16 and 30: the
-# smallest M4 frames of the five-bar's Jacobians among the settings tried
-# (12-24 values, 8-100 operations).
-SPLIT_BUDGET: int | None = 16
+# operations are recomputed in each part instead of passed.  Off: with 16 and
+# 30 (the smallest M4 frames of the five-bar's Jacobians among the settings
+# tried, 12-24 values, 8-100 operations) only the Jacobians split, their
+# worst M4 stack falls by 488-528 B (double) but stays above 512 B, and they
+# take 5-7x the M4 instructions and 4-5x the code; see codegen/sx_split.py.
+SPLIT_BUDGET: int | None = None
 SPLIT_RECOMPUTE_OPS = 30
 
 CASADI_OPTIONS = {

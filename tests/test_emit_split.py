@@ -67,7 +67,7 @@ def test_the_jacobians_split_and_the_sliding_mode_does_not(model):
     for short, splits in (("inverse_dynamics_jacobian", True), ("sliding_mode", False)):
         alg = _algorithm_of(model.raws[short])
         seq = sx_schedule.order(alg)
-        sp = sx_split.split(alg, seq, casadi_emit.SPLIT_BUDGET, casadi_emit.SPLIT_RECOMPUTE_OPS)
+        sp = sx_split.split(alg, seq, 16, 30)
         assert (sp is not None) == splits, short
         if sp is not None:
             assert sx_split.needed(sp) <= 0.7 * sx_schedule.live_count(alg, seq)
