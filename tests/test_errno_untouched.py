@@ -131,6 +131,10 @@ def test_errno_unchanged_by_every_function_whatever_the_input(h, sweep_states):
         want = set(declared) & MUST_REACH
         if entry.form == "model" and not entry.has_mode:
             want.discard("ERR_INVALID_MODE")  # only through model_init, which the model form calls
+        if "inverse_kinematics" in entry.function or "servo_angle" in entry.function:
+            # Singular IK is a target at exactly full stretch, which random states
+            # do not hit; tests/test_inverse_kinematics.py drives those targets.
+            want.discard("ERR_SINGULAR")
         if not want <= reached[key]:
             missing.append(f"{entry.symbol}: never returned {sorted(want - reached[key])}")
     assert not missing, "the sweep did not reach every path:\n" + "\n".join(missing)

@@ -126,7 +126,8 @@ def assert_raises(fb, name, vals, cls, status_key, words, check_inputs=()):
 def test_status_messages_match_metadata_and_unknown_is_flagged(fb):
     for code, text in fb.meta["status_messages"].items():
         assert fb.status_message(int(code)) == text
-    for bad in (1, -10, 12345, -(2**31)):
+    below = min(int(c) for c in fb.meta["status_messages"]) - 1  # one past the last status the header defines
+    for bad in (1, below, 12345, -(2**31)):
         assert fb.status_message(bad) == "unknown status"
 
 
@@ -176,7 +177,8 @@ def test_nonfinite_input_message_shows_the_offending_argument(fb, name):
         if a["role"] == "phi":
             vals[a["name"]] = math.nan
         else:
-            vals[a["name"]][1] = math.nan
+            v = vals[a["name"]]
+            v[min(1, len(v) - 1)] = math.nan  # the servo forms take a one-entry angle
         with pytest.raises(errors.NonFiniteInputError) as ei:
             py_call(fb, name, vals)
         if a["name"] not in ei.value.inputs or f"{a['name']}=" not in str(ei.value) or "nan" not in str(ei.value):
