@@ -271,6 +271,7 @@ def _mechanism_scenario(name, tmp_path):
     return parse_scenario(doc, tmp_path, str(path)), nq, nth
 
 
+@pytest.mark.slow  # builds and gates every other mechanism's loop (about a minute)
 @pytest.mark.parametrize("name", [m for m in cbuild.mechanisms() if m != cbuild.default_mechanism()])
 def test_adaptive_law_runs_for_every_mechanism(sim_env, name, tmp_path):
     env = sim_env(name)

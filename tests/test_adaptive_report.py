@@ -49,6 +49,7 @@ def test_a_joint_turning_at_constant_speed_does_not_excite_its_own_inertia(env, 
     assert ex2["not_excited"] == [] and ex2["diagonal_rates"][0] > 0.0
 
 
+@pytest.mark.slow  # a whole paper run with figures
 def test_outputs_of_a_short_paper_run_describe_the_adaptive_cases(env, tmp_path):
     p = tmp_path / "paper.toml"
     text = paper_text(horizon=0.2)
