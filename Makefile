@@ -85,8 +85,8 @@ clean:
 
 # The installed package (issue 17): wheel -> fresh venv outside the checkout
 # -> `hmgen sim run paper` and the API from a script (tests/installed/).
-check-package:
-	tests/installed/check.sh $(PYTHON_BOOT)
+check-package: $(VENV_STAMP)
+	tests/installed/check.sh $(PY)
 
 # Each later stage owns a fragment next to its code.
 -include verify/verify.mk
