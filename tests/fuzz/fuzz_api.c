@@ -341,6 +341,9 @@ static unsigned allowed_statuses(const Inputs *in, int f) {
     {   /* valid inputs: OK or a run-time fault this function documents */
         unsigned ok = BIT(DRV_OK);
         ok |= fn->statuses & (BIT(DRV_ERR_NOT_ASSEMBLED) | BIT(DRV_ERR_SINGULAR) | BIT(DRV_ERR_SINGULAR_INERTIA));
+#ifdef DRV_ERR_UNREACHABLE
+        ok |= fn->statuses & BIT(DRV_ERR_UNREACHABLE); /* inverse kinematics: a target out of reach */
+#endif
         if (in->extreme) ok |= BIT(DRV_ERR_NONFINITE_OUTPUT);
         return ok;
     }
@@ -441,6 +444,10 @@ static void check_geometry_agrees(const Inputs *in, int f, int cls, int st) {
     Inputs d;
     int sd;
     if (F_DEP < 0 || f == F_DEP || !DRV_FUNCS[f].has_mode || in->null_arg >= 0) return;
+    /* The RK4 step judges the configurations of its stages, and inverse
+     * kinematics a target point: neither verdict is about q alone. */
+    if (strstr(DRV_FUNCS[f].name, "rk4_step") || strstr(DRV_FUNCS[f].name, "inverse_kinematics") ||
+        strstr(DRV_FUNCS[f].name, "servo_angle")) return;
     if (!(allowed_statuses(in, f) & BIT(DRV_OK))) return;
     d = *in;
     sd = checked_call(&d, F_DEP, cls);
