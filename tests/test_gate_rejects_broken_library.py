@@ -108,10 +108,10 @@ def _run_gate(name: str, lib: Path, paths: cbuild.Paths, stamp: Path):
 # gate catches it, this xfail fails and must go.
 # The regressor is checked as Y theta = tau, which weighs each column by its
 # theta: a 1e-6 change of a constant in a column whose theta is small moves tau
-# by less than the gate's 1e-9 of the term magnitudes.  The emitter's
-# reordering moved the "middle constant" of the five-bar into such a column too.
-_KNOWN_GAPS = {(("constant-1e-6", n)): "a 1e-6 change of one regressor constant is below the gate's resolution"
-               for n in ("sevenbar", "fivebar")}
+# by less than the gate's 1e-9 of the term magnitudes.  Which constant is "the
+# middle one" depends on the emitted bodies, so this entry moves when they do.
+# None at present: with the re-ordered bodies both middle constants are caught.
+_KNOWN_GAPS: dict[tuple[str, str], str] = {}
 
 
 @pytest.mark.parametrize("name", MUTATED)
