@@ -420,26 +420,14 @@ class Loop:
         load = load_struct(getattr(scenario, "load", None))
         act = actuation_struct(getattr(scenario, "actuation", None), S)
         cv = cv_struct(getattr(scenario, "cv_motor", None))
-        if cv is not None or adaptive:
-            st = self.lib.hmsim_run_cv(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
-                                       ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
-                                       ctypes.byref(act) if act is not None else None,
-                                       ctypes.byref(cv) if cv is not None else None, ptr(x0), ptr(t), ptr(x),
-                                       ptr(xdes), ptr(tau), ptr(qdep), ptr(theta) if adaptive else None,
-                                       ctypes.byref(res))
-        elif act is not None:
-            st = self.lib.hmsim_run_actuated(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
-                                             ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
-                                             ctypes.byref(act), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau),
-                                             ptr(qdep), ctypes.byref(res))
-        elif load is None:
-            st = self.lib.hmsim_run(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
-                                    ctypes.byref(timing), ptr(x0), ptr(t), ptr(x), ptr(xdes), ptr(tau), ptr(qdep),
-                                    ctypes.byref(res))
-        else:
-            st = self.lib.hmsim_run_loaded(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
-                                           ctypes.byref(timing), ctypes.byref(load), ptr(x0), ptr(t), ptr(x),
-                                           ptr(xdes), ptr(tau), ptr(qdep), ctypes.byref(res))
+        # One entry point: hmsim_run, _loaded, _actuated and _adaptive are
+        # hmsim_run_cv with the parts they lack passed as NULL.
+        st = self.lib.hmsim_run_cv(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
+                                   ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
+                                   ctypes.byref(act) if act is not None else None,
+                                   ctypes.byref(cv) if cv is not None else None, ptr(x0), ptr(t), ptr(x),
+                                   ptr(xdes), ptr(tau), ptr(qdep), ptr(theta) if adaptive else None,
+                                   ctypes.byref(res))
         wall = time.perf_counter() - t0
         if st == 0:
             return Run(case.name, t, x, xdes, tau, qdep, True, None, wall, theta)
