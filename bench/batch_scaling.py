@@ -109,7 +109,8 @@ def measure(quick: bool, name: str | None = None) -> dict:
         row["ID speed-up"] = f"{med['scalar_inverse_dynamics'][i] / med['inverse_dynamics'][i]:.1f}x"
         rows.append(row)
     text = (f"`{name}_batch_*` ({res['isa']} clone picked at load time), ns per state, median of {trials} trials "
-            f"of {per_trial:,} states each (thread CPU time, C harness `bench/csrc/batch_scaling.c`). "
+            f"of {per_trial:,} states each (thread CPU time; `bench/batch_scaling.py` drives the C harness "
+            f"`bench/csrc/batch_scaling.c`). "
             "`scalar inverse dynamics` is the same states through the scalar call in a loop.")
     return {"text": text, "rows": rows, "raw": res}
 
