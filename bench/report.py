@@ -522,6 +522,7 @@ def closed_loop_section(res) -> list[str]:
     cl = res["closed_loop"]
     o = cl["ours"]
     c = res["c"]
+    scale = 10.0 / cl["horizon"]
     L.append("## Closed loop")
     L.append("")
     L.append(f"{cl['scenario']} (sampled sliding mode, sgn(s), estimated model, Table 1 plant): {cl['horizon']:g} s at "
@@ -529,7 +530,8 @@ def closed_loop_section(res) -> list[str]:
     L.append("")
     L.append("| loop | CPU seconds (median) | wall seconds (median) | spread (wall) | us/step (CPU) | notes |")
     L.append("|---|---:|---:|---|---:|---|")
-    L.append(f"| ours: `sim.cloop` (C loop, libhmsim), q_dep every sample | {o['cpu_seconds']['median']:.4f} | "
+    qd = "every sample" if o["qdep_every"] == 1 else f"every {o['qdep_every']} samples (the default, output_every)"
+    L.append(f"| ours: `sim.cloop` (C loop, libhmsim), q_dep {qd} | {o['cpu_seconds']['median']:.4f} | "
              f"{o['seconds']['median']:.4f} | {o['seconds']['min']:.4f} - {o['seconds']['max']:.4f} | "
              f"{o['cpu_seconds']['median'] / cl['steps'] * 1e6:.2f} | max tracking error {o['max_abs_error']:.2e} rad |")
     if "mujoco" in cl:
@@ -544,10 +546,23 @@ def closed_loop_section(res) -> list[str]:
     else:
         L.append(f"| MuJoCo | - | - | - | - | skipped: {res['mujoco_skipped']} |")
     L.append("")
-    L.append("Ours includes writing every sample of t, x, xdes, tau, q_dep (hmsim's outputs).")
+    L.append("Ours includes writing every sample of t, x, xdes and tau (hmsim's outputs), and q_dep where the row "
+             "says.  The loop builds the validated model (`*_model_init`) once for the plant's and once for the "
+             "controller's parameters, so no model call in the loop re-checks the parameters.")
     L.append("")
+    r2 = o.get("rk2_option")
+    if r2:
+        L.append(f"The cheaper integrator is an option only (`integrator = \"rk2\"`, explicit midpoint, 2 forward "
+                 f"dynamics per step): {r2['rk2_relative_cpu']:.2f}x the CPU time of RK4 "
+                 f"({r2['rk2_cpu_seconds']['median'] * scale * 1e3:.1f} ms vs "
+                 f"{r2['rk4_cpu_seconds']['median'] * scale * 1e3:.1f} ms for 10 s).  Its error against RK4: on the "
+                 f"smooth boundary-layer case `{r2['smooth_case']}` max |q_rk2 - q_rk4| = "
+                 f"{r2['smooth_max_abs_q_diff_vs_rk4']:.1e} rad (tracking error {r2['smooth_max_abs_error_rk4']:.1e} "
+                 f"rad); on the switching sgn(s) case, where the two loops chatter differently, "
+                 f"{r2['max_abs_q_diff_vs_rk4']:.1e} rad (tracking error {r2['max_abs_error_rk2']:.1e} vs "
+                 f"{r2['max_abs_error_rk4']:.1e} rad).")
+        L.append("")
     qv = cl["qdep_variants"]
-    scale = 10.0 / cl["horizon"]
     L.append("`qdep_every` (sim/cloop.py) records the plant's q3, q4 only every N samples; the states and torques "
              "are identical (checked).  Repeats interleaved in one process:")
     L.append("")
@@ -602,17 +617,10 @@ def closed_loop_findings(res) -> list[str]:
             f"- Where the loop's time goes (instructions): forward dynamics {fd:.0%}, the controller {ctl:.0%}, "
             f"q_dep for the output {qd:.0%}, the desired trajectory's sin/cos {de:.0%}, the loop itself "
             f"{share['loop, RK4 arithmetic, stores']:.0%}; the parameter checks inside every model call are "
-            f"{ch:.0%}.  Changes to `sim/csrc/hmsim.c` that follow (not made here: that file has another owner): "
-            "(1) record q_dep only at kept samples by default (callers pass `qdep_every = output_every`; the "
-            "option exists); (2) call `HMPLANT_MODEL_INIT` once for the plant's and once for the controller's "
-            "parameters in `hmsim_run_actuated` and use `HMPLANT_MODEL_FORWARD_DYNAMICS` in `rhs` and "
-            "`HMPLANT_MODEL_SLIDING_MODE` / `HMPLANT_MODEL_COMPUTED_TORQUE` in `control`, which removes the "
-            "parameter checks from the loop (compare `rk4_step_model` with `rk4_step_sliding_mode`); "
-            "(3) the desired trajectory's sines by angle addition from the previous sample (re-seeded with "
-            "sin/cos every few hundred samples), or leave it: it is small.  Even with all three the loop stays "
-            f"above 500 ns per step while the 5 model calls per step cost {c['rk4_step_model']['median']:.0f} ns: "
-            "the 50 ms target needs ~90 ns per forward-dynamics call, i.e. the per-call floor work of issue 16 "
-            "item 1.")
+            f"{ch:.0%}.  The loop already records q_dep only at kept samples and calls the validated-model "
+            "forms (no parameter checks inside the loop); the desired trajectory's sin/cos is small.  What is left "
+            f"is the 5 model calls per step ({c['rk4_step_model']['median']:.0f} ns in the C harness): the 50 ms "
+            "target needs about 90 ns per forward-dynamics call, about a third of today's.")
     return out
 
 

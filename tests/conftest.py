@@ -1,10 +1,14 @@
 """Shared fixtures: gate-verified libraries and consistent states of the chain.
 
-A test that needs a library gets one the gate has passed: :func:`verified`
-copies a mechanism's generated sources into a session temp folder, compiles
-them, runs ``python -m hmgen.verify`` on the copy (in process) and hands back the
-paths, stamp included.  Nothing is written to build/ and no stamp is ever
-written without the gate.
+A test that needs a library gets one the gate has passed.  Where `make`
+has built and gated it already (build/lib<p>.so newer than every generated
+source, and build/<p>.verified.json made for exactly these sources), that
+build is used as it is: compiling and gating every mechanism again costs
+minutes of the suite.  Otherwise :func:`verified` copies the generated
+sources into a session temp folder, compiles them, runs the gate on the
+copy (in process) and hands back the paths, stamp included.  Either way
+nothing is written to build/ and no stamp is ever written without the gate.
+``HMGEN_TEST_OWN_BUILD=1`` always takes the second way.
 
 Every state handed to a dynamics test satisfies the loop closure: the
 fixture solves the loop (with the library when it is the object under test,
@@ -63,7 +67,36 @@ def parameter_files(name: str) -> list[Path]:
     return VP.files_for(PARAMS, name)
 
 
+def _newer_than_sources(built: Path, *folders: Path) -> bool:
+    if not built.exists():
+        return False
+    newest = max((f.stat().st_mtime for d in folders for f in d.iterdir()
+                  if f.is_file() and f.suffix in (".c", ".h", ".inc", ".json")), default=0.0)
+    return built.stat().st_mtime >= newest
+
+
+def _made(name: str) -> Verified | None:
+    """`make`'s gated build of ``name``, if it is current (see the module doc)."""
+    if os.environ.get("HMGEN_TEST_OWN_BUILD"):
+        return None
+    from hmgen.sim.errors import UnverifiedLibraryError
+    from hmgen.sim.stamp import require_verified
+
+    src = cbuild.paths(name)
+    files = parameter_files(name)
+    if not (files and src.meta.exists() and _newer_than_sources(src.lib, src.generated)):
+        return None
+    try:
+        require_verified(src.generated, src.stamp)
+    except UnverifiedLibraryError:
+        return None
+    return Verified(name, src.lib, src.generated, src.stamp, src.meta, src, tuple(files), "(gated by make verify)")
+
+
 def _verify(name: str, root: Path) -> Verified:
+    made = _made(name)
+    if made is not None:
+        return made
     src = cbuild.paths(name)
     if not src.meta.exists():
         # A description registered but not generated yet (work in progress);
@@ -115,7 +148,7 @@ class SimEnv:
 
 
 @pytest.fixture(scope="session")
-def sim_env(verified):
+def sim_env(verified, tmp_path_factory):
     """``sim_env(name=None) -> SimEnv``: a verified library plus its C loop
     (``libhmsim_<p>.so``), compiled next to it in the session temp folder."""
     cache: dict[str, SimEnv] = {}
@@ -123,11 +156,16 @@ def sim_env(verified):
     def get(name: str | None = None) -> SimEnv:
         name = name or DEFAULT
         if name not in cache:
-            from hmgen.sim.cloop import build_library
+            from hmgen.sim.cloop import CSRC, build_library
             from hmgen.sim.run import Paths
 
             v = verified(name)
-            hmsim = build_library(v.paths.hmsim, v.generated, name=name)
+            hmsim = v.paths.hmsim
+            if v.lib.parent != cbuild.paths(name).lib.parent or not _newer_than_sources(
+                    hmsim, v.generated, Path(CSRC)):
+                if v.lib.parent == cbuild.paths(name).lib.parent:  # never write into build/
+                    hmsim = tmp_path_factory.mktemp(f"hmsim-{name}") / hmsim.name
+                hmsim = build_library(hmsim, v.generated, name=name)
             cache[name] = SimEnv(Paths(v.lib, hmsim, v.generated, v.stamp), v)
         return cache[name]
 

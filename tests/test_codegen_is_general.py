@@ -1,6 +1,6 @@
 """codegen/ emits a working, checked C library for any description, not
-only the five-bar: every description of the registry, generated afresh
-(tests/fresh.py), compiled with codegen.cbuild's strict flags and compared
+only the five-bar: every description of the registry, as generated
+(tests/fresh.py: under_test), compiled with codegen.cbuild's strict flags and compared
 at consistent states with the derivation it came from."""
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ MECHANISMS = list(cbuild.mechanisms())
 
 
 def _build(name, tmp):
-    gen = fresh.folder(name)
+    gen = fresh.under_test(name)
     meta = json.loads((gen / f"{name}_meta.json").read_text(encoding="utf-8"))
     so = cbuild.compile_shared(fresh.double_sources(gen, meta), tmp / f"lib{name}.so")
     return ctypes.CDLL(str(so)), meta

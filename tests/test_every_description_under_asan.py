@@ -1,9 +1,9 @@
-"""Every registered description, generated afresh and compiled under ASan +
+"""Every registered description, as generated (tests/fresh.py: under_test,
+afresh on request) and compiled under ASan +
 UBSan, answers every exported function correctly (issue 10's bug test).
 
-For each mechanism of ``derive.mechanisms.REGISTRY`` this module runs
-``python -m hmgen.codegen`` into a temporary folder, writes the C function table
-from the new meta.json (tests/drivertable.py: nothing here or in the driver
+For each mechanism of ``derive.mechanisms.REGISTRY`` this module takes its
+generated folder, writes the C function table from its meta.json (tests/drivertable.py: nothing here or in the driver
 lists the functions), compiles tests/csrc/asan_driver.c with the library's
 sources under ``codegen.cbuild.FLAGS["strict"] + FLAGS["asan"]`` and feeds
 it call records.  Per call the driver reports the status, whether the guard
@@ -101,13 +101,12 @@ class Library:
 
 @pytest.fixture(scope="module")
 def libs(tmp_path_factory) -> dict[str, Library]:
-    """Every registered mechanism, freshly generated (tests/fresh.py, from
-    TREE) and built with the driver under the sanitizers, in parallel."""
+    """Every registered mechanism, as generated (tests/fresh.py: under_test) and built with the driver under the sanitizers, in parallel."""
     tmp = tmp_path_factory.mktemp("asan_every")
     cflags = [*cbuild.FLAGS["strict"], *cbuild.FLAGS["asan"]]
     compiles, out = [], {}
     for name in MECHANISMS:
-        gen = fresh.folder(name)
+        gen = fresh.under_test(name)
         meta = drivertable.load(gen / f"{name}_meta.json")
         ref_meta = meta if "mechanism" in meta else json.loads(cbuild.paths(name).meta.read_text(encoding="utf-8"))
         (tmp / name).mkdir()

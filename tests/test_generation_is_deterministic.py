@@ -13,6 +13,9 @@ from tests import fresh
 
 REPO = Path(__file__).resolve().parent.parent
 MECHANISMS = list(cbuild.mechanisms())
+# A fresh generation of every description costs about a minute; CI's
+# `make check-generated` checks the committed folder too, before `make test`.
+pytestmark = pytest.mark.slow
 
 
 def _files(folder: Path) -> dict[str, bytes]:

@@ -23,13 +23,12 @@ def _wrap(a):
 
 
 @pytest.fixture(scope="module")
-def fivebar(tmp_path_factory):
+def fivebar(verified):
     paths = cbuild.paths(DEFAULT)
     meta = load_meta(paths.meta)
     if not meta["inverse_kinematics"]["available"]:
         pytest.skip(f"{DEFAULT}: {meta['inverse_kinematics']['reason']}")
-    src = [s for s in paths.sources if not s.stem.endswith("_f32")]
-    lib = Library(cbuild.compile_shared(src, tmp_path_factory.mktemp("ik") / f"lib{DEFAULT}.so"), meta)
+    lib = Library(verified(DEFAULT).lib, meta)
     p = load(files_for(cbuild.REPO / "params", DEFAULT)[0], meta)
     return lib, Reference(meta), p
 

@@ -24,11 +24,10 @@ MODE = 0  # both dyads on their +1 branch: P3 above P1 -> P2, the rod pointing u
 
 
 @pytest.fixture(scope="module")
-def lib(tmp_path_factory):
+def lib(verified):
     if not PATHS.sources:
         pytest.skip("generated/sevenbar is missing: run `make derive`")
-    so = cbuild.compile_shared([PATHS.generated / "sevenbar.c"], tmp_path_factory.mktemp("sevenbar") / "lib.so")
-    return ctypes.CDLL(str(so))
+    return ctypes.CDLL(str(verified("sevenbar").lib))
 
 
 @pytest.fixture(scope="module")

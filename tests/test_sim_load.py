@@ -15,7 +15,7 @@ import pytest
 
 from hmgen.codegen import cbuild
 from hmgen.sim.binding import Library
-from hmgen.sim.cloop import Loop, build_library
+from hmgen.sim.cloop import Loop
 from hmgen.sim.errors import InvalidScenarioError
 from hmgen.sim.scenario import Load, load_scenario
 
@@ -29,17 +29,12 @@ class Env:
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory):
-    # The loop's arithmetic is under test here, not the library (the gate
-    # verifies that), so an unstamped build of the generated sources will do.
-    paths = cbuild.paths("sevenbar")
-    tmp = tmp_path_factory.mktemp("sevenbar-load")
-    so = cbuild.compile_shared(paths.sources, tmp / "libsevenbar.so")
-    hmsim = build_library(tmp / "libhmsim_sevenbar.so", paths.generated, name="sevenbar")
+def setup(sim_env):
+    env = sim_env("sevenbar")
     scenario = load_scenario(SCENARIO)
     # one CV period is enough to cross the whole load window
     scenario = dataclasses.replace(scenario, horizon=1.3, nsteps=13000)
-    return Env(Loop(hmsim, paths.generated), Library(so, paths.meta)), scenario
+    return Env(Loop(env.paths.hmsim, env.paths.generated), Library(env.verified.lib, env.verified.meta)), scenario
 
 
 def _window(load, t):

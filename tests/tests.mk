@@ -36,3 +36,7 @@ verify-c-hygiene: $(VENV_STAMP)
 # Mutants of generated/ (in a temp dir) must be rejected by the gate.
 verify-gate-fails: $(VENV_STAMP)
 	$(PY) -m pytest -q tests/test_gate_rejects_broken_library.py
+
+# The suite uses the gated libraries and the C loops in build/ when they are
+# current (tests/conftest.py), instead of compiling its own copies.
+test test-slow: $(LIBS) $(HMSIM_LIBS)
