@@ -74,8 +74,10 @@ endef
 $(foreach m,$(MECHANISMS),$(eval $(call LIB_RULE,$(m))))
 
 
+# -n auto: one pytest worker per core (pytest-xdist), whole files per worker
+# so that a module's fixtures are built once.
 test: $(LIB) $(VENV_STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 test-slow: $(LIB) $(VENV_STAMP)
 	$(PY) -m pytest -q -m slow

@@ -182,6 +182,7 @@ def test_non_finite_states_leave_errno_untouched(setup):
     assert status[3] == status[5] == lib.status_codes["ERR_NONFINITE_INPUT"]
 
 
+@pytest.mark.slow  # two builds of the batch unit, about 40 s
 @pytest.mark.skipif(platform.machine() != "x86_64" or shutil.which("nm") is None, reason="x86-64 with binutils only")
 def test_vectorised_build_calls_libmvec_and_plain_build_agrees(verified, tmp_path):
     """The library built with FLAGS["batch"] calls glibc's vector sin/cos

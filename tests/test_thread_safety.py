@@ -26,7 +26,8 @@ REPO = Path(__file__).resolve().parent.parent
 THREADS_C = REPO / "tests" / "fuzz" / "threads.c"
 
 
-@pytest.mark.parametrize("variant", ["plain", "tsan"])
+# The ThreadSanitizer build costs about 20 s; `make test-slow` runs it.
+@pytest.mark.parametrize("variant", ["plain", pytest.param("tsan", marks=pytest.mark.slow)])
 def test_pthreads_bit_identical_to_serial(tmp_path, variant):
     flags = ("strict", "tsan") if variant == "tsan" else ("strict",)
     exe = build(THREADS_C, tmp_path / f"threads_{variant}", flags=flags, extra=["-pthread"])
