@@ -80,7 +80,7 @@ test: $(LIB) $(VENV_STAMP)
 	$(PY) -m pytest -q -n auto --dist loadfile
 
 test-slow: $(LIB) $(VENV_STAMP)
-	$(PY) -m pytest -q -m slow
+	$(PY) -m pytest -q -m slow -n auto --dist loadfile
 
 clean:
 	rm -rf build out

@@ -149,12 +149,12 @@ def instruction_profile(horizon: float = 0.2, qdep_every: int | None = None, int
         return None
     sc = scenario(horizon)
     every = int(qdep_every) if qdep_every is not None else max(int(sc.output_every), 1)
-    driver = ("import sys\nfrom bench import closedloop as c\nsc = c.scenario(float(sys.argv[1]))\n"
+    driver = ("import sys\nfrom hmgen.bench import closedloop as c\nsc = c.scenario(float(sys.argv[1]))\n"
               "c._loop().run_case(sc, sc.case(c.CASE), qdep_every=int(sys.argv[2]), integrator=sys.argv[3])\n")
     with tempfile.TemporaryDirectory() as tmp:
         out = f"{tmp}/cg.out"
         subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
-                        "--toggle-collect=hmsim_run_actuated", sys.executable, "-c", driver, repr(horizon),
+                        "--toggle-collect=hmsim_run_cv", sys.executable, "-c", driver, repr(horizon),
                         str(every), integrator], check=True, capture_output=True, cwd=REPO)
         text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", out], check=True,
                               capture_output=True, text=True).stdout
@@ -162,7 +162,12 @@ def instruction_profile(horizon: float = 0.2, qdep_every: int | None = None, int
     for m in re.finditer(r"^\s*([\d,]+) \(\s*[\d.]+%\)\s+\S*?:(\w+) \[", text, re.M):
         incl.setdefault(m.group(2), int(m.group(1).replace(",", "")))
     steps = sc.nsteps
-    total = incl.get("hmsim_run_actuated", 0)
+    total = incl.get("hmsim_run_cv", 0)  # every entry point of the loop is hmsim_run_cv with NULL parts
+    if total == 0:
+        # Seen with valgrind 3.19: entered through libffi's call sequence, the
+        # loop's frames are charged to libffi, so nothing is inside the toggle.
+        return {"unavailable": "callgrind attributed no instructions to hmsim_run_cv (called through "
+                               "ctypes/libffi, " + _valgrind_version() + "); no per-part profile"}
     prefix = cbuild_prefix()
 
     def both(fn):
@@ -180,6 +185,12 @@ def instruction_profile(horizon: float = 0.2, qdep_every: int | None = None, int
     return {"horizon": horizon, "steps": steps, "qdep_every": every, "integrator": integrator,
             "per_step": {k: v / steps for k, v in parts.items()}, "total_per_step": total / steps,
             "parameter_checks_per_step": checks / steps}
+
+
+def _valgrind_version() -> str:
+    import subprocess
+
+    return subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
 
 
 def cbuild_prefix() -> str:

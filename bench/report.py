@@ -578,7 +578,10 @@ def closed_loop_section(res) -> list[str]:
              "step.")
     L.append("")
     prof = cl.get("profile")
-    if prof:
+    if prof and "unavailable" in prof:
+        L.append(f"Instruction profile of the loop: {prof['unavailable']}.")
+        L.append("")
+    elif prof:
         L.append(f"Where the time goes: instructions per step inside hmsim's loop (callgrind, inclusive, "
                  f"{prof['steps']:,} steps, q_dep every sample):")
         L.append("")
@@ -605,7 +608,7 @@ def closed_loop_findings(res) -> list[str]:
            f"{c['rk4_step_sliding_mode']['median']:.0f} ns (flat calls) and "
            f"{c['rk4_step_model']['median']:.0f} ns (validated-model calls) in the C harness."]
     prof = cl.get("profile")
-    if prof:
+    if prof and "unavailable" not in prof:
         ps, tot = prof["per_step"], prof["total_per_step"]
         share = {k: v / tot for k, v in ps.items()}
         fd = share["forward dynamics (4 per step, RK4)"]
