@@ -103,7 +103,9 @@ int main(int argc, char **argv) {
 """
 
 
-@pytest.mark.parametrize("bad", ["nan", "inf", "-inf"])
+# Each value is a -ffast-math build of its own (~13 s); NaN in `make test`, the infinities in test-slow.
+@pytest.mark.parametrize("bad", ["nan", pytest.param("inf", marks=pytest.mark.slow),
+                                 pytest.param("-inf", marks=pytest.mark.slow)])
 def test_nonfinite_inputs_are_refused_even_under_fast_math(tmp_path, bad):
     """Embedders build with their own flags; -ffast-math lets a compiler
     assume isfinite() is true.  The checks test exponent bits, so a NaN or

@@ -25,7 +25,9 @@ from tests.conftest import parameter_files
 
 REPO = Path(__file__).resolve().parent.parent
 CC = shutil.which(cbuild.cc())
-MUTATED = ("fivebar", "slidercrank", "sevenbar")  # the seven-bar runs in make test-slow
+# The slider-crank's mutants run in `make test`; the five-bar's (~16 s each)
+# and the seven-bar's in make test-slow.
+MUTATED = (pytest.param("fivebar", marks=pytest.mark.slow), "slidercrank", "sevenbar")
 
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
 
