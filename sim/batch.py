@@ -91,14 +91,7 @@ def build_library(out: str | Path | None = None, lib: str | Path | None = None, 
 
 
 def _stale(out: Path, lib: Path, gen: Path) -> bool:
-    if not out.exists():
-        return True
-    import hmgen
-    if hmgen.INSTALLED:
-        return False  # installers do not keep mtimes; the wheel's build made it from these sources
-    newest = max([lib.stat().st_mtime, (CSRC / "batch.c").stat().st_mtime]
-                 + [f.stat().st_mtime for f in gen.glob("*.h")])
-    return out.stat().st_mtime < newest
+    return cbuild.is_stale(out, [lib, CSRC / "batch.c", *gen.glob("*.h")])
 
 
 def _rows(x, n: int | None, nq: int, name: str) -> np.ndarray:

@@ -215,15 +215,9 @@ def build_library(out: str | Path | None = None, generated_dir: str | Path | Non
 
 
 def _stale(lib: Path, gen: Path) -> bool:
-    import hmgen
-    if hmgen.INSTALLED:
-        # An installer writes files in archive order, so mtimes say nothing;
-        # the wheel's build compiled the loop from exactly these sources.
-        return False
-    newest = max((f.stat().st_mtime for f in gen.iterdir() if f.suffix in (".c", ".h", ".inc")), default=0.0)
     # Only the loop's own sources go into libhmsim (batch.c does not).
-    newest = max([newest] + [f.stat().st_mtime for f in CSRC.glob("hmsim.*")])
-    return lib.stat().st_mtime < newest
+    return cbuild.is_stale(lib, [*(f for f in gen.iterdir() if f.suffix in (".c", ".h", ".inc")),
+                                 *CSRC.glob("hmsim.*")])
 
 
 class Loop:

@@ -68,11 +68,8 @@ def parameter_files(name: str) -> list[Path]:
 
 
 def _newer_than_sources(built: Path, *folders: Path) -> bool:
-    if not built.exists():
-        return False
-    newest = max((f.stat().st_mtime for d in folders for f in d.iterdir()
-                  if f.is_file() and f.suffix in (".c", ".h", ".inc", ".json")), default=0.0)
-    return built.stat().st_mtime >= newest
+    return not cbuild.is_stale(built, [f for d in folders for f in d.iterdir()
+                                       if f.is_file() and f.suffix in (".c", ".h", ".inc", ".json")])
 
 
 def _made(name: str) -> Verified | None:
