@@ -195,3 +195,27 @@ def test_citation_and_status_are_compared_by_value():
                                        (1e-6, V.AGREES), (3.0, V.AGREES)])
 def test_passivity_fails_only_on_negative_work(work, want):
     assert V.passivity_verdict(work) == want
+
+
+# ---------------------------------------------------------------- roles_verdict
+# speed_range: (max - min) of a joint's prescribed speed over the largest speed.
+def test_roles_hold_when_the_joint_named_cv_turns_at_constant_speed():
+    named = {"q1": _fresh("CV motor"), "q2": _fresh("servo")}
+    assert V.roles_verdict(named, {"q1": 0.0, "q2": 1.0}) == V.AGREES
+
+
+def test_roles_fail_when_the_joint_named_cv_varies_its_speed():
+    # Sec. 2.1's naming against Sec. 4's motion: q2 "CV" swings, q1 is constant.
+    named = {"q1": _fresh("servo"), "q2": _fresh("CV motor")}
+    assert V.roles_verdict(named, {"q1": 0.0, "q2": 1.0}) == V.DISAGREES
+    assert V.roles_verdict({"q1": _fresh("CV motor")}, {"q1": 2 * V.TOL}) == V.DISAGREES
+
+
+def test_roles_tolerance_is_inclusive():
+    assert V.roles_verdict({"q1": _fresh("CV motor")}, {"q1": V.TOL}) == V.AGREES
+    assert V.roles_verdict({"q1": _fresh("CV motor")}, {"q1": 0.5 * V.TOL}, tol=V.TOL) == V.AGREES
+
+
+def test_roles_without_a_cv_joint_disagree():
+    # nothing is named the CV motor, so the naming cannot hold
+    assert V.roles_verdict({"q1": _fresh("servo"), "q2": _fresh("servo")}, {"q1": 0.0, "q2": 0.0}) == V.DISAGREES
