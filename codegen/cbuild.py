@@ -99,21 +99,6 @@ def cc() -> str:
 BATCH_SUFFIX = "_batch.c"
 
 
-def is_stale(out: Path | str, sources) -> bool:
-    """Whether ``out`` must be built again from ``sources`` (paths): it is
-    missing, or older than the newest of them.  In an installed package
-    never: an installer writes files in archive order, so their mtimes say
-    nothing, and the wheel's build compiled ``out`` from exactly these sources."""
-    out = Path(out)
-    if not out.exists():
-        return True
-    import hmgen  # only at run time: make runs this module as plain ``codegen.cbuild``
-
-    if hmgen.INSTALLED:
-        return False
-    return out.stat().st_mtime < max((Path(s).stat().st_mtime for s in sources), default=0.0)
-
-
 def is_batch_source(src: Path | str) -> bool:
     return Path(src).name.endswith(BATCH_SUFFIX)
 

@@ -27,6 +27,7 @@ from hmgen.codegen import cbuild
 
 from . import binding
 from .errors import LibraryStatusError
+from .stale import is_stale
 
 CSRC = Path(__file__).resolve().parent / "csrc"
 
@@ -91,7 +92,7 @@ def build_library(out: str | Path | None = None, lib: str | Path | None = None, 
 
 
 def _stale(out: Path, lib: Path, gen: Path) -> bool:
-    return cbuild.is_stale(out, [lib, CSRC / "batch.c", *gen.glob("*.h")])
+    return is_stale(out, [lib, CSRC / "batch.c", *gen.glob("*.h")])
 
 
 def _rows(x, n: int | None, nq: int, name: str) -> np.ndarray:

@@ -26,6 +26,7 @@ from .binding import dimensions, load_meta
 from .cv_motor import HmsimCvMotor, cv_struct
 from .errors import SimulationFault
 from .scenario import MAX_SINES, Case, Scenario
+from .stale import is_stale
 
 REPO = cbuild.REPO
 CSRC = Path(__file__).resolve().parent / "csrc"
@@ -216,7 +217,7 @@ def build_library(out: str | Path | None = None, generated_dir: str | Path | Non
 
 def _stale(lib: Path, gen: Path) -> bool:
     # Only the loop's own sources go into libhmsim (batch.c does not).
-    return cbuild.is_stale(lib, [*(f for f in gen.iterdir() if f.suffix in (".c", ".h", ".inc")),
+    return is_stale(lib, [*(f for f in gen.iterdir() if f.suffix in (".c", ".h", ".inc")),
                                  *CSRC.glob("hmsim.*")])
 
 

@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
+from hmgen.sim.stale import is_stale
 from tests.approx import assert_approx
 from hmgen.verify import parameters as VP
 from hmgen.verify.gate import parameter_sets as _parameter_sets
@@ -68,8 +69,8 @@ def parameter_files(name: str) -> list[Path]:
 
 
 def _newer_than_sources(built: Path, *folders: Path) -> bool:
-    return not cbuild.is_stale(built, [f for d in folders for f in d.iterdir()
-                                       if f.is_file() and f.suffix in (".c", ".h", ".inc", ".json")])
+    return not is_stale(built, [f for d in folders for f in d.iterdir()
+                                if f.is_file() and f.suffix in (".c", ".h", ".inc", ".json")])
 
 
 def _made(name: str) -> Verified | None:
