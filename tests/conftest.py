@@ -68,11 +68,6 @@ def parameter_files(name: str) -> list[Path]:
     return VP.files_for(PARAMS, name)
 
 
-def _newer_than_sources(built: Path, *folders: Path) -> bool:
-    return not is_stale(built, [f for d in folders for f in d.iterdir()
-                                if f.is_file() and f.suffix in (".c", ".h", ".inc", ".json")])
-
-
 def _made(name: str) -> Verified | None:
     """`make`'s gated build of ``name``, if it is current (see the module doc)."""
     if os.environ.get("HMGEN_TEST_OWN_BUILD"):
@@ -82,7 +77,8 @@ def _made(name: str) -> Verified | None:
 
     src = cbuild.paths(name)
     files = parameter_files(name)
-    if not (files and src.meta.exists() and _newer_than_sources(src.lib, src.generated)):
+    sources = [f for f in src.generated.iterdir() if f.is_file() and f.suffix in (".c", ".h", ".inc", ".json")]
+    if not (files and src.meta.exists() and not is_stale(src.lib, sources)):
         return None
     try:
         require_verified(src.generated, src.stamp)
@@ -154,16 +150,15 @@ def sim_env(verified, tmp_path_factory):
     def get(name: str | None = None) -> SimEnv:
         name = name or DEFAULT
         if name not in cache:
-            from hmgen.sim.cloop import CSRC, build_library
+            from hmgen.sim.cloop import _stale as loop_is_stale, build_library
             from hmgen.sim.run import Paths
 
             v = verified(name)
             hmsim = v.paths.hmsim
-            if v.lib.parent != cbuild.paths(name).lib.parent or not _newer_than_sources(
-                    hmsim, v.generated, Path(CSRC)):
-                if v.lib.parent == cbuild.paths(name).lib.parent:  # never write into build/
-                    hmsim = tmp_path_factory.mktemp(f"hmsim-{name}") / hmsim.name
-                hmsim = build_library(hmsim, v.generated, name=name)
+            made = v.lib.parent == cbuild.paths(name).lib.parent
+            if not made or loop_is_stale(hmsim, v.generated):  # sim.cloop's own rule for its library
+                out = tmp_path_factory.mktemp(f"hmsim-{name}") / hmsim.name if made else hmsim  # never into build/
+                hmsim = build_library(out, v.generated, name=name)
             cache[name] = SimEnv(Paths(v.lib, hmsim, v.generated, v.stamp), v)
         return cache[name]
 
