@@ -11,7 +11,12 @@ Each function's body is then re-printed from its SX algorithm in an order
 that keeps fewer values live (``codegen/sx_schedule.py``): the same
 operations, operands and literals as CasADi's, so the same bits, on a
 smaller stack.  The bodies use local variables only, never CasADi's work
-vector, so :func:`work_sizes` reports no ``w``.
+vector, so :func:`work_sizes` reports no ``w``.  Each body also gets a
+*workspace form* ``<name>_ws`` that keeps every value in a work vector the
+caller owns (the library's ``<prefix>_ws_*`` functions pass it), which
+bounds the stack of any body to a few registers' worth: on a Cortex-M4 in
+double, where every operation is a soft-float call, the largest frames
+otherwise follow the number of values live at once.
 
 Before the re-ordering, divisions by a shared denominator become
 multiplications by one reciprocal (``codegen/sx_divisions.py``); that
@@ -43,6 +48,12 @@ SHARED_RECIPROCALS = True
 # worst M4 stack falls by 488-528 B (double) but stays above 512 B, and they
 # take 5-7x the M4 instructions and 4-5x the code; see codegen/sx_split.py.
 SPLIT_BUDGET: int | None = None
+
+# Bytes of work vector a Thumb-2 load or store reaches from one base
+# register (LDRD/VLDR: an 8-bit word offset); a longer workspace form
+# re-reads its base pointer (sx_schedule.render, "reread").
+WORKSPACE_REACH = 1020
+_SIZE = {"double": 8, "float": 4}
 SPLIT_RECOMPUTE_OPS = 30
 
 CASADI_OPTIONS = {
@@ -87,14 +98,27 @@ def work_sizes(f: ca.Function) -> dict:
     return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": w}
 
 
+def _workspace_body(name: str, alg, seq, real_size: int) -> tuple[str, int]:
+    """The body again, every value in the caller's work vector
+    (``sx_schedule.render``): ``static int <name>_ws(...)``, and its length."""
+    _, nvars = sx_schedule.render(alg, seq)
+    mode = "reread" if nvars * real_size > WORKSPACE_REACH else "fixed"
+    lines, nvars = sx_schedule.render(alg, seq, workspace=mode)
+    head = _BODY.format(f"{name}_ws")
+    return head + "\n".join(lines + ["  return 0;"]) + "\n}\n", nvars
+
+
 def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False,
                 split_budget: int | None = None, recompute_ops: int = SPLIT_RECOMPUTE_OPS,
-                max_ratio: float | None = 0.7) -> str:
+                max_ratio: float | None = 0.7, real_size: int = 8) -> tuple[str, dict]:
     """Replace the body of every function in ``functions`` (name -> SX
     Function) by its re-ordered algorithm (with shared reciprocals if asked),
-    split into parts when it needs more than ``split_budget`` values."""
+    split into parts when it needs more than ``split_budget`` values, and add
+    its workspace form ``<name>_ws``; return the text and each workspace
+    form's length (name -> values)."""
     entries = dict(_ENTRY.findall(text))
     split_any = False
+    workspace = {}
     for name, f in functions.items():
         if not f.is_a("SXFunction"):
             continue                  # only an SX body prints one statement per instruction
@@ -105,6 +129,11 @@ def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False,
         if shared_reciprocals:
             alg, _ = sx_divisions.shared_reciprocals(alg)
         seq = sx_schedule.order(alg)
+        ws_text, workspace[name] = _workspace_body(name, alg, seq, real_size)
+        at = text.index(head)
+        text = text[:at] + ws_text + text[at:]
+        start += len(ws_text)
+        end += len(ws_text)
         sp = None if split_budget is None else sx_split.split(alg, seq, split_budget, recompute_ops, max_ratio)
         if sp is None:
             lines, _ = sx_schedule.render(alg, seq)
@@ -118,7 +147,7 @@ def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False,
     if split_any:
         at = _first_body(text)
         text = text[:at] + sx_split.NOINLINE + "\n" + text[at:]
-    return text
+    return text, workspace
 
 
 # The CasADi external API (casadi.external) reads casadi_int as long long:
@@ -163,8 +192,10 @@ def _first_body(text: str) -> int:
 
 
 def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
-         shared_reciprocals: bool | None = None, split_budget: int | None | str = "default") -> str:
-    """Generate ``<stem>_bodies.inc`` into ``out_dir``; return its name."""
+         shared_reciprocals: bool | None = None, split_budget: int | None | str = "default") -> tuple[str, dict]:
+    """Generate ``<stem>_bodies.inc`` into ``out_dir``; return its name and
+    the workspace length of each body's workspace form (CasADi name ->
+    values)."""
     name = f"{stem}_bodies"
     cg = ca.CodeGenerator(f"{name}.c", {**CASADI_OPTIONS, "casadi_real": real})
     for e in exported:
@@ -176,9 +207,10 @@ def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
         shared_reciprocals = SHARED_RECIPROCALS
     if split_budget == "default":
         split_budget = SPLIT_BUDGET
-    body = _all_static(_reschedule(body, {e.casadi.name(): e.casadi for e in exported}, shared_reciprocals,
-                                   split_budget))
+    body, workspace = _reschedule(body, {e.casadi.name(): e.casadi for e in exported}, shared_reciprocals,
+                                  split_budget, real_size=_SIZE[real])
+    body = _all_static(body)
     if real == "float":
         body = _single_precision(body)
     write_if_changed(out_dir / f"{name}.inc", banner + body)
-    return f"{name}.inc"
+    return f"{name}.inc", workspace

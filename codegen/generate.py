@@ -63,9 +63,12 @@ def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = Fals
     out_dir.mkdir(parents=True, exist_ok=True)
     lines = banner_lines(mechanism_module)
     c_banner = "".join(f"/* {ln} */\n" for ln in lines)
-    bodies = {pr.suffix: casadi_emit.emit(exported, mechanism.name + pr.suffix, c_banner, out_dir, pr.real)
-              for pr in render.PRECISIONS}
-    work = {e.name: casadi_emit.work_sizes(e.casadi) for e in exported}
+    emitted = {pr.suffix: casadi_emit.emit(exported, mechanism.name + pr.suffix, c_banner, out_dir, pr.real)
+               for pr in render.PRECISIONS}
+    bodies = {sfx: name for sfx, (name, _) in emitted.items()}
+    # the same algorithm in both precisions, so one workspace length per body
+    ws = emitted[render.PRECISIONS[0].suffix][1]
+    work = {e.name: {**casadi_emit.work_sizes(e.casadi), "ws": ws[e.casadi.name()]} for e in exported}
     casadi_dir = out_dir / render.CASADI_DIR  # casadi.external's TU and the .casadi Functions
     casadi_dir.mkdir(exist_ok=True)
     casadi_emit.emit_external(exported, mechanism.name + "_casadi", c_banner, casadi_dir)

@@ -141,7 +141,11 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
     return {
         "name": e.name + pr.suffix,
         "model_name": f"{prefix}_model_{base}{pr.suffix}",
+        "ws_name": f"{prefix}_ws_{base}{pr.suffix}",
         "eval_name": f"eval_{base}",
+        "ws_eval_name": f"eval_ws_{base}",
+        # the workspace form casadi_emit adds next to each body
+        "ws_cg_name": f"{e.casadi.name()}_ws",
         "base": base,
         "cg_name": e.casadi.name(),
         "doc": e.doc,
@@ -188,6 +192,7 @@ def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bo
         "header": f"{prefix}{pr.suffix}.h", "source": f"{prefix}{pr.suffix}.c", "bodies": bodies,
         "guard_macro": f"{P}{pr.macro_suffix}_H",
         "model_type": f"{prefix}_model{pr.suffix}",
+        "workspace_type": f"{prefix}_workspace{pr.suffix}",
         "functions": [_function(e, prefix, P, pr, op_counts, work) for e in exported],
     }
 
@@ -225,6 +230,11 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
     mode_rule = "+1 or -1" if nmodes == 1 else f"a bit mask from 0 to {2 ** nmodes - 1} (one bit per dyad)"
     precisions = [_precision(pr, exported, prefix, P, op_counts, work, bodies[pr.suffix], nmodes)
                   for pr in PRECISIONS]
+    stray = [e.name for e in exported if work[e.name]["w"]]
+    if stray:
+        # the checked layer passes each body either no work vector or the
+        # workspace form's; a body that needs CasADi's own w fits neither
+        raise ValueError(f"bodies that need CasADi's work vector are not supported: {stray}")
     n_guard = len(model.kinematics.closure_margins) + 1
     ctx = {
         "prefix": prefix,
@@ -252,6 +262,7 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
         "n_guard": n_guard,
         "n_margins": n_guard - 1,
         "n_inertia_guard": dims.nq + 1,
+        "workspace_length": max(work[e.name]["ws"] for e in exported),
         "nq": dims.nq,
         "params": params,
         "roles": {r: [p_["index"] for p_ in params if p_["role"] == r]
@@ -292,9 +303,12 @@ def _meta(ctx, exported) -> dict:
         "singularity_tol": float(d["singularity_tol"]),
         "inertia_tol": float(d["inertia_tol"]),
         "precisions": {pr["real"]: {"header": pr["header"], "suffix": pr["sfx"], "model_type": pr["model_type"],
+                                    "workspace_type": pr["workspace_type"],
                                     "singularity_tol": float(pr["singularity_tol"]),
                                     "inertia_tol": float(pr["inertia_tol"])} for pr in ctx["precisions"]},
-        "functions": [{"name": e.name, "model_name": f["model_name"], "op_count": f["op_count"],
+        "workspace_length": ctx["workspace_length"],
+        "functions": [{"name": e.name, "model_name": f["model_name"], "ws_name": f["ws_name"],
+                       "workspace": f["work"]["ws"], "op_count": f["op_count"],
                        "statuses": [s[len(ctx["P"]) + 1:] for s in f["statuses"]],
                        "args": [{"name": a.name, "ctype": a.ctype, "role": a.role, "length": a.length,
                                  **({"shape": list(a.shape)} if a.shape else {})}

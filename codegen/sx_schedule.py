@@ -110,13 +110,27 @@ def order(alg: Algorithm) -> list[int]:
     return min(candidates, key=lambda c: live_count(alg, c))
 
 
-def render(alg: Algorithm, seq: list[int], indent: str = "  ") -> tuple[list[str], int]:
+def render(alg: Algorithm, seq: list[int], indent: str = "  ",
+           workspace: str | None = None) -> tuple[list[str], int]:
     """C statements for ``seq`` and the number of variables they use.
 
     A variable is reused once its value has no reader left; an operation
     may write the variable one of its operands held (as CasADi does).
     Stores follow the value they store.
+
+    ``workspace=None`` keeps every value in a local variable, where the
+    compiler's register allocator decides what goes on the stack.  With
+    ``"fixed"`` or ``"reread"`` every value lives in the caller's work vector
+    ``w`` instead, through a volatile pointer: each read is a load and each
+    write a store, so no value can be held in a register - and spilled to the
+    stack - across the body.  ``"reread"`` also makes the pointer itself
+    volatile, for work vectors beyond a load's immediate-offset reach: there
+    the compiler would otherwise keep every slot's computed address live
+    (GCC's global CSE on the Cortex-M4 put about a kilobyte of addresses on
+    the stack of the RK4 Jacobian).
     """
+    if workspace not in (None, "fixed", "reread"):
+        raise ValueError(f"workspace must be None, 'fixed' or 'reread', not {workspace!r}")
     rem = _remaining(alg)
     stores_of: dict[int, list] = {}
     for s in alg.stores:
@@ -146,7 +160,10 @@ def render(alg: Algorithm, seq: list[int], indent: str = "  ") -> tuple[list[str
         if rem[i] == 0:
             free.append(var.pop(i))
     width = len(str(max(nvars - 1, 0)))
-    name = [f"a{k:0{width}d}" for k in range(max(nvars, 1))]
+    if workspace is None:
+        name = [f"a{k:0{width}d}" for k in range(max(nvars, 1))]
+    else:
+        name = [f"wv[{k}]" for k in range(nvars)]
     lines = []
     for item in plan:
         if item[0] == "set":
@@ -156,8 +173,12 @@ def render(alg: Algorithm, seq: list[int], indent: str = "  ") -> tuple[list[str
             _, s, v = item
             lines.append(indent + s.text(name[v]))
     decl = []
-    for k in range(0, nvars, 12):
-        decl.append(f"{indent}casadi_real {', '.join(name[k:k + 12])};")
+    if workspace is None:
+        for k in range(0, nvars, 12):
+            decl.append(f"{indent}casadi_real {', '.join(name[k:k + 12])};")
+    elif nvars:
+        base = "volatile " if workspace == "reread" else ""
+        decl.append(f"{indent}casadi_real volatile *{base}const wv = w;")
     return decl + lines, nvars
 
 

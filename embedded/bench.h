@@ -16,6 +16,9 @@ typedef struct {
                             when the function takes no configuration */
 } bench_entry;
 
+/* Sets up the models the bounded-stack forms take; non-zero on failure. */
+int bench_setup(void);
+
 extern const bench_entry bench_entries[];
 extern const int bench_count;
 /* FIVEBAR_ERR_NOT_ASSEMBLED of the library (from the meta's status table). */

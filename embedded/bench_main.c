@@ -1,6 +1,6 @@
 /*
  * Measurement firmware, run under qemu-system-arm -icount shift=0: for every
- * entry of the call table (bench_calls.c, from the meta files) it prints
+ * entry of the call table (bench_calls_<precision>.c, from the meta files) it prints
  *     FUNC <name> <status> <stack bytes> <instructions per call x 100>
  *     ERRNO <name> <status> <errno after the call> (loop cannot close)
  * after one calibration line
@@ -88,6 +88,10 @@ int main(void)
     uint32_t cal_ticks, empty_ticks;
     int i, failed = 0;
 
+    if (bench_setup() != 0) {
+        example_write_line("SETUP failed");
+        return 1;
+    }
     systick_start();
     cal_ticks = time_known_loop(CAL_ITERATIONS);
     e = example_put_str(line, "CAL ");

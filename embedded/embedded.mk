@@ -32,8 +32,13 @@ EMB_LDFLAGS := $(EMB_ARCH) -nostartfiles --specs=nosys.specs -Wl,--gc-sections -
 EMB_LIB_OBJS := $(patsubst generated/%.c,$(EMB_DIR)/lib/%.o,$(EMB_LIB_SOURCES))
 EMB_SUPPORT  := $(EMB_DIR)/support/startup_m4.o $(EMB_DIR)/support/semihost.o $(EMB_DIR)/support/example_io.o
 EMB_LIB_A    := $(EMB_DIR)/libfivebar_m4.a
-EMB_ELFS     := $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.elf) $(EMB_DIR)/bench.elf
-EMB_RUNS     := $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.out) $(EMB_DIR)/bench.out
+# One measurement firmware per precision: every function in both forms does
+# not fit the 1 MB part the linker script describes.
+EMB_BENCHES  ?= f64 $(if $(wildcard generated/fivebar_f32.h),f32)
+EMB_ELFS     := $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.elf) $(EMB_BENCHES:%=$(EMB_DIR)/bench_%.elf)
+EMB_RUNS     := $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.out) $(EMB_BENCHES:%=$(EMB_DIR)/bench_%.out)
+EMB_PRECISION_f64 := double
+EMB_PRECISION_f32 := float
 
 STATIC_LIB   := build/libfivebar.a
 STATIC_OBJS  := $(patsubst generated/%.c,build/static/%.o,$(wildcard generated/*.c))
@@ -62,7 +67,7 @@ embedded-examples: $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.elf)
 # deterministic for a given toolchain (QEMU's -icount counts instructions
 # exactly), so CI can require it to be current (check-embedded).
 EMB_REPORT = $(PY) embedded/report.py --build-dir $(EMB_DIR) \
-    --example-out $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.out) --bench-out $(EMB_DIR)/bench.out \
+    --example-out $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.out) --bench-out $(EMB_BENCHES:%=$(EMB_DIR)/bench_%.out) \
     --lib-objs $(EMB_LIB_OBJS) --meta $(EMB_METAS) --cflags "$(EMB_CFLAGS)" \
     --arm-prefix $(ARM_PREFIX) --qemu $(QEMU_ARM)
 
@@ -97,20 +102,20 @@ $(EMB_DIR)/smc_1khz_%.elf: examples/smc_1khz.c examples/controller_real.h $(EMB_
 
 # gen_calls.py, qemu.py and report.py use only the standard library; the venv
 # is order-only so a pyproject change does not rebuild the firmware.
-$(EMB_DIR)/bench_calls.c: $(EMB_METAS) embedded/gen_calls.py params/table1.toml | $(VENV_STAMP)
+$(EMB_DIR)/bench_calls_%.c: $(EMB_METAS) embedded/gen_calls.py params/table1.toml | $(VENV_STAMP)
 	@mkdir -p $(@D)
-	$(PY) embedded/gen_calls.py --out $@ $(EMB_METAS)
+	$(PY) embedded/gen_calls.py --precision $(EMB_PRECISION_$*) --out $@ $(EMB_METAS)
 
-$(EMB_DIR)/bench.elf: $(EMB_DIR)/bench_calls.c embedded/bench_main.c embedded/bench.h $(EMB_SUPPORT) $(EMB_LIB_A)
-	$(ARM_CC) $(EMB_CFLAGS) $(EMB_INC) -fstack-usage -c $(EMB_DIR)/bench_calls.c -o $(EMB_DIR)/bench_calls.o
-	$(ARM_CC) $(EMB_CFLAGS) $(EMB_INC) -c embedded/bench_main.c -o $(EMB_DIR)/bench_main.o
-	$(ARM_CC) $(EMB_LDFLAGS) -Wl,-Map=$(EMB_DIR)/bench.map -o $@ $(EMB_DIR)/bench_main.o $(EMB_DIR)/bench_calls.o \
+$(EMB_DIR)/bench_%.elf: $(EMB_DIR)/bench_calls_%.c embedded/bench_main.c embedded/bench.h $(EMB_SUPPORT) $(EMB_LIB_A)
+	$(ARM_CC) $(EMB_CFLAGS) $(EMB_INC) -fstack-usage -c $(EMB_DIR)/bench_calls_$*.c -o $(EMB_DIR)/bench_calls_$*.o
+	$(ARM_CC) $(EMB_CFLAGS) $(EMB_INC) -c embedded/bench_main.c -o $(EMB_DIR)/bench_main_$*.o
+	$(ARM_CC) $(EMB_LDFLAGS) -Wl,-Map=$(EMB_DIR)/bench_$*.map -o $@ $(EMB_DIR)/bench_main_$*.o $(EMB_DIR)/bench_calls_$*.o \
 	    $(EMB_SUPPORT) $(EMB_LIB_A) -lm
 
 $(EMB_DIR)/smc_1khz_%.out: $(EMB_DIR)/smc_1khz_%.elf embedded/qemu.py | $(VENV_STAMP)
 	$(PY) embedded/qemu.py --out $@ $<
 
-$(EMB_DIR)/bench.out: $(EMB_DIR)/bench.elf embedded/qemu.py | $(VENV_STAMP)
+$(EMB_DIR)/bench_%.out: $(EMB_DIR)/bench_%.elf embedded/qemu.py | $(VENV_STAMP)
 	$(PY) embedded/qemu.py --icount --out $@ $<
 
 # Host static library next to the shared one: position-independent, so it can

@@ -4,6 +4,9 @@ One C wrapper per exported function and per case (a valid state; a
 configuration where the loop cannot close), with every argument a static
 constant so the wrapper adds only argument set-up to what is measured, and
 every output a static buffer so it adds nothing to the measured stack.
+Each function is measured in its flat form and in its bounded-stack form
+(``<p>_ws_<name>``, with a model set up once by ``bench_setup`` and one
+static workspace per library), so the table gives both stacks.
 
 The arguments come from the contract (``<p>_meta.json``: each argument's C
 type, role and length), so a float library (``const float *``) or a new
@@ -11,8 +14,8 @@ function needs no edit here.
 
 Usage::
 
-    python embedded/gen_calls.py --out build/embedded/bench_calls.c \
-        generated/fivebar_meta.json [generated/fivebar_f32_meta.json ...]
+    python embedded/gen_calls.py [--precision double|float] \
+        --out build/embedded/bench_calls_f64.c generated/fivebar_meta.json [...]
 """
 
 from __future__ import annotations
@@ -140,17 +143,18 @@ def _ik_inputs(meta: dict, p, fname: str) -> dict:
     return {"target": tuple(X), "branch": br}
 
 
-def render(metas: list[tuple[Path, dict]]) -> str:
+def render(metas: list[tuple[Path, dict]], wanted: tuple[str, ...] = ("double", "float")) -> str:
     table1 = tomllib.loads(TABLE1.read_text())
     lines = [
         "/* Written by embedded/gen_calls.py from " + ", ".join(str(m[0].name) for m in metas) + "; do not edit. */",
         '#include "bench.h"',
     ]
-    lines += [f'#include "{lib.header}"' for lib in libraries(metas)]
+    lines += [f'#include "{lib.header}"' for lib in libraries(metas, wanted)]
     lines.append("")
     constants: dict[str, str] = {}
     wrappers: list[str] = []
     entries: list[str] = []
+    setup: list[str] = []
     not_assembled = None
 
     def const(real: str, tag: str, values) -> str:
@@ -159,7 +163,7 @@ def render(metas: list[tuple[Path, dict]]) -> str:
             constants[name] = _array(name, real, values)
         return name
 
-    for lib in libraries(metas):
+    for lib in libraries(metas, wanted):
         path, meta, where = lib.path, lib.meta, f"{lib.path} ({lib.real})"
         code = meta.get("status", {}).get("ERR_NOT_ASSEMBLED")
         if code is None:
@@ -169,8 +173,18 @@ def render(metas: list[tuple[Path, dict]]) -> str:
         not_assembled = code
         p_valid = _param_vector(meta, table1, {}, where)
         p_unclosed = _param_vector(meta, table1, UNCLOSED_OVERRIDES, where)
-        for fn in meta["functions"]:
-            name = fn["name"] + lib.suffix
+        pr = meta["precisions"][lib.real]
+        tag = f"{meta['prefix'].upper()}{lib.suffix.upper()}"
+        workspace = f"WS_{tag}"
+        wrappers.append(f"static {pr['workspace_type']} {workspace};")
+        models = {}
+        for case, pvals in (("valid", p_valid), ("unclosed", p_unclosed)):
+            models[case] = f"MODEL_{case.upper()}_{tag}"
+            wrappers.append(f"static {pr['model_type']} {models[case]};")
+            setup.append(f"    if ({meta['prefix']}_model_init{lib.suffix}(&{models[case]}, "
+                         f"{const(lib.real, 'P_' + case.upper(), pvals)}, {MODE}) != 0) return 1;")
+        for fn, form in [(fn, form) for fn in meta["functions"] for form in ("flat", "ws")]:
+            name = (fn["name"] if form == "flat" else fn["ws_name"]) + lib.suffix
             # a configuration input (q, or the RK4 state x) can be made not to close
             has_state = any(a["role"] == "state" and a["name"] in ("q", "x") for a in fn["args"])
             ik_vals = _ik_inputs(meta, p_valid, fn["name"])
@@ -182,8 +196,12 @@ def render(metas: list[tuple[Path, dict]]) -> str:
                     real, role, aname = _real(a["ctype"], f"{where}: {name}.{a['name']}"), a["role"], a["name"]
                     if real == "double":
                         real = lib.real
-                    if role == "params":
+                    if role == "params" and form == "ws":
+                        args += [f"&{models[case]}", f"&{workspace}"]
+                    elif role == "params":
                         args.append(const(real, "P_" + case.upper(), p_valid if case == "valid" else p_unclosed))
+                    elif role == "mode" and form == "ws":
+                        continue  # the model holds the mode
                     elif role == "mode":
                         args.append(str(MODE))
                     elif role == "state":
@@ -222,6 +240,7 @@ def render(metas: list[tuple[Path, dict]]) -> str:
             unclosed = f"unclosed_{name}" if has_state else "0"
             entries.append(f'    {{"{name}", valid_{name}, {unclosed}}},')
     lines += list(constants.values()) + [""] + wrappers + [""]
+    lines += ["int bench_setup(void)", "{"] + setup + ["    return 0;", "}", ""]
     lines.append("const bench_entry bench_entries[] = {")
     lines += entries
     lines.append("};")
@@ -233,11 +252,13 @@ def render(metas: list[tuple[Path, dict]]) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, type=Path)
+    ap.add_argument("--precision", choices=("double", "float"), action="append",
+                    help="only this precision's library (repeatable; default: both)")
     ap.add_argument("meta", nargs="+", type=Path)
     args = ap.parse_args(argv)
     try:
         metas = [(m, json.loads(m.read_text())) for m in args.meta]
-        text = render(metas)
+        text = render(metas, tuple(args.precision or ("double", "float")))
     except (OSError, json.JSONDecodeError, KeyError, MetaError) as exc:
         print(f"gen_calls: {exc}", file=sys.stderr)
         return 2

@@ -34,6 +34,9 @@ from gen_calls import libraries
 REPO = Path(__file__).resolve().parent.parent
 F_CPU = 168e6  # Hz, an STM32F4-class Cortex-M4F
 CPI_ESTIMATE = 1.3
+REAL_BYTES = {"double": 8, "float": 4}
+# Worst stack per function the embedded issue asks of the library, per precision.
+STACK_TARGET = {"double": 512, "float": 320}
 CPI_RANGE = (1.1, 1.6)
 CYCLE_NOTE = (
     f"QEMU counts instructions, not cycles.  The estimate multiplies by a CPI of {CPI_ESTIMATE} "
@@ -214,20 +217,33 @@ def render(args) -> tuple[str, str]:
             metas.append(json.loads(Path(m).read_text()))
         except (OSError, json.JSONDecodeError) as exc:
             raise ReportError(f"{m}: {exc}") from exc
-    functions = [f["name"] + lib.suffix for lib in libraries([(Path(m), meta) for m, meta in zip(args.meta, metas)])
-                 for f in lib.meta["functions"]]
+    libs = libraries([(Path(m), meta) for m, meta in zip(args.meta, metas)])
+    # (flat name, bounded-stack name, workspace bytes, precision) per function
+    forms = [(f["name"] + lib.suffix, f["ws_name"] + lib.suffix, f["workspace"] * REAL_BYTES[lib.real], lib.real)
+             for lib in libs for f in lib.meta["functions"]]
+    functions = [n for fl, ws, _, _ in forms for n in (fl, ws)]
     bdir = Path(args.build_dir)
     lib_objs = [Path(o) for o in args.lib_objs]
     examples = {Path(o).stem.rsplit("_", 1)[-1]: Path(o) for o in args.example_out}
     elfs = {f"example `smc_1khz_{k}.elf` ({k} controller, f64 plant)": o.with_suffix(".elf") for k, o in examples.items()}
-    elfs["measurement `bench.elf` (every function)"] = bdir / "bench.elf"
+    for b in args.bench_out:
+        k = Path(b).stem.rsplit("_", 1)[-1]
+        elfs[f"measurement `bench_{k}.elf` (every {k} function, both forms)"] = bdir / f"bench_{k}.elf"
     obj_sizes = sizes(args.arm_prefix + "size", lib_objs)
     elf_sizes = sizes(args.arm_prefix + "size", list(elfs.values()))
     syms = symbol_sizes(args.arm_prefix + "nm", lib_objs)
     graph = parse_callgraphs([o.with_suffix(".ci") for o in lib_objs])
-    frames = wrapper_frames(bdir / "bench_calls.su")
-    bench_text = Path(args.bench_out).read_text()
-    (cal_insn, cal_ticks), measured, errnos = parse_bench(bench_text, args.bench_out)
+    frames, measured, errnos, cals = {}, {}, {}, set()
+    for b in args.bench_out:
+        k = Path(b).stem.rsplit("_", 1)[-1]
+        frames.update(wrapper_frames(bdir / f"bench_calls_{k}.su"))
+        cal, m, e = parse_bench(Path(b).read_text(), b)
+        cals.add(cal)
+        measured.update(m)
+        errnos.update(e)
+    if len(cals) != 1:
+        raise ReportError(f"the measurement firmwares' calibrations differ: {sorted(cals)}")
+    (cal_insn, cal_ticks), = cals
     done = {}
     for k, o in examples.items():
         lines = [l for l in o.read_text().splitlines() if l.startswith("DONE")]
@@ -281,23 +297,42 @@ def render(args) -> tuple[str, str]:
     L.append("- state: Table 1 parameters, mode +1, q = (pi/8, 0.2) rad, other state vectors (1.5, -0.7), "
              "gains (100, 200), phi = 0.2 (`embedded/gen_calls.py`).")
     L.append("")
-    L.append("| function | code [B] | stack, own code [B] | stack, measured [B] | instructions | est. cycles | est. us @ 168 MHz |")
-    L.append("|---|---:|---:|---:|---:|---:|---:|")
+    L.append("- **forms**: each function's flat form (`<p>_<name>`; the validated-model form has the same "
+             "body) and its bounded-stack form (`<p>_ws_<name>`), which keeps every intermediate value in a "
+             "caller-owned workspace (its size in the last column; one `<p>_workspace` holds the largest) and "
+             "so trades loads and stores for stack.")
+    L.append("")
+    L.append("| function | code [B] | stack, own code [B] | stack, measured [B] | instructions | est. cycles "
+             "| est. us @ 168 MHz | bounded-stack form: stack, own code / measured [B] | instructions "
+             "| est. us | workspace [B] |")
+    L.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     externals: set[str] = set()
     summary = []
+    row = {}
     for fn in functions:
         if fn not in measured:
-            raise ReportError(f"{args.bench_out}: no FUNC line for {fn}")
+            raise ReportError(f"{' '.join(args.bench_out)}: no FUNC line for {fn}")
         if measured[fn].status != 0:
-            raise ReportError(f"{args.bench_out}: {fn} returned {measured[fn].status} at the valid state")
+            raise ReportError(f"{fn} returned {measured[fn].status} at the valid state")
         static, path, ext = graph.worst(fn)
         externals |= ext
         code = sum(syms.get(n, 0) for n in _reachable(graph, fn))
         stack = measured[fn].stack - frames.get(f"valid_{fn}", 0)
         insn = measured[fn].insn_x100 / 100.0
-        cycles = insn * CPI_ESTIMATE
-        L.append(f"| `{fn}` | {code} | {static} | {stack} | {insn:.0f} | {cycles:.0f} | {cycles / F_CPU * 1e6:.1f} |")
-        summary.append(f"{fn:32s} stack own {static:5d} B  measured {stack:5d} B  {insn:9.0f} insn")
+        row[fn] = (code, static, stack, insn)
+        summary.append(f"{fn:36s} stack own {static:5d} B  measured {stack:5d} B  {insn:9.0f} insn")
+    worst_ws: dict[str, tuple[int, str]] = {}
+    for fl, ws, wbytes, real in forms:
+        code, static, stack, insn = row[fl]
+        _, ws_static, ws_stack, ws_insn = row[ws]
+        cycles, ws_cycles = insn * CPI_ESTIMATE, ws_insn * CPI_ESTIMATE
+        L.append(f"| `{fl}` | {code} | {static} | {stack} | {insn:.0f} | {cycles:.0f} | {cycles / F_CPU * 1e6:.1f} "
+                 f"| {ws_static} / {ws_stack} | {ws_insn:.0f} | {ws_cycles / F_CPU * 1e6:.1f} | {wbytes} |")
+        worst_ws[real] = max(worst_ws.get(real, (0, "")), (max(ws_static, ws_stack), ws))
+    L.append("")
+    L.append("Deepest bounded-stack form (the larger of its two stack columns): " + "; ".join(
+        f"{real}: {b} B (`{fn}`; target {STACK_TARGET[real]} B, "
+        f"{'met' if b <= STACK_TARGET[real] else 'NOT met'})" for real, (b, fn) in sorted(worst_ws.items())) + ".")
     if graph.dynamic:
         L.append("")
         L.append("Frames GCC could not bound statically: " + ", ".join(sorted(graph.short(d) for d in graph.dynamic)))
@@ -349,7 +384,7 @@ def main(argv=None) -> int:
     ap.add_argument("--summary", type=Path)
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--example-out", nargs="+", required=True)
-    ap.add_argument("--bench-out", required=True)
+    ap.add_argument("--bench-out", nargs="+", required=True)
     ap.add_argument("--lib-objs", nargs="+", required=True)
     ap.add_argument("--meta", nargs="+", required=True)
     ap.add_argument("--cflags", required=True)

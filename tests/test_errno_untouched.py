@@ -92,6 +92,8 @@ def _cases(h, entry, sweep, rng):
         cases.append((label, p, base.mode, x0, -1))
     for mode in S.bad_modes(h.meta):
         cases.append((f"mode={mode}", base.p, mode, x0, -1))
+    if entry.form == "ws":
+        cases.append(("workspace=NULL", base.p, base.mode, x0, harness.NULL_WORKSPACE))
     off = 0
     for a in entry.inputs:
         if a.role in ("gain", "phi"):
@@ -129,7 +131,7 @@ def test_errno_unchanged_by_every_function_whatever_the_input(h, sweep_states):
     for key, entry in h.entries.items():
         declared = {f["name"]: f["statuses"] for f in h.meta["functions"]}[entry.function]
         want = set(declared) & MUST_REACH
-        if entry.form == "model" and not entry.has_mode:
+        if entry.form in ("model", "ws") and not entry.has_mode:
             want.discard("ERR_INVALID_MODE")  # only through model_init, which the model form calls
         if "inverse_kinematics" in entry.function or "servo_angle" in entry.function:
             # Singular IK is a target at exactly full stretch, which random states

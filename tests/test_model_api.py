@@ -1,5 +1,7 @@
 """The validated-model API: <p>_model_init checks p and mode once, and every
-<p>_model_<f> then equals the flat <p>_<f> bit for bit.
+<p>_model_<f> - and its bounded-stack twin <p>_ws_<f>, which keeps every
+intermediate value in the caller's workspace - then equals the flat <p>_<f>
+bit for bit.
 
 For every generated mechanism and both precisions.  The expected statuses
 of model_init follow from the parameter roles of docs/contract.md (length >
@@ -47,11 +49,14 @@ def _bits(x):
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
-def test_model_form_equals_flat_form_bit_for_bit(h, some_states, precision):
+@pytest.mark.parametrize("form", ["model", "ws"])
+def test_model_and_workspace_forms_equal_flat_form_bit_for_bit(h, some_states, precision, form):
+    # The workspace form runs its own copy of each body (every value through
+    # memory), so its equality is not implied by the model form's.
     rng = np.random.default_rng(8)
     checked, diffs = 0, []
     for short in h.functions():
-        flat, model = (short, precision, "flat"), (short, precision, "model")
+        flat, model = (short, precision, "flat"), (short, precision, form)
         entry = h.entries[flat]
         for s in some_states:
             x = h.pack(flat, S.input_values(entry, s, rng))

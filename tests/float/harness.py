@@ -3,8 +3,8 @@
 The table is written from the mechanism's ``<p>_meta.json`` ("functions",
 "precisions"), never typed: one C thunk per (function, precision, form),
 all with the same signature, so that Python drives every function of both
-the double and the single-precision library, flat and validated-model form,
-through one ctypes prototype::
+the double and the single-precision library, flat, validated-model and
+bounded-stack (workspace) form, through one ctypes prototype::
 
     int thunk(const double *p, int mode, const double *in, double *out,
               int null_arg, int *errno_after);
@@ -14,7 +14,8 @@ concatenated (a scalar such as phi takes one slot); ``out`` the outputs,
 likewise.  The float thunks round ``p`` and ``in`` to float before the call
 and widen the outputs after it, which is exact.  ``null_arg`` is the index
 (in the meta's argument list) of a pointer argument to pass as NULL, or -1;
-index 0 is p in the flat form and the model in the model form.
+index 0 is p in the flat form and the model in the model and workspace
+forms; NULL_WORKSPACE passes the workspace form a NULL workspace.
 
 errno is set to 0 in C immediately before the call (before model_init in the
 model form) and read immediately after it, so no Python or ctypes code runs
@@ -41,7 +42,9 @@ if str(REPO) not in sys.path:
 
 from hmgen.codegen import cbuild  # noqa: E402
 
-FORMS = ("flat", "model")
+FORMS = ("flat", "model", "ws")
+# null_arg for the workspace form's workspace (it has no flat-signature index)
+NULL_WORKSPACE = -2
 # Written into every output slot before a call; exactly representable in
 # float, so "the output is untouched" survives the float round trip.
 SENTINEL = -7.25
@@ -71,7 +74,7 @@ class Entry:
     function: str  # the meta's name (double, flat), e.g. fivebar_inverse_dynamics
     short: str  # without the prefix: inverse_dynamics
     precision: str  # "double" | "float"
-    form: str  # "flat" | "model"
+    form: str  # "flat" | "model" | "ws" (model + workspace)
     symbol: str  # the C function the thunk calls
     thunk: str
     args: tuple  # every Arg of the flat signature, meta order
@@ -124,7 +127,7 @@ def entries(meta: dict) -> list[Entry]:
             short = fn["name"][len(prefix) + 1:]
             has_mode = any(a.role == "mode" for a in args)
             for form in FORMS:
-                sym = (fn["name"] if form == "flat" else fn["model_name"]) + sfx
+                sym = {"flat": fn["name"], "model": fn["model_name"], "ws": fn["ws_name"]}[form] + sfx
                 thunk = f"hm_{short}_{prec}_{form}"
                 out.append(Entry(fn["name"], short, prec, form, sym, thunk, args, has_mode))
     return out
@@ -146,8 +149,10 @@ def _thunk(meta: dict, e: Entry) -> str:
     lines.append(f"    {T} p_[{np_}], out_[{max(e.n_out, 1)}];")
     if e.n_in:
         lines.append(f"    {T} in_[{e.n_in}];")
-    if e.form == "model":
+    if e.form in ("model", "ws"):
         lines.append(f"    {info['model_type']} m;")
+    if e.form == "ws":
+        lines.append(f"    {info['workspace_type']} ws_;")
     lines += ["    int i, st;",
               "    (void)mode;",
               "    (void)in;",
@@ -158,7 +163,9 @@ def _thunk(meta: dict, e: Entry) -> str:
     call, i_in, i_out = [], 0, 0
     for j, a in enumerate(e.args):
         if a.role == "params":
-            call.append("(null_arg == 0 ? NULL : &m)" if e.form == "model" else "(null_arg == 0 ? NULL : p_)")
+            call.append("(null_arg == 0 ? NULL : p_)" if e.form == "flat" else "(null_arg == 0 ? NULL : &m)")
+            if e.form == "ws":
+                call.append(f"(null_arg == {NULL_WORKSPACE} ? NULL : &ws_)")
         elif a.role == "mode":
             if e.form == "flat":
                 call.append("mode")
@@ -172,7 +179,7 @@ def _thunk(meta: dict, e: Entry) -> str:
             call.append(f"(null_arg == {j} ? NULL : in_ + {i_in})")
             i_in += a.slots
     lines.append("    errno = 0;")
-    if e.form == "model":
+    if e.form in ("model", "ws"):
         # The model form is init + call: both are checked for errno.
         lines.append(f"    st = {prefix}_model_init{sfx}(&m, p_, mode);")
         lines.append(f"    if (st == {P}_OK) st = {e.symbol}({', '.join(call)});")
