@@ -131,8 +131,31 @@ def _c_strings(names) -> str:
     return "{" + ", ".join(json.dumps(n) for n in names) + "}"
 
 
-def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict) -> dict:
+def _staging(e, nq: int, real: str, ws_at: int) -> tuple[list[str], list[str], int]:
+    """Where the checked layer puts a body's outputs and guards before it
+    checks them: C declarations for the flat and model forms (stack
+    arrays) and for the workspace form (slices of w after the body's own
+    ws_at values, so that they leave the stack too), and the workspace
+    length that needs."""
+    outs = [e.casadi.name_out(i) for i in range(e.casadi.n_out())]
+    buffers = [(f"out_{a.name}", a.length) for a in e.outputs]
+    if e.needs_configuration:
+        buffers.append(("guard", int(e.casadi.numel_out(outs.index("guard")))))
+    if e.kind == "forward_dynamics":
+        buffers.append(("inertia_guard", nq + 1))
+    if e.kind == "sliding_mode":
+        buffers.append(("s", nq))
+    flat, ws, at = [], [], ws_at
+    for name, n in buffers:
+        flat.append(f"{real} {name}[{n}];")
+        ws.append(f"{real} *const {name} = w + {at};")
+        at += n
+    return flat, ws, at
+
+
+def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict, nq: int) -> dict:
     params_arg = next(a.name for a in e.args if a.role == "params")
+    stage_flat, stage_ws, ws_length = _staging(e, nq, pr.real, work[e.name]["ws"])
     base = e.name[len(prefix) + 1:]
     others = [a for a in e.args if a.role not in ("params", "mode")]
     scalars = {a.name for a in e.args if a.role == "phi"}
@@ -167,6 +190,9 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         # a scalar (phi, the step h) is passed to CasADi by address
         "cg_args": [f"&{a}" if a in scalars else a for a in e.casadi_inputs],
         "work": work[e.name],
+        "stage_flat": stage_flat,
+        "stage_ws": stage_ws,
+        "ws_length": ws_length,
         "op_count": op_counts[e.name],
         "statuses": [f"{P}_{s}" for s in _statuses(e, model_form=False)],
         "model_statuses": [f"{P}_{s}" for s in _statuses(e, model_form=True)],
@@ -181,7 +207,8 @@ def _mode_fill(nmodes: int, real: str, target: str) -> list[str]:
     return [f"{target}[{j}] = (mode >> {j}) & 1 ? ({real})-1 : ({real})1;" for j in range(nmodes)]
 
 
-def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bodies: str, nmodes: int) -> dict:
+def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bodies: str, nmodes: int,
+               nq: int) -> dict:
     return {
         "mode_fill": _mode_fill(nmodes, pr.real, "sigma"),
         "model_mode_fill": _mode_fill(nmodes, pr.real, "model->sigma"),
@@ -193,7 +220,7 @@ def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bo
         "guard_macro": f"{P}{pr.macro_suffix}_H",
         "model_type": f"{prefix}_model{pr.suffix}",
         "workspace_type": f"{prefix}_workspace{pr.suffix}",
-        "functions": [_function(e, prefix, P, pr, op_counts, work) for e in exported],
+        "functions": [_function(e, prefix, P, pr, op_counts, work, nq) for e in exported],
     }
 
 
@@ -228,7 +255,7 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
     ]
     nmodes = len(mech.mode_symbols)
     mode_rule = "+1 or -1" if nmodes == 1 else f"a bit mask from 0 to {2 ** nmodes - 1} (one bit per dyad)"
-    precisions = [_precision(pr, exported, prefix, P, op_counts, work, bodies[pr.suffix], nmodes)
+    precisions = [_precision(pr, exported, prefix, P, op_counts, work, bodies[pr.suffix], nmodes, dims.nq)
                   for pr in PRECISIONS]
     stray = [e.name for e in exported if work[e.name]["w"]]
     if stray:
@@ -262,7 +289,7 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
         "n_guard": n_guard,
         "n_margins": n_guard - 1,
         "n_inertia_guard": dims.nq + 1,
-        "workspace_length": max(work[e.name]["ws"] for e in exported),
+        "workspace_length": max(f["ws_length"] for f in precisions[0]["functions"]),
         "nq": dims.nq,
         "params": params,
         "roles": {r: [p_["index"] for p_ in params if p_["role"] == r]
@@ -308,7 +335,7 @@ def _meta(ctx, exported) -> dict:
                                     "inertia_tol": float(pr["inertia_tol"])} for pr in ctx["precisions"]},
         "workspace_length": ctx["workspace_length"],
         "functions": [{"name": e.name, "model_name": f["model_name"], "ws_name": f["ws_name"],
-                       "workspace": f["work"]["ws"], "op_count": f["op_count"],
+                       "workspace": f["ws_length"], "op_count": f["op_count"],
                        "statuses": [s[len(ctx["P"]) + 1:] for s in f["statuses"]],
                        "args": [{"name": a.name, "ctype": a.ctype, "role": a.role, "length": a.length,
                                  **({"shape": list(a.shape)} if a.shape else {})}

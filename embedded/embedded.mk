@@ -39,6 +39,8 @@ EMB_ELFS     := $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.elf) $(EMB_BENCHES:%=$(EM
 EMB_RUNS     := $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.out) $(EMB_BENCHES:%=$(EMB_DIR)/bench_%.out)
 EMB_PRECISION_f64 := double
 EMB_PRECISION_f32 := float
+# Inputs named only in pattern rules: keep them (make would delete them).
+.SECONDARY: $(EMB_SUPPORT) $(EMB_BENCHES:%=$(EMB_DIR)/bench_calls_%.c)
 
 STATIC_LIB   := build/libfivebar.a
 STATIC_OBJS  := $(patsubst generated/%.c,build/static/%.o,$(wildcard generated/*.c))

@@ -329,6 +329,8 @@ def render(args) -> tuple[str, str]:
         L.append(f"| `{fl}` | {code} | {static} | {stack} | {insn:.0f} | {cycles:.0f} | {cycles / F_CPU * 1e6:.1f} "
                  f"| {ws_static} / {ws_stack} | {ws_insn:.0f} | {ws_cycles / F_CPU * 1e6:.1f} | {wbytes} |")
         worst_ws[real] = max(worst_ws.get(real, (0, "")), (max(ws_static, ws_stack), ws))
+    over = [f"{fn}: {b} B > {STACK_TARGET[real]} B" for real, (b, fn) in sorted(worst_ws.items())
+            if b > STACK_TARGET[real]]
     L.append("")
     L.append("Deepest bounded-stack form (the larger of its two stack columns): " + "; ".join(
         f"{real}: {b} B (`{fn}`; target {STACK_TARGET[real]} B, "
@@ -364,7 +366,7 @@ def render(args) -> tuple[str, str]:
     L.append("`tests/test_embedded.py` compares every torque it prints with the same example built for the "
              "host.")
     L.append("")
-    return "\n".join(L), "\n".join(summary) + "\n"
+    return "\n".join(L), "\n".join(summary) + "\n", over
 
 
 def _reachable(graph: CallGraph, fn: str) -> set[str]:
@@ -393,7 +395,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     args.lib_sources_display = lambda objs: [f"generated/{o.stem}.c" for o in objs]
     try:
-        doc, summary = render(args)
+        doc, summary, over = render(args)
     except (ReportError, OSError) as exc:
         print(f"report: {exc}", file=sys.stderr)
         return 2
@@ -401,6 +403,10 @@ def main(argv=None) -> int:
     args.out.write_text(doc)
     if args.summary:
         args.summary.write_text(summary)
+    if over:
+        # the report is written (it shows the regression), but the build fails
+        print("report: a bounded-stack form exceeds its stack target: " + "; ".join(over), file=sys.stderr)
+        return 1
     return 0
 
 

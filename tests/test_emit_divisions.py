@@ -61,7 +61,7 @@ def test_inverse_dynamics_divides_once_per_distinct_denominator(model):
 @pytest.mark.parametrize("short", FUNCTIONS)
 def test_shared_reciprocals_agree_with_casadi_to_roundoff(model, table1, short, tmp_path):
     f = model.raws[short]
-    text = casadi_emit._reschedule(_casadi_text(f, "double"), {f.name(): f}, shared_reciprocals=True)
+    text, _ = casadi_emit._reschedule(_casadi_text(f, "double"), {f.name(): f}, shared_reciprocals=True)
     lib = _compile(text, tmp_path, "div")
     rng = np.random.default_rng(3)
     worst = 0.0

@@ -1,5 +1,6 @@
 """The re-ordered bodies (codegen/sx_schedule.py) compute the same bits as
-CasADi's own print of the same functions, and need fewer live values.
+CasADi's own print of the same functions, and need fewer live values; so do
+their workspace forms, within the workspace length the emitter reports.
 
 Independent of the rest of the pipeline: CasADi's unmodified C and the
 re-ordered C of one function are each compiled into a shared object and
@@ -63,7 +64,7 @@ def _call(lib, f: ca.Function, real, inputs):
 def test_reordered_body_is_bit_identical_to_casadis(model, short, real, tmp_path):
     f = model.raws[short]
     original = _casadi_text(f, real)
-    reordered = casadi_emit._reschedule(original, {f.name(): f})
+    reordered, _ = casadi_emit._reschedule(original, {f.name(): f})
     assert reordered != original
     ctype = ctypes.c_double if real == "double" else ctypes.c_float
     a, b = _compile(original, tmp_path, "casadi"), _compile(reordered, tmp_path, "ours")
@@ -76,6 +77,52 @@ def test_reordered_body_is_bit_identical_to_casadis(model, short, real, tmp_path
             dt = np.float64 if real == "double" else np.float32
             assert np.array_equal(x.astype(dt).view(view), y.astype(dt).view(view)), (
                 f"{f.name()} output {i} differs in bits:\n{x}\n{y}")
+
+
+def _call_ws(lib, f: ca.Function, real, inputs, length: int, guard: int = 16):
+    """The workspace form with a work vector of exactly ``length`` values
+    followed by ``guard`` sentinel cells; returns the outputs and whether
+    every sentinel survived."""
+    ptr = ctypes.POINTER(real)
+    fn = getattr(lib, f"{f.name()}_ws")
+    fn.argtypes = [ctypes.POINTER(ptr), ctypes.POINTER(ptr), ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
+    ins = [(real * len(x))(*x) for x in inputs]
+    outs = [(real * f.nnz_out(i))() for i in range(f.n_out())]
+    arg = (ptr * max(f.sz_arg(), 1))(*[ctypes.cast(x, ptr) for x in ins])
+    res = (ptr * max(f.sz_res(), 1))(*[ctypes.cast(x, ptr) for x in outs])
+    w = (real * (length + guard))(*([0.0] * length + [-7.25] * guard))
+    assert fn(arg, res, None, w, 0) == 0
+    return [np.array(o[:]) for o in outs], all(v == -7.25 for v in w[length:])
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("short", FUNCTIONS + ("rk4_step_jacobian",))
+def test_workspace_form_is_bit_identical_and_stays_in_its_length(model, short, real, tmp_path):
+    f = model.raws[short]
+    original = _casadi_text(f, real)
+    ours, lengths = casadi_emit._reschedule(original, {f.name(): f}, real_size=8 if real == "double" else 4)
+    # the workspace form's body reaches its values through w only
+    body = ours[ours.index(f"{f.name()}_ws("):]
+    body = body[:body.index("\n}\n")]
+    assert "casadi_real a" not in body and "volatile" in body
+    # beyond a load's offset reach the base pointer is re-read (volatile pointer)
+    far = lengths[f.name()] * (8 if real == "double" else 4) > casadi_emit.WORKSPACE_REACH
+    assert ("volatile *volatile" in body) == far
+    # the export macro keeps the extern entry points that _call uses visible
+    ours = ours.replace(f"static int {f.name()}_ws(", f"int {f.name()}_ws(")
+    ctype = ctypes.c_double if real == "double" else ctypes.c_float
+    a, b = _compile(original, tmp_path, "casadi"), _compile(ours, tmp_path, "ours")
+    rng = np.random.default_rng(12)
+    view = np.uint64 if real == "double" else np.uint32
+    dt = np.float64 if real == "double" else np.float32
+    for _ in range(50):
+        inputs = [rng.uniform(-2.0, 2.0, f.nnz_in(i)) for i in range(f.n_in())]
+        inputs[0] = rng.uniform(0.05, 1.5, f.nnz_in(0))
+        got, intact = _call_ws(b, f, ctype, inputs, lengths[f.name()])
+        assert intact, f"{f.name()}_ws wrote past its reported workspace length {lengths[f.name()]}"
+        for i, (x, y) in enumerate(zip(_call(a, f, ctype, inputs), got)):
+            assert np.array_equal(x.astype(dt).view(view), y.astype(dt).view(view)), (
+                f"{f.name()}_ws output {i} differs in bits:\n{x}\n{y}")
 
 
 def _algorithm_of(f: ca.Function) -> sx_algorithm.Algorithm:

@@ -31,8 +31,8 @@ def model():
 def test_split_body_is_bit_identical_to_the_unsplit_one(model, short, real, tmp_path):
     f = model.raws[short]
     original = _casadi_text(f, real)
-    whole = casadi_emit._reschedule(original, {f.name(): f}, True, None)
-    parts = casadi_emit._reschedule(original, {f.name(): f}, True, 12, 30, None)
+    whole, _ = casadi_emit._reschedule(original, {f.name(): f}, True, None)
+    parts, _ = casadi_emit._reschedule(original, {f.name(): f}, True, 12, 30, None)
     assert "HMGEN_NOINLINE" in parts and "HMGEN_NOINLINE" not in whole
     ctype = ctypes.c_double if real == "double" else ctypes.c_float
     a, b = _compile(whole, tmp_path, "whole"), _compile(parts, tmp_path, "parts")
