@@ -16,7 +16,12 @@ vector, so :func:`work_sizes` reports no ``w``.  Each body also gets a
 caller owns (the library's ``<prefix>_ws_*`` functions pass it), which
 bounds the stack of any body to a few registers' worth: on a Cortex-M4 in
 double, where every operation is a soft-float call, the largest frames
-otherwise follow the number of values live at once.
+otherwise follow the number of values live at once.  The workspace forms
+are compiled only where ``WORKSPACE_FORM_MACRO`` is defined (the library's
+unit defines it unless the build defines
+``cbuild.WORKSPACE_FORM_OPT_OUT``): their thousands of volatile
+accesses are what a sanitizer build instruments slowest, and a unit that
+never calls them (the batch unit) need not parse them.
 
 Before the re-ordering, divisions by a shared denominator become
 multiplications by one reciprocal (``codegen/sx_divisions.py``); that
@@ -54,6 +59,7 @@ SPLIT_BUDGET: int | None = None
 # re-reads its base pointer (sx_schedule.render, "reread").
 WORKSPACE_REACH = 1020
 _SIZE = {"double": 8, "float": 4}
+WORKSPACE_FORM_MACRO = "HMGEN_WORKSPACE_FORM"
 SPLIT_RECOMPUTE_OPS = 30
 
 CASADI_OPTIONS = {
@@ -105,7 +111,8 @@ def _workspace_body(name: str, alg, seq, real_size: int) -> tuple[str, int]:
     mode = "reread" if nvars * real_size > WORKSPACE_REACH else "fixed"
     lines, nvars = sx_schedule.render(alg, seq, workspace=mode)
     head = _BODY.format(f"{name}_ws")
-    return head + "\n".join(lines + ["  return 0;"]) + "\n}\n", nvars
+    text = head + "\n".join(lines + ["  return 0;"]) + "\n}\n"
+    return f"#if defined({WORKSPACE_FORM_MACRO})\n{text}#endif\n", nvars
 
 
 def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False,

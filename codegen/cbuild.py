@@ -25,12 +25,19 @@ BUILD = REPO / "build"
 # an import of derive/ (make calls it from the bare interpreter).
 _REGISTRY_FILE = REPO / "derive" / "mechanisms" / "__init__.py"
 
+# Defined, it leaves the bounded-stack forms (<p>_ws_*) out of a library
+# build: the sanitizer builds, whose harnesses call the flat and model forms
+# only, would otherwise instrument thousands of volatile accesses per body
+# (minutes and gigabytes per mechanism under ASan).
+WORKSPACE_FORM_OPT_OUT = "HMGEN_NO_WORKSPACE_FORM"
+
 FLAGS = {
     # Every generated source and every harness of ours builds clean under these.
     "strict": ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"],
     "shared": ["-fPIC", "-shared", "-fvisibility=hidden"],
-    "asan": ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1"],
-    "tsan": ["-g", "-fsanitize=thread", "-pthread"],
+    "asan": ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1",
+             f"-D{WORKSPACE_FORM_OPT_OUT}"],
+    "tsan": ["-g", "-fsanitize=thread", "-pthread", f"-D{WORKSPACE_FORM_OPT_OUT}"],
     "libs": ["-lm"],
     # Added to "strict" for the batch translation unit <p>_batch.c only: the
     # state loop's `omp simd` (no OpenMP runtime), sin/cos through libmvec

@@ -15,6 +15,8 @@ import jinja2
 
 from hmgen.derive.model import DerivedModel
 
+from .casadi_emit import WORKSPACE_FORM_MACRO
+from .cbuild import WORKSPACE_FORM_OPT_OUT
 from .declarations import ik_record
 from .dimensions import dimensions
 from .geometry import geometry
@@ -290,6 +292,8 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
         "n_margins": n_guard - 1,
         "n_inertia_guard": dims.nq + 1,
         "workspace_length": max(f["ws_length"] for f in precisions[0]["functions"]),
+        "workspace_macro": WORKSPACE_FORM_MACRO,
+        "workspace_opt_out": WORKSPACE_FORM_OPT_OUT,
         "nq": dims.nq,
         "params": params,
         "roles": {r: [p_["index"] for p_ in params if p_["role"] == r]
