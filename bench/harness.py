@@ -300,6 +300,7 @@ def body_operation_counts(cg_name: str | None = None, source: Path | None = None
         counts["mul"] += bare.count("*")
         counts["div"] += bare.count("/")
     counts["function"] = fn
+    counts["source"] = source.name
     # Divisions grouped by the expression divided by (constants as written):
     # many divisions by one value can become one reciprocal and multiplications.
     counts["div_by"] = sorted(denominators.items(), key=lambda kv: -kv[1])[:6]

@@ -136,7 +136,8 @@ def render(res) -> str:
     L.append("")
     bt = res["batch"]
     per = res["baselines"]["ctypes per call (sim.binding)"]
-    L.append(f"`sim.batch.Batch` (`build/libhmbatch.so`, loop in C over the public functions), N = {bt['n']:,} states, "
+    L.append(f"`sim.batch.Batch` (`build/libhmbatch_<p>.so`, forwarding to the generated vectorised `<p>_batch_*` "
+             f"calls), N = {bt['n']:,} states, "
              f"{bt['inverse_dynamics']['repeats']} repeats, vs one `sim.binding` call per state:")
     L.append("")
     L.append("| function | batch, per state | per-call ctypes | speed-up | C alone |")
@@ -180,7 +181,7 @@ def render(res) -> str:
     L.append("")
     fl, bo = res["floor"], res["body_ops"]["inverse_dynamics"]
     L.append(f"Operations in the body of `fivebar_cg_inverse_dynamics` (`{bo['function']}` in "
-             f"`generated/fivebar_model.c`): {bo['sin']} sin, {bo['cos']} cos, {bo['atan2']} atan2, {bo['sqrt']} "
+             f"`{bo.get('source', 'the bodies file')}`): {bo['sin']} sin, {bo['cos']} cos, {bo['atan2']} atan2, {bo['sqrt']} "
              f"sqrt, {bo['div']} divisions, {fl['n_addmul']} additions/multiplications (casadi_sq counted as one).")
     L.append("")
     u = fl["unit_ns"]

@@ -115,14 +115,22 @@ def test_workspace_form_is_bit_identical_and_stays_in_its_length(model, short, r
     rng = np.random.default_rng(12)
     view = np.uint64 if real == "double" else np.uint32
     dt = np.float64 if real == "double" else np.float32
+    finite = 0
     for _ in range(50):
         inputs = [rng.uniform(-2.0, 2.0, f.nnz_in(i)) for i in range(f.n_in())]
         inputs[0] = rng.uniform(0.05, 1.5, f.nnz_in(0))
         got, intact = _call_ws(b, f, ctype, inputs, lengths[f.name()])
         assert intact, f"{f.name()}_ws wrote past its reported workspace length {lengths[f.name()]}"
         for i, (x, y) in enumerate(zip(_call(a, f, ctype, inputs), got)):
-            assert np.array_equal(x.astype(dt).view(view), y.astype(dt).view(view)), (
+            x, y = x.astype(dt), y.astype(dt)
+            # a NaN's sign and payload follow the compiler's operand order,
+            # which the volatile accesses change; where it is NaN is the result
+            assert np.array_equal(np.isnan(x), np.isnan(y)), f"{f.name()}_ws output {i}: NaNs differ\n{x}\n{y}"
+            ok = ~np.isnan(x)
+            finite += int(ok.sum())
+            assert np.array_equal(x[ok].view(view), y[ok].view(view)), (
                 f"{f.name()}_ws output {i} differs in bits:\n{x}\n{y}")
+    assert finite > 0, "every output was NaN: the comparison checked nothing"
 
 
 def _algorithm_of(f: ca.Function) -> sx_algorithm.Algorithm:
