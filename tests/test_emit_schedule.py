@@ -41,7 +41,9 @@ def _casadi_text(f: ca.Function, real: str) -> str:
 def _compile(text: str, where: Path, tag: str):
     src, so = where / f"{tag}.c", where / f"{tag}.so"
     src.write_text(text)
-    subprocess.run(["cc", "-std=c99", "-O2", "-fPIC", "-shared", "-o", str(so), str(src), "-lm"], check=True)
+    # the workspace forms are compiled where the library unit asks for them
+    subprocess.run(["cc", "-std=c99", "-O2", "-fPIC", "-shared", f"-D{casadi_emit.WORKSPACE_FORM_MACRO}",
+                    "-o", str(so), str(src), "-lm"], check=True)
     return ctypes.CDLL(str(so))
 
 
