@@ -24,7 +24,7 @@ from hmgen.codegen import cbuild
 
 from .binding import dimensions, load_meta
 from .cv_motor import HmsimCvMotor, cv_struct
-from .errors import SimulationFault
+from .errors import InvalidScenarioError, SimulationFault
 from .scenario import MAX_SINES, Case, Scenario
 from .stale import is_stale
 
@@ -384,14 +384,14 @@ class Loop:
         traj = trajectory_struct(scenario, S)
         every = max(int(scenario.output_every), 1) if qdep_every is None else int(qdep_every)
         if integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
+            raise InvalidScenarioError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
         timing = S.timing(scenario.dt, scenario.substeps, scenario.nsteps, scenario.mode, every,
                           INTEGRATORS[integrator])
         p_plant = np.ascontiguousarray(scenario.p_plant, dtype=np.float64)
         p_model = np.ascontiguousarray(case.p_model, dtype=np.float64)
         for what, p in (("plant", p_plant), (f"case {case.name!r} model", p_model)):
             if p.shape != (self.np,):
-                raise ValueError(f"{what}: p has shape {p.shape}, {self.name} needs ({self.np},)")
+                raise InvalidScenarioError(f"{what}: p has shape {p.shape}, {self.name} needs ({self.np},)")
         theta = None
         if adaptive:
             # The law's p gives only the geometry and g; the inertial model
@@ -400,8 +400,10 @@ class Loop:
             lo, hi = case.gains.get("theta_min"), case.gains.get("theta_max")
             if lo is not None and not np.all((np.asarray(lo) <= theta0) & (theta0 <= np.asarray(hi))):
                 i = int(np.flatnonzero((theta0 < np.asarray(lo)) | (theta0 > np.asarray(hi)))[0])
-                raise ValueError(f"case {case.name!r}: the initial estimate theta_hat0[{i}] = {theta0[i]:.6g} lies "
-                                 f"outside its projection box [{lo[i]:.6g}, {hi[i]:.6g}] (theta_min, theta_max)")
+                raise InvalidScenarioError(
+                    f"case {case.name!r}: the initial estimate theta_hat0[{i}] = {theta0[i]:.6g} (from its model's "
+                    f"base parameters unless theta_hat0 is given) lies outside its projection box "
+                    f"[{lo[i]:.6g}, {hi[i]:.6g}] (theta_min, theta_max)")
             if case.p_geometry is not None:
                 p_model = np.ascontiguousarray(case.p_geometry, dtype=np.float64)
             theta = np.zeros((n, self.ntheta))

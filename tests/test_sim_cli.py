@@ -118,3 +118,20 @@ def test_faulting_case_writes_partial_trajectory_marked_incomplete(env, tmp_path
         assert not bool(z["ct_exact.complete"])
         assert z["ct_exact.time"][-1] < 1.3
         assert np.all(np.isfinite(z["ct_exact.q"]))
+
+
+def test_model_outside_an_adaptive_box_exits_2_naming_the_estimate(env, tmp_path):
+    """An identified model can lie outside a scenario's projection box; that
+    is the user's input, so one line on stderr and exit 2, no traceback."""
+    text = (PARAMS / "table1.toml").read_text()
+    big = re.sub(r"(?m)^I4 = 0\.004002\b", "I4 = 0.005002", text)  # J4 = I4 + m4 Lc4 (Lc4 - L4) rises by 1e-3
+    assert big != text, "table1.toml layout changed; update this edit"
+    pf = tmp_path / "heavy_link4.toml"
+    pf.write_text(big)
+    scn = tmp_path / "short.toml"
+    scn.write_text(paper_text(horizon=0.01))
+    assert "theta_min" in scn.read_text(), "the paper scenario no longer has a projected case"
+    r = _cli(env.paths, scn, tmp_path / "out", "--params", f"estimated={pf}")
+    assert r.returncode == 2, r.stderr
+    assert "theta_hat0[6]" in r.stderr and "projection box" in r.stderr and "Traceback" not in r.stderr
+    assert r.stderr.count("\n") == 1, r.stderr
