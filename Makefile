@@ -24,7 +24,7 @@ STAMP       := build/$(firstword $(MECHANISMS)).verified.json
 gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
-.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design bench-batch check-package
+.PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design identified-control bench-batch check-package
 
 all: derive lib verify sim
 
@@ -103,6 +103,12 @@ check-package: $(VENV_STAMP)
 # The robustness study of issue 16 (sim/sweeps/robustness.toml): ~2400 runs.
 robustness: sim
 	$(PY) -m hmgen.sim sweep sim/sweeps/robustness.toml --out out/robustness
+
+# Issue 14, item 4: identify the five-bar from a simulated experiment, then
+# run the paper's controllers with the result (docs/identified_control.md).
+identified-control: sim
+	$(PY) -m hmgen.sim identified-control --out out/identified_control
+	cp out/identified_control/report.md docs/identified_control.md
 
 # The batch API's time per state from 1 to 1e6 states (issue 16).
 bench-batch: lib $(VENV_STAMP)

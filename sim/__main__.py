@@ -22,6 +22,8 @@ from .run import main_run
 # Subcommands implemented by a module's own main(argv) -> exit code.
 TOOLS = {
     "identify": ("hmgen.sim.identify", "base parameters and friction from a measured CSV, with standard errors"),
+    "identified-control": ("hmgen.sim.identified_control",
+                           "identify the five-bar from a simulated experiment and control it with the result"),
     "excite": ("hmgen.sim.excite", "an excitation trajectory that keeps the regressor well conditioned"),
     "sweep": ("hmgen.sim.sweep", "grid or Monte Carlo studies of a scenario, on all cores or Dask"),
     "servo-motion": ("hmgen.sim.servo_motion", "the servo motion that gives the output a law (e.g. a dwell)"),
