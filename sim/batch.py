@@ -5,7 +5,7 @@
 the library's own checks and bodies for every state, vectorised across
 states (generated/<p>_batch.h); each state gets its own status.
 
->>> from sim.batch import Batch
+>>> from hmgen.sim.batch import Batch
 >>> b = Batch()                                   # the five-bar; Batch(name="slidercrank")
 >>> tau = b.inverse_dynamics(p, +1, q, dq, ddq)   # q, dq, ddq: (n, nq) -> tau (n, nq)
 >>> tau, status = b.inverse_dynamics(p, +1, q, dq, ddq, errors="status")
