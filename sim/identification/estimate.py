@@ -68,13 +68,12 @@ def friction_names(q_names) -> list[str]:
     return [f"fv_{n}" for n in q_names] + [f"fc_{n}" for n in q_names]
 
 
-def _raw_regressor(lib):
-    # A private handle on <p>_regressor taking plain addresses: the binding's
-    # per-call checks and array wrapping cost ~100 us a row, and the
-    # parallel filter needs the regressor at every sample.
-    fn = ctypes.CDLL(str(lib.lib_path))[f"{lib.prefix}_regressor"]
+def _batch_regressor(lib):
+    # The library's own batch call <p>_batch_regressor (generated/<p>_batch.h):
+    # one call for every sample, vectorised across states, a status per state.
+    fn = ctypes.CDLL(str(lib.lib_path))[f"{lib.prefix}_batch_regressor"]
     fn.restype = ctypes.c_int
-    fn.argtypes = [ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 4
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_size_t] + [ctypes.c_void_p] * 5
     return fn
 
 
@@ -88,15 +87,18 @@ def regressor_rows(lib, p, mode, q, dq, ddq, eps: float = COULOMB_EPS, rows=None
     p = np.ascontiguousarray(p, dtype=np.float64)
     q, dq, ddq = (np.ascontiguousarray(a, dtype=np.float64) for a in (q, dq, ddq))
     raw = np.zeros((n, nt, nq))  # per row: Y in the library's column-major order
-    fn = _raw_regressor(lib)
-    pa, qa, dqa, ddqa, ya = (a.ctypes.data for a in (p, q, dq, ddq, raw))
-    step, ystep = 8 * nq, 8 * nq * nt
-    for k in range(n):
-        st = fn(pa, int(mode), qa + k * step, dqa + k * step, ddqa + k * step, ya + k * ystep)
-        if st != 0:
-            where = f"row {rows[k]}" if rows is not None else f"sample {k}"
-            raise LoopError(f"{where}: q = {np.array2string(q[k], precision=6)}: {lib.status_message(st)} "
-                            f"(assembly mode {int(mode):+d}; check the geometry file's lengths and the mode)")
+    status = np.zeros(n, dtype=np.intc)
+    st = _batch_regressor(lib)(p.ctypes.data, int(mode), n, q.ctypes.data, dq.ctypes.data, ddq.ctypes.data,
+                               raw.ctypes.data, status.ctypes.data)
+    if st != 0:
+        bad = np.flatnonzero(status != 0)
+        if bad.size == 0:   # refused as a whole: the parameters or the mode
+            raise LoopError(f"{lib.status_message(st)} (assembly mode {int(mode):+d}; check the geometry file)")
+        k = int(bad[0])
+        where = f"row {rows[k]}" if rows is not None else f"sample {k}"
+        more = f" (and {bad.size - 1} more samples)" if bad.size > 1 else ""
+        raise LoopError(f"{where}: q = {np.array2string(q[k], precision=6)}: {lib.status_message(int(status[k]))}"
+                        f"{more} (assembly mode {int(mode):+d}; check the geometry file's lengths and the mode)")
     out = np.zeros((n, nq, nt + 2 * nq))
     out[:, :, :nt] = raw.transpose(0, 2, 1)
     for j in range(nq):
