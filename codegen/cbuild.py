@@ -38,6 +38,10 @@ FLAGS = {
     "asan": ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1",
              f"-D{WORKSPACE_FORM_OPT_OUT}"],
     "tsan": ["-g", "-fsanitize=thread", "-pthread", f"-D{WORKSPACE_FORM_OPT_OUT}"],
+    # Added for a unit that compiles the library only to call its flat and
+    # model forms (the C loop, libhmsim_<p>.so): it need not compile the
+    # bounded-stack forms, which take most of the library's compile time.
+    "loop": [f"-D{WORKSPACE_FORM_OPT_OUT}"],
     "libs": ["-lm"],
     # Added to "strict" for the batch translation unit <p>_batch.c only: the
     # state loop's `omp simd` (no OpenMP runtime), sin/cos through libmvec

@@ -204,7 +204,7 @@ def build_library(out: str | Path | None = None, generated_dir: str | Path | Non
         own = gen / f"{name}.c"
         sources = [own] if own.exists() else sorted(gen.glob("*.c"))
         cbuild.compile_shared([CSRC / "hmsim.c", *sources], tmp, include=[gen, CSRC],
-                              defines=[f'HM_PLANT_HEADER="{name}_plant.h"'])
+                              flags=("strict", "shared", "loop"), defines=[f'HM_PLANT_HEADER="{name}_plant.h"'])
     finally:
         if cc is not None:
             if old_cc is None:

@@ -15,13 +15,14 @@
 SIM_MECHANISMS := $(MECHANISMS)
 SIM_CFLAGS     := $(CSTD) $(CSHARED)
 SIM_LIBS       := $(shell $(CBUILD) flags libs)
+SIM_LOOP       := $(shell $(CBUILD) flags loop)
 SIM_DEFAULT    := $(firstword $(SIM_MECHANISMS))
 sim_gen         = $(call gendir,$(1))
 
 define SIM_MECHANISM_RULES
 build/libhmsim_$(1).so: sim/csrc/hmsim.c sim/csrc/hmsim.h $$(wildcard $(call sim_gen,$(1))/*.c $(call sim_gen,$(1))/*.h $(call sim_gen,$(1))/*.inc)
 	@mkdir -p build
-	$$(CC) $$(SIM_CFLAGS) -DHM_PLANT_HEADER='"$(1)_plant.h"' -I$(call sim_gen,$(1)) -Isim/csrc -o $$@ \
+	$$(CC) $$(SIM_CFLAGS) $$(SIM_LOOP) -DHM_PLANT_HEADER='"$(1)_plant.h"' -I$(call sim_gen,$(1)) -Isim/csrc -o $$@ \
 	    sim/csrc/hmsim.c $(call sim_gen,$(1))/$(1).c $$(SIM_LIBS)
 
 build/libhmbatch_$(1).so: sim/csrc/batch.c build/lib$(1).so $$(wildcard $(call sim_gen,$(1))/*.h)
