@@ -168,31 +168,48 @@ def _json(o):
     raise TypeError(type(o))
 
 
-def floor(res) -> dict:
-    """Lower bound for fivebar_inverse_dynamics from its operation mix.
+# Unit-cost kernels of bench/csrc/bench_c.c: (name at k operations, at 2k, k)
+UNIT_KERNELS = {"sin": ("sin_x2", "sin_x4", 2), "cos": ("cos_x2", "cos_x4", 2),
+                "atan2": ("atan2_x2", "atan2_x4", 2), "sqrt": ("sqrt_x4", "sqrt_x8", 4),
+                "addmul": ("mul_add_x32", "mul_add_x64", 64), "div": ("div_add_x8", "div_add_x16", 8)}
 
-    Each operation at its measured throughput cost in the C harness, the
-    harness loop overhead (``empty_loop``) subtracted: sin/cos/atan2/sqrt per
-    call on varied arguments; a division and an add/mul from the 8-way
-    independent kernels.  Ignores dependency chains (latency), loads and
-    stores, so real straight-line code cannot beat it by much.
-    """
-    ops = res["body_ops"]["inverse_dynamics"]
-    c = res["c"]
-    base = c["empty_loop"]["median"]
-    unit = {k: max(c[k]["median"] - base, 0.0) for k in ("sin", "cos", "atan2", "sqrt")}
-    unit["div"] = max(c["div_add_x8"]["median"] - base, 0.0) / 8.0          # includes one add each
-    unit["addmul"] = max(c["mul_add_x8"]["median"] - base, 0.0) / 16.0
+
+def unit_costs(c: dict) -> dict:
+    """Throughput cost of one operation [ns] from the two sizes of its
+    kernel: (t(2k) - t(k)) / k cancels the harness loop and its overlap with
+    the operations.  mul_add_x32 -> x64 adds 32 multiplications and 32
+    additions (64 operations); a division kernel's term has two additions
+    besides its division, which are taken off."""
+    unit = {op: max(c[big]["median"] - c[small]["median"], 0.0) / k
+            for op, (small, big, k) in UNIT_KERNELS.items()}
+    unit["div"] = max(unit["div"] - 2.0 * unit["addmul"], 0.0)
+    return unit
+
+
+def floor_of(ops: dict, unit: dict, measured: float, body: float | None = None) -> dict:
+    """The operation-mix floor of one body: each operation at its throughput
+    cost.  Ignores dependency chains (latency), loads and stores, so real
+    straight-line code cannot beat it by much."""
     t_tr = sum(ops[k] * unit[k] for k in ("sin", "cos", "atan2", "sqrt"))
     n_addmul = ops["add_sub"] + ops["mul"] + ops["casadi_sq"]
     t_arith = ops["div"] * unit["div"] + n_addmul * unit["addmul"]
-    measured = c["fivebar_inverse_dynamics"]["median"]
-    body = res["c_raw"]["fivebar_cg_inverse_dynamics"]["median"]
     fl = t_tr + t_arith
-    return {"unit_ns": unit, "transcendental_ns": t_tr, "arithmetic_ns": t_arith, "floor_ns": fl,
-            "measured_ns": measured, "measured_over_floor": measured / fl if fl > 0 else float("inf"),
-            "body_ns": body, "body_over_floor": body / fl if fl > 0 else float("inf"),
-            "n_addmul": n_addmul, "n_div": ops["div"]}
+    out = {"unit_ns": unit, "transcendental_ns": t_tr, "arithmetic_ns": t_arith, "floor_ns": fl,
+           "measured_ns": measured, "measured_over_floor": measured / fl if fl > 0 else float("inf"),
+           "n_addmul": n_addmul, "n_div": ops["div"]}
+    if body is not None:
+        out.update(body_ns=body, body_over_floor=body / fl if fl > 0 else float("inf"))
+    return out
+
+
+def floor(res) -> dict:
+    """Floor for fivebar_inverse_dynamics (and, under "forward", for forward
+    dynamics) from the operation mix of its body."""
+    c, unit = res["c"], unit_costs(res["c"])
+    out = floor_of(res["body_ops"]["inverse_dynamics"], unit, c["fivebar_inverse_dynamics"]["median"],
+                   res["c_raw"]["fivebar_cg_inverse_dynamics"]["median"])
+    out["forward"] = floor_of(res["body_ops"]["forward_dynamics"], unit, c["fivebar_forward_dynamics"]["median"])
+    return out
 
 
 def _cpu_ghz() -> float:
@@ -234,8 +251,15 @@ def targets(res) -> list[dict]:
         ("forward dynamics <= 150 ns/call", c["fivebar_forward_dynamics"]["median"], 150.0, "ns", "<="),
         ("10 s closed loop <= 50 ms (CPU time)", loop_10s * 1e3, 50.0, "ms", "<="),
         ("batch API <= 300 ns/state", res["batch"]["inverse_dynamics"]["median"], 300.0, "ns", "<="),
+        ("inverse dynamics <= 1.3x its operation-mix floor", res["floor"]["measured_over_floor"], 1.3, "x", "<="),
+        ("forward dynamics <= 1.3x its operation-mix floor", res["floor"]["forward"]["measured_over_floor"], 1.3,
+         "x", "<="),
         ("make derive <= 10 s", res["derivation"]["total"], 10.0, "s", "<="),
     ]
+    bs = (res.get("batch_scaling") or {}).get("raw")
+    if bs and 10_000 in bs["ns"]:
+        rows.append(("batch inverse dynamics <= 25 ns/state at n = 1e4",
+                     bs["median_ns_per_state"]["inverse_dynamics"][bs["ns"].index(10_000)], 25.0, "ns", "<="))
     for label, peer, key, fn, lim in (
             (">= 20x mj_inverse (MuJoCo defaults)", "mujoco", "defaults/cycle", "inverse", 20.0),
             (">= 25x mj_forward (MuJoCo defaults)", "mujoco", "defaults/cycle", "forward", 25.0),

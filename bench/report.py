@@ -10,7 +10,8 @@ SECTIONS = ("Machine", "Per-call timings of the C library", "Baselines", "Peers 
 C_FUNCS = ("fivebar_dependent_angles", "fivebar_mass_matrix", "fivebar_coriolis_matrix", "fivebar_gravity_vector",
            "fivebar_inverse_dynamics", "fivebar_forward_dynamics", "fivebar_regressor", "fivebar_computed_torque",
            "fivebar_sliding_mode", "rk4_step_sliding_mode", "rk4_step_model")
-PRIMS = ("empty_loop", "sin", "cos", "atan2", "sqrt", "mul_add_x8", "div_add_x8")
+PRIMS = ("empty_loop", "sin_x2", "sin_x4", "cos_x2", "cos_x4", "atan2_x2", "atan2_x4", "sqrt_x4", "sqrt_x8",
+         "mul_add_x32", "mul_add_x64", "div_add_x8", "div_add_x16")
 
 
 def _ns(x) -> str:
@@ -78,7 +79,10 @@ def render(res) -> str:
              "through the validated-model API (`fivebar_model_sliding_mode`, `fivebar_model_forward_dynamics`: the "
              "parameters checked once).")
     L.append("")
-    L.append("Primitives on the same machine (per call; `*_x8` are 8 independent operations plus 8 additions):")
+    L.append("Primitives on the same machine, per call: `*_xK` are K independent operations summed as a tree "
+             "(`mul_add_xK`: K multiplications and K additions; `div_add_xK`: K divisions, each with two "
+             "additions).  Each comes at two sizes; the floor below takes a unit cost as their difference over "
+             "the operations added, which cancels the harness loop and its overlap with cheap operations:")
     L.append("")
     L.append("| primitive | median |")
     L.append("|---|---:|")
@@ -185,11 +189,17 @@ def render(res) -> str:
              f"sqrt, {bo['div']} divisions, {fl['n_addmul']} additions/multiplications (casadi_sq counted as one).")
     L.append("")
     u = fl["unit_ns"]
-    L.append(f"- unit costs measured above, harness loop subtracted: sin {u['sin']:.1f}, cos {u['cos']:.1f}, atan2 "
-             f"{u['atan2']:.1f}, sqrt {u['sqrt']:.1f}, division {u['div']:.2f}, add/mul {u['addmul']:.2f} ns")
+    L.append(f"- unit costs, from the two sizes of each primitive above: sin {u['sin']:.1f}, cos {u['cos']:.1f}, "
+             f"atan2 {u['atan2']:.1f}, sqrt {u['sqrt']:.1f}, division {u['div']:.2f}, add/mul {u['addmul']:.2f} ns")
     L.append(f"- transcendentals: {_ns(fl['transcendental_ns'])}; arithmetic: {_ns(fl['arithmetic_ns'])}")
     L.append(f"- floor: **{_ns(fl['floor_ns'])}**; measured {_ns(fl['measured_ns'])} = "
              f"**{fl['measured_over_floor']:.2f}x** the floor (body alone {fl['body_over_floor']:.2f}x).")
+    ff, bf = fl.get("forward"), res["body_ops"].get("forward_dynamics")
+    if ff and bf:
+        L.append(f"- forward dynamics (`{bf['function']}`: {bf['sin']} sin, {bf['cos']} cos, {bf['atan2']} atan2, "
+                 f"{bf['sqrt']} sqrt, {bf['div']} divisions, {ff['n_addmul']} additions/multiplications): floor "
+                 f"**{_ns(ff['floor_ns'])}**; measured {_ns(ff['measured_ns'])} = "
+                 f"**{ff['measured_over_floor']:.2f}x** the floor.")
     L.append("")
     L.append("The floor is an estimate, not a strict bound: it counts throughput only (the compiler can overlap "
              "independent operations a little better than the unit kernels do, so a ratio slightly below 1 is "
@@ -308,10 +318,11 @@ def findings(res) -> list[str]:
         f"- Input checks (18 parameters, finiteness of the state, guard checks, output copy) cost "
         f"{checks:.0f} ns per call here (checked {raw['fivebar_inverse_dynamics']['median']:.0f} ns vs body "
         f"{raw['fivebar_cg_inverse_dynamics']['median']:.0f} ns, same binary, interleaved repeats).  Most of it is "
-        "`check_params`, identical on every call of a simulation: a user who calls many times with one parameter "
-        "vector would gain from an API that validates p once (e.g. a checked parameter struct), not from dropping "
-        "the state checks.",
-        f"- Forward dynamics ({fdyn:.0f} ns) is the same D, C, G plus a 2x2 solve and the inertia guard.",
+        "`check_params`, identical on every call of a simulation; the validated-model form checks the parameters "
+        "once (its cost below, under Cost of the input checks).",
+        f"- Forward dynamics ({fdyn:.0f} ns) is the same D, C, G plus a 2x2 solve and the inertia guard"
+        + (f"; {fl['forward']['measured_over_floor']:.1f}x its operation-mix floor of "
+           f"{fl['forward']['floor_ns']:.0f} ns." if fl.get("forward") else "."),
     ]
     out += closed_loop_findings(res)
     out += peer_findings(res)
@@ -646,7 +657,11 @@ def peer_findings(res) -> list[str]:
                    f"{r['model_inverse']:.1f}x our inverse dynamics; both agree with ours to "
                    f"{max(pn['agreement']['inverse_max_rel'], pn['agreement']['forward_max_rel']):.0e} once mu > 0 "
                    "and the bodies are in depth-first order.  Pinocchio solves the general problem (any tree, any "
-                   "constraint) at ~4 us per call; ours is the closed form of one mechanism.")
+                   f"constraint) at {pn['forward_dynamics']['median'] / 1e3:.1f} us per call; ours is the closed "
+                   f"form of one mechanism.  25x would need our forward dynamics at "
+                   f"{pn['forward_dynamics']['median'] / 25:.0f} ns, "
+                   + (f"{pn['forward_dynamics']['median'] / 25 / res['floor']['forward']['floor_ns']:.2f}x its "
+                      "operation-mix floor (above)." if res["floor"].get("forward") else "below what it takes."))
     out.append("- MuJoCo computes the same inverse dynamics (to round-off) through its general pipeline (kinematics, "
                "composite inertia, constraint Jacobian and solver); the speed-up ratios scale directly with our "
                "per-call cost.")

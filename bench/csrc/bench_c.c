@@ -215,38 +215,74 @@ static int k_inverse_dynamics_body(long i, double *acc) {
 }
 #endif
 
-/* Transcendental calls on varied arguments taken from the states, for the
- * operation-count floor.  Independent calls (throughput, as an optimising
- * compiler can overlap them in straight-line generated code). */
+/* Unit costs for the operation-count floor.  Each primitive comes at two
+ * sizes, k and 2k independent operations per call, summed as a tree so that
+ * one addition per call sits on the loop-carried chain.  A call's time is
+ * not its operations' cost plus the loop's: the out-of-order core overlaps
+ * cheap operations with the loop's own chain (a store and reload of *acc),
+ * so subtracting the empty loop gives about zero for an addition.  The
+ * difference of the two sizes over k cancels the loop and that overlap
+ * (both sizes exceed the chain), leaving the throughput cost of one more
+ * operation.  Arguments are varied, taken from the states. */
 /* Element j of state row i, for kernels that want more values than a row has. */
 #define R(j) g_rows[i][(j) % BENCH_ROW]
-static int k_sin(long i, double *acc) {
-    *acc += sin(g_rows[i][0]);
+/* A distinct constant per term (no two terms are the same expression). */
+#define C(j) (1.0 + (j) * 0.0078125)
+static int k_sin2(long i, double *acc) {
+    *acc += sin(R(0)) + sin(R(1));
     return 0;
 }
-static int k_cos(long i, double *acc) {
-    *acc += cos(g_rows[i][0]);
+static int k_sin4(long i, double *acc) {
+    *acc += (sin(R(0)) + sin(R(1))) + (sin(R(8)) + sin(R(9)));
     return 0;
 }
-static int k_atan2(long i, double *acc) {
-    *acc += atan2(R(2), R(3) + 0.5);
+static int k_cos2(long i, double *acc) {
+    *acc += cos(R(0)) + cos(R(1));
     return 0;
 }
-static int k_sqrt(long i, double *acc) {
-    *acc += sqrt(fabs(R(2)) + 0.1);
+static int k_cos4(long i, double *acc) {
+    *acc += (cos(R(0)) + cos(R(1))) + (cos(R(8)) + cos(R(9)));
     return 0;
 }
-/* Arithmetic costs: 8 independent operations per call, summed as a tree so
- * that only one addition per call is on the loop-carried chain; these measure
- * throughput (8 muls + 8 adds, or 8 divs + 8 adds, per call). */
-static int k_mul8(long i, double *acc) {
-    *acc += ((R(0) * R(1) + R(2) * R(3)) + (R(4) * R(5) + R(6) * R(7)))
-            + ((R(8) * R(9) + R(10) * R(11)) + (R(12) * R(13) + R(0) * R(13)));
+static int k_atan2_2(long i, double *acc) {
+    *acc += atan2(R(2), R(3) + 0.5) + atan2(R(4), R(5) + 0.5);
     return 0;
 }
+static int k_atan2_4(long i, double *acc) {
+    *acc += (atan2(R(2), R(3) + 0.5) + atan2(R(4), R(5) + 0.5))
+            + (atan2(R(10), R(11) + 0.5) + atan2(R(12), R(13) + 0.5));
+    return 0;
+}
+#define SQ(j) sqrt(fabs(R(j)) + C(j))
+static int k_sqrt4(long i, double *acc) {
+    *acc += (SQ(2) + SQ(3)) + (SQ(4) + SQ(5));
+    return 0;
+}
+static int k_sqrt8(long i, double *acc) {
+    *acc += ((SQ(2) + SQ(3)) + (SQ(4) + SQ(5))) + ((SQ(10) + SQ(11)) + (SQ(12) + SQ(13)));
+    return 0;
+}
+/* k multiplications and k additions */
+#define MA4(j) ((R(j) * C(j) + R((j) + 1) * C((j) + 1)) + (R((j) + 2) * C((j) + 2) + R((j) + 3) * C((j) + 3)))
+#define MA16(j) ((MA4(j) + MA4((j) + 4)) + (MA4((j) + 8) + MA4((j) + 12)))
+#define MA32(j) (MA16(j) + MA16((j) + 16))
+static int k_mul32(long i, double *acc) {
+    *acc += MA32(0);
+    return 0;
+}
+static int k_mul64(long i, double *acc) {
+    *acc += MA32(0) + MA32(32);
+    return 0;
+}
+/* k divisions, each with two additions (denominator and sum) */
+#define DV(j) (R(j) / (fabs(R((j) + 5)) + 3.0 * C(j)))
+#define DV4(j) ((DV(j) + DV((j) + 1)) + (DV((j) + 2) + DV((j) + 3)))
 static int k_div8(long i, double *acc) {
-    *acc += ((R(0) / (R(1) + 3.0) + R(2) / (R(3) + 3.0)) + (R(4) / (R(5) + 9.0) + R(6) / (R(7) + 3.0)))
-            + ((R(8) / (R(9) + 3.0) + R(10) / (R(11) + 3.0)) + (R(12) / (R(13) + 9.0) + R(1) / (R(0) + 9.0)));
+    *acc += DV4(0) + DV4(4);
+    return 0;
+}
+static int k_div16(long i, double *acc) {
+    *acc += (DV4(0) + DV4(4)) + (DV4(8) + DV4(12));
     return 0;
 }
 /* The loop itself (index arithmetic, sink), subtracted by nobody: reported
@@ -264,12 +300,18 @@ struct kernel {
 
 static const struct kernel KERNELS[] = {
     {"empty_loop", k_empty, 1},
-    {"sin", k_sin, 1},
-    {"cos", k_cos, 1},
-    {"atan2", k_atan2, 1},
-    {"sqrt", k_sqrt, 1},
-    {"mul_add_x8", k_mul8, 1},
+    {"sin_x2", k_sin2, 1},
+    {"sin_x4", k_sin4, 1},
+    {"cos_x2", k_cos2, 1},
+    {"cos_x4", k_cos4, 1},
+    {"atan2_x2", k_atan2_2, 1},
+    {"atan2_x4", k_atan2_4, 1},
+    {"sqrt_x4", k_sqrt4, 1},
+    {"sqrt_x8", k_sqrt8, 1},
+    {"mul_add_x32", k_mul32, 1},
+    {"mul_add_x64", k_mul64, 1},
     {"div_add_x8", k_div8, 1},
+    {"div_add_x16", k_div16, 1},
     {HMPLANT_PREFIX "_dependent_angles", k_dependent_angles, 1},
     {HMPLANT_PREFIX "_mass_matrix", k_mass_matrix, 1},
     {HMPLANT_PREFIX "_coriolis_matrix", k_coriolis_matrix, 1},
