@@ -116,41 +116,62 @@ def study(out: Path, paths: Paths | None = None, log=print) -> dict:
         "predicted_continuous_ct_rms_error": _rms(e_pred).tolist(),
         "model_torque_error_rms": _rms(dtau).tolist(),
         "gains": {k: list(case.gains[k]) for k in ("Kp", "Kv")},
+        "paper_plant": Path(sc.models["plant"].given).name,
+        "paper_estimated": Path(table2.scenario.models["estimated"].given).name,
         "model_torque_error_rms_by_parameter": parts.tolist(),
     }
     (out / "summary.json").write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
-    (out / "report.md").write_text(_report(doc, sc, case))
+    (out / "report.md").write_text(_report(doc, sc, case, exp.scenario))
     return doc
 
 
-def _report(doc, sc, case) -> str:
+def _experiment_text(ex) -> str:
+    """What the experiment's plant and sensors add to the paper's machine, from its scenario."""
+    a, se = ex.actuation, ex.sensors
+    parts = []
+    if a is not None:
+        parts.append(f"viscous friction {_pair(a.viscous, 1.0, '{:g}')} N m s/rad and smooth Coulomb friction "
+                     f"{_pair(a.coulomb, 1.0, '{:g}')} N m")
+    if se is not None:
+        if se.counts_per_rev:
+            parts.append(f"an encoder of {se.counts_per_rev} counts per revolution")
+        parts.append(f"torque noise of {_pair(se.torque_sigma, 1e3, '{:g}')} mN m (sigma)")
+        if se.delay_samples:
+            parts.append(f"a torque delay of {se.delay_samples} samples")
+    return ", ".join(parts) if parts else "no friction and exact sensors"
+
+
+def _report(doc, sc, case, ex) -> str:
     names = doc["theta_names"]
     th, th_hat, sd = (np.asarray(doc[k]) for k in ("theta_true", "theta_hat", "theta_std"))
     flt = doc["filter"]
     L = ["# The identified model in control", "",
          "Written by `python -m hmgen.sim identified-control` (`sim/identified_control.py`); do not edit.", "",
-         f"**Experiment.** `sim/scenarios/identification_experiment.toml`: the Table 1 machine with viscous and "
-         f"smooth Coulomb friction on both cranks, a 16-bit encoder and 20 / 30 mN m torque noise, followed "
-         f"under computed torque along a four-harmonic excitation.  What its sensors log is the only input of "
+         f"**Experiment.** `sim/scenarios/identification_experiment.toml`: its plant ({Path(ex.models['plant'].given).name}) "
+         f"with {_experiment_text(ex)}, followed under computed torque along a multi-harmonic excitation for "
+         f"{ex.horizon:g} s.  What its sensors log is the only input of "
          f"`python -m hmgen.sim identify` ({doc['samples_used']} samples used; {flt['type']}, cut-off "
          f"{flt['cutoff_hz']:.1f} Hz {flt['cutoff_source']}; condition number {doc['condition_number']:.3g}).", "",
-         "| base parameter | Table 1 (truth) | identified | std | error / std |", "|---|---:|---:|---:|---:|"]
+         f"| base parameter | {doc['paper_plant']} (truth) | identified | std | error / std |",
+         "|---|---:|---:|---:|---:|"]
     for n, a, b, s in zip(names, th, th_hat, sd):
         L.append(f"| `{n}` | {a:.6g} | {b:.6g} | {s:.3g} | {(b - a) / s:+.2f} |")
-    L += ["", "**Control.** The paper's scenario (`sim/scenarios/paper.toml`, plant Table 1 without friction, "
-          "10 s, dt = 1e-4 s) with its `estimated` model replaced: rms tracking error q1 / q2 [mrad].", "",
-          "| case | Table 2 model | identified model | exact model |", "|---|---:|---:|---:|"]
+    L += ["", f"**Control.** The paper's scenario (`sim/scenarios/paper.toml`, plant {doc['paper_plant']}"
+          f"{' without friction' if sc.actuation is None else ''}, {sc.horizon:g} s, dt = {sc.dt:g} s) with its "
+          f"`estimated` model ({doc['paper_estimated']}) replaced by the identified one: rms tracking error "
+          "q1 / q2 [mrad].", "",
+          f"| case | {doc['paper_estimated']} | identified model | exact model |", "|---|---:|---:|---:|"]
     for name, r in doc["rms_error"].items():
-        ex = _pair(r["exact"]) if "exact" in r else "-"
-        L.append(f"| `{name}` | {_pair(r['table2'])} | {_pair(r['identified'])} | {ex} |")
+        exact = _pair(r["exact"]) if "exact" in r else "-"
+        L.append(f"| `{name}` | {_pair(r['table2'])} | {_pair(r['identified'])} | {exact} |")
     ct, ctc = doc["rms_error"]["ct_estimated"], doc["rms_error"]["ct_estimated_continuous"]
     fall = np.asarray(ct["table2"]) / np.asarray(ct["identified"])
     above = np.asarray(ct["identified"]) / np.asarray(ct["exact"])
     pred = np.asarray(doc["predicted_continuous_ct_rms_error"])
     parts = np.asarray(doc["model_torque_error_rms_by_parameter"])
     L += ["", f"With the paper's gains (Kp = {tuple(case.gains['Kp'])}, Kv = {tuple(case.gains['Kv'])}) computed "
-          f"torque's rms error falls by {fall[0]:.0f}x / {fall[1]:.0f}x from the Table 2 model to the identified "
-          f"one, and stays {above[0]:.1f}x / {above[1]:.1f}x above the exact model's sampled floor.", "",
+          f"torque's rms error falls by {fall[0]:.0f}x / {fall[1]:.0f}x from {doc['paper_estimated']} to the "
+          f"identified model, and stays {above[0]:.1f}x / {above[1]:.1f}x above the exact model's sampled floor.", "",
           "**Why it is not lower.** Two causes, measured separately:", "",
           f"- *Sampling.*  With the exact model the sampled controller still errs by "
           f"{_pair(ct['exact'])} mrad (the zero-order hold at the paper's low gains); in continuous time "
