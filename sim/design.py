@@ -327,7 +327,9 @@ def run(spec: Spec, out: Path) -> dict:
     b, o = result["baseline"], result["optimised"]
     md = [f"# Optimal servo motion: {spec.mechanism}, CV joint q{spec.cv_joint + 1} at {spec.cv_speed:g} rad/s",
           "", f"IPOPT: {stats['status']} after {stats['iterations']} iterations from the servo at rest; "
-          f"objective ({spec.objective}) {stats['objective']:.6g}.", "",
+          f"objective {stats['objective']:.6g} "
+          + ("(mean square servo torque over the nodes [N^2 m^2], the square of the rms)"
+             if spec.objective == "rms_torque" else "(servo energy per cycle, |P| smoothed [J])") + ".", "",
           "| motion | servo RMS torque [N m] | peak [N m] | energy/cycle [J] | max output error [m] | "
           "constraint violation |", "|---|---:|---:|---:|---:|---:|",
           f"| inverse kinematics | {b['rms_torque']:.4g} | {b['peak_torque']:.4g} | {b['energy']:.4g} | "
