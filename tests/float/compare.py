@@ -194,12 +194,39 @@ def run(h, sts, rng, perturb=None):
             for label, short, phi in variants(h) for s in sts]
 
 
+def ik_chain_measure(meta, function: str, s) -> float | None:
+    """The inverse kinematics' own singularity measure at the state (|sin| at
+    the elbow of each chain it solves, from the reference's positions), or
+    None for a function that is not inverse kinematics.  Its refusals follow
+    this measure, not the state's: a crank-coupler pair can be straight
+    where the dependent-coordinate Jacobian is well conditioned."""
+    ik = meta.get("inverse_kinematics") or {}
+    if not ik.get("available"):
+        return None
+    if function == "inverse_kinematics":
+        coords = [c["coordinate"] for c in ik["chains"]]
+    elif function in ik.get("servo_functions", {}):
+        coords = [ik["servo_functions"][function]["servo"]]
+    else:
+        return None
+    from hmgen.verify.gate import ik_geometry
+    _, chains = ik_geometry(Reference(meta), s.p, s.mode, s.q)
+    return min(c["measure"] for c, spec in zip(chains, ik["chains"]) if spec["coordinate"] in coords)
+
+
 def status_disagreements(h, points):
     """Where the double library accepts a consistent state whose measure is
-    above the float threshold, the float library must accept it too."""
+    above the float threshold, the float library must accept it too (for
+    inverse kinematics: the measure of the chains it solves, with a factor
+    2 for the float rounding of that measure)."""
+    tol32 = h.meta["precisions"]["float"]["singularity_tol"]
+    tol64 = h.meta["precisions"]["double"]["singularity_tol"]
     out = []
     for pt in points:
         s = pt.state
+        m_ik = ik_chain_measure(h.meta, pt.function, s)
+        if m_ik is not None and (m_ik < 2 * tol32 if pt.st64 == 0 else m_ik < 100 * tol64):
+            continue  # near the solved chains' own singularity or reach limit: a refusal is right
         if pt.st64 != 0:
             out.append(f"{pt.function} at {s.label} mode {s.mode:+d} q={s.q}: double returned "
                        f"{h.status_name.get(pt.st64, pt.st64)} at a consistent state (measure {s.measure:.3g})")
