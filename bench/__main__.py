@@ -168,12 +168,6 @@ def _json(o):
     raise TypeError(type(o))
 
 
-# Unit-cost kernels of bench/csrc/bench_c.c: (name at k operations, at 2k, k)
-UNIT_KERNELS = {"sin": ("sin_x2", "sin_x4", 2), "cos": ("cos_x2", "cos_x4", 2),
-                "atan2": ("atan2_x2", "atan2_x4", 2), "sqrt": ("sqrt_x4", "sqrt_x8", 4),
-                "addmul": ("mul_add_x32", "mul_add_x64", 64), "div": ("div_add_x8", "div_add_x16", 8)}
-
-
 def unit_costs(c: dict) -> dict:
     """Throughput cost of one operation [ns] from the two sizes of its
     kernel: (t(2k) - t(k)) / k cancels the harness loop and its overlap with
@@ -181,7 +175,7 @@ def unit_costs(c: dict) -> dict:
     additions (64 operations); a division kernel's term has two additions
     besides its division, which are taken off."""
     unit = {op: max(c[big]["median"] - c[small]["median"], 0.0) / k
-            for op, (small, big, k) in UNIT_KERNELS.items()}
+            for op, (small, big, k) in report.UNIT_KERNELS.items()}
     unit["div"] = max(unit["div"] - 2.0 * unit["addmul"], 0.0)
     return unit
 

@@ -10,8 +10,11 @@ SECTIONS = ("Machine", "Per-call timings of the C library", "Baselines", "Peers 
 C_FUNCS = ("fivebar_dependent_angles", "fivebar_mass_matrix", "fivebar_coriolis_matrix", "fivebar_gravity_vector",
            "fivebar_inverse_dynamics", "fivebar_forward_dynamics", "fivebar_regressor", "fivebar_computed_torque",
            "fivebar_sliding_mode", "rk4_step_sliding_mode", "rk4_step_model")
-PRIMS = ("empty_loop", "sin_x2", "sin_x4", "cos_x2", "cos_x4", "atan2_x2", "atan2_x4", "sqrt_x4", "sqrt_x8",
-         "mul_add_x32", "mul_add_x64", "div_add_x8", "div_add_x16")
+# Unit-cost kernels of bench/csrc/bench_c.c: operation -> (kernel at k operations, at 2k, k)
+UNIT_KERNELS = {"sin": ("sin_x2", "sin_x4", 2), "cos": ("cos_x2", "cos_x4", 2),
+                "atan2": ("atan2_x2", "atan2_x4", 2), "sqrt": ("sqrt_x4", "sqrt_x8", 4),
+                "addmul": ("mul_add_x32", "mul_add_x64", 64), "div": ("div_add_x8", "div_add_x16", 8)}
+PRIMS = ("empty_loop", *(k for small, big, _ in UNIT_KERNELS.values() for k in (small, big)))
 
 
 def _ns(x) -> str:

@@ -104,11 +104,12 @@ def work_sizes(f: ca.Function) -> dict:
     return {"arg": int(f.sz_arg()), "res": int(f.sz_res()), "iw": int(f.sz_iw()), "w": w}
 
 
-def _workspace_body(name: str, alg, seq, real_size: int) -> tuple[str, int]:
+def _workspace_body(name: str, alg, seq, nbytes: int) -> tuple[str, int]:
     """The body again, every value in the caller's work vector
-    (``sx_schedule.render``): ``static int <name>_ws(...)``, and its length."""
-    _, nvars = sx_schedule.render(alg, seq)
-    mode = "reread" if nvars * real_size > WORKSPACE_REACH else "fixed"
+    (``sx_schedule.render``; ``nbytes``: the values' size in bytes, which
+    decides whether the base pointer is re-read): ``static int
+    <name>_ws(...)``, and its length."""
+    mode = "reread" if nbytes > WORKSPACE_REACH else "fixed"
     lines, nvars = sx_schedule.render(alg, seq, workspace=mode)
     head = _BODY.format(f"{name}_ws")
     text = head + "\n".join(lines + ["  return 0;"]) + "\n}\n"
@@ -136,21 +137,16 @@ def _reschedule(text: str, functions: dict, shared_reciprocals: bool = False,
         if shared_reciprocals:
             alg, _ = sx_divisions.shared_reciprocals(alg)
         seq = sx_schedule.order(alg)
-        ws_text, workspace[name] = _workspace_body(name, alg, seq, real_size)
-        at = text.index(head)
-        text = text[:at] + ws_text + text[at:]
-        start += len(ws_text)
-        end += len(ws_text)
+        lines, nvars = sx_schedule.render(alg, seq)
+        ws_text, workspace[name] = _workspace_body(name, alg, seq, nvars * real_size)
         sp = None if split_budget is None else sx_split.split(alg, seq, split_budget, recompute_ops, max_ratio)
-        if sp is None:
-            lines, _ = sx_schedule.render(alg, seq)
-            text = text[:start] + "\n".join(lines + ["  return 0;"]) + text[end:]
-            continue
-        helpers, calls = sx_split.render(entries[name], sp)
-        text = text[:start] + "\n".join(calls + ["  return 0;"]) + text[end:]
+        helpers = []
+        if sp is not None:
+            helpers, lines = sx_split.render(entries[name], sp)
+            split_any = True
+        text = text[:start] + "\n".join(lines + ["  return 0;"]) + text[end:]
         at = text.index(head)
-        text = text[:at] + "\n".join(helpers) + "\n" + text[at:]
-        split_any = True
+        text = text[:at] + ws_text + "".join(h + "\n" for h in helpers) + text[at:]
     if split_any:
         at = _first_body(text)
         text = text[:at] + sx_split.NOINLINE + "\n" + text[at:]

@@ -218,7 +218,7 @@ def build_library(out: str | Path | None = None, generated_dir: str | Path | Non
 def _stale(lib: Path, gen: Path) -> bool:
     # Only the loop's own sources go into libhmsim (batch.c does not).
     return is_stale(lib, [*(f for f in gen.iterdir() if f.suffix in (".c", ".h", ".inc")),
-                                 *CSRC.glob("hmsim.*")])
+                          *CSRC.glob("hmsim.*")])
 
 
 class Loop:

@@ -28,6 +28,7 @@ import numpy as np
 from scipy import signal
 
 from .errors import HmgenError
+from .metrics import rms
 from .params import load_params
 from .run import Paths, run
 from . import identify
@@ -69,11 +70,7 @@ def predicted_error(lib, scenario, case, p_model: np.ndarray, theta_err: np.ndar
     for i in range(q.shape[1]):
         sys_i = signal.lti([1.0], [1.0, kv[i], kp[i]])
         _, e[:, i], _ = signal.lsim(sys_i, w[:, i], t)
-    return e, dtau, np.sqrt(np.mean(part ** 2, axis=0))
-
-
-def _rms(x) -> np.ndarray:
-    return np.sqrt(np.mean(np.asarray(x) ** 2, axis=0))
+    return e, dtau, rms(part)
 
 
 def _pair(v, scale=1e3, fmt="{:.4g}") -> str:
@@ -113,8 +110,8 @@ def study(out: Path, paths: Paths | None = None, log=print) -> dict:
         "rms_error": {name: {"table2": m2[name]["rms_error"], "identified": mi[name]["rms_error"],
                              **({"exact": m2[ref]["rms_error"]} if ref else {})}
                       for name, ref in COMPARED},
-        "predicted_continuous_ct_rms_error": _rms(e_pred).tolist(),
-        "model_torque_error_rms": _rms(dtau).tolist(),
+        "predicted_continuous_ct_rms_error": rms(e_pred).tolist(),
+        "model_torque_error_rms": rms(dtau).tolist(),
         "gains": {k: list(case.gains[k]) for k in ("Kp", "Kv")},
         "paper_plant": Path(sc.models["plant"].given).name,
         "paper_estimated": Path(table2.scenario.models["estimated"].given).name,

@@ -71,7 +71,9 @@ def friction_names(q_names) -> list[str]:
 def _batch_regressor(lib):
     # The library's own batch call <p>_batch_regressor (generated/<p>_batch.h):
     # one call for every sample, vectorised across states, a status per state.
-    fn = ctypes.CDLL(str(lib.lib_path))[f"{lib.prefix}_batch_regressor"]
+    # (the binding's own handle: ctypes keeps the function object, and its
+    # argtypes, on it across calls)
+    fn = getattr(lib.lib, f"{lib.prefix}_batch_regressor")
     fn.restype = ctypes.c_int
     fn.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_size_t] + [ctypes.c_void_p] * 5
     return fn

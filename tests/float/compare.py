@@ -194,13 +194,13 @@ def run(h, sts, rng, perturb=None):
             for label, short, phi in variants(h) for s in sts]
 
 
-def ik_chain_measure(meta, function: str, s) -> float | None:
+def ik_chain_measure(ref: Reference, function: str, s) -> float | None:
     """The inverse kinematics' own singularity measure at the state (|sin| at
     the elbow of each chain it solves, from the reference's positions), or
     None for a function that is not inverse kinematics.  Its refusals follow
     this measure, not the state's: a crank-coupler pair can be straight
     where the dependent-coordinate Jacobian is well conditioned."""
-    ik = meta.get("inverse_kinematics") or {}
+    ik = ref.meta.get("inverse_kinematics") or {}
     if not ik.get("available"):
         return None
     if function == "inverse_kinematics":
@@ -210,7 +210,7 @@ def ik_chain_measure(meta, function: str, s) -> float | None:
     else:
         return None
     from hmgen.verify.gate import ik_geometry
-    _, chains = ik_geometry(Reference(meta), s.p, s.mode, s.q)
+    _, chains = ik_geometry(ref, s.p, s.mode, s.q)
     return min(c["measure"] for c, spec in zip(chains, ik["chains"]) if spec["coordinate"] in coords)
 
 
@@ -221,10 +221,11 @@ def status_disagreements(h, points):
     2 for the float rounding of that measure)."""
     tol32 = h.meta["precisions"]["float"]["singularity_tol"]
     tol64 = h.meta["precisions"]["double"]["singularity_tol"]
+    ref = Reference(h.meta)
     out = []
     for pt in points:
         s = pt.state
-        m_ik = ik_chain_measure(h.meta, pt.function, s)
+        m_ik = ik_chain_measure(ref, pt.function, s)
         if m_ik is not None and (m_ik < 2 * tol32 if pt.st64 == 0 else m_ik < 100 * tol64):
             continue  # near the solved chains' own singularity or reach limit: a refusal is right
         if pt.st64 != 0:
