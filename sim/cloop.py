@@ -215,7 +215,7 @@ def build_library(out: str | Path | None = None, generated_dir: str | Path | Non
     return out
 
 
-def _stale(lib: Path, gen: Path) -> bool:
+def library_is_stale(lib: Path, gen: Path) -> bool:
     # Only the loop's own sources go into libhmsim (batch.c does not).
     return is_stale(lib, [*(f for f in gen.iterdir() if f.suffix in (".c", ".h", ".inc")),
                           *CSRC.glob("hmsim.*")])
@@ -245,12 +245,12 @@ class Loop:
         gen = _generated_dir(name, generated_dir)
         self.name = name
         self.path = Path(lib_path) if lib_path is not None else cbuild.paths(name).hmsim
-        if build and (not self.path.exists() or _stale(self.path, gen)):
+        if build and (not self.path.exists() or library_is_stale(self.path, gen)):
             build_library(self.path, gen, name=name)
         if not self.path.exists():
             raise FileNotFoundError(f"{self.path} does not exist; run `make sim` (or build it with "
                                     "sim.cloop.build_library)")
-        if _stale(self.path, gen):
+        if library_is_stale(self.path, gen):
             raise FileNotFoundError(f"{self.path} is older than the sources it is built from "
                                     f"({gen}, {CSRC}); rebuild it with `make sim`")
         self.meta = load_meta(gen / f"{name}_meta.json")

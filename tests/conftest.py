@@ -150,13 +150,13 @@ def sim_env(verified, tmp_path_factory):
     def get(name: str | None = None) -> SimEnv:
         name = name or DEFAULT
         if name not in cache:
-            from hmgen.sim.cloop import _stale as loop_is_stale, build_library
+            from hmgen.sim.cloop import build_library, library_is_stale
             from hmgen.sim.run import Paths
 
             v = verified(name)
             hmsim = v.paths.hmsim
             made = v.lib.parent == cbuild.paths(name).lib.parent
-            if not made or loop_is_stale(hmsim, v.generated):  # sim.cloop's own rule for its library
+            if not made or library_is_stale(hmsim, v.generated):  # sim.cloop's own rule for its library
                 out = tmp_path_factory.mktemp(f"hmsim-{name}") / hmsim.name if made else hmsim  # never into build/
                 hmsim = build_library(out, v.generated, name=name)
             cache[name] = SimEnv(Paths(v.lib, hmsim, v.generated, v.stamp), v)
