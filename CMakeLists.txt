@@ -14,12 +14,12 @@ cmake_minimum_required(VERSION 3.16)
 
 # The version is the one the generator wrote into the header, so the package
 # and FIVEBAR_VERSION_* cannot disagree.
-file(STRINGS "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar_common.h" _fivebar_version_lines
+file(STRINGS "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar/fivebar_common.h" _fivebar_version_lines
      REGEX "^#define FIVEBAR_VERSION_(MAJOR|MINOR|PATCH) ")
 foreach(_part MAJOR MINOR PATCH)
   string(REGEX MATCH "FIVEBAR_VERSION_${_part} ([0-9]+)" _m "${_fivebar_version_lines}")
   if(NOT _m)
-    message(FATAL_ERROR "generated/fivebar_common.h has no FIVEBAR_VERSION_${_part}")
+    message(FATAL_ERROR "generated/fivebar/fivebar_common.h has no FIVEBAR_VERSION_${_part}")
   endif()
   set(_fivebar_${_part} "${CMAKE_MATCH_1}")
 endforeach()
@@ -31,8 +31,8 @@ include(CMakePackageConfigHelpers)
 
 # Every translation unit of generated/ (one per precision); the bodies are
 # .inc files included by them.  CONFIGURE_DEPENDS re-globs when generated/ changes.
-file(GLOB FIVEBAR_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_LIST_DIR}/generated/*.c")
-file(GLOB FIVEBAR_PUBLIC_HEADERS CONFIGURE_DEPENDS "${CMAKE_CURRENT_LIST_DIR}/generated/*.h")
+file(GLOB FIVEBAR_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar/*.c")
+file(GLOB FIVEBAR_PUBLIC_HEADERS CONFIGURE_DEPENDS "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar/*.h")
 
 add_library(fivebar ${FIVEBAR_SOURCES})
 
@@ -40,9 +40,9 @@ add_library(fivebar ${FIVEBAR_SOURCES})
 # the generator wrote into its header (codegen/cbuild.py owns them); without
 # them it is plain C99 and runs one state at a time.
 option(FIVEBAR_BATCH_SIMD "Vectorise the batch API (GCC or Clang; libmvec through libm)" ON)
-set(_fivebar_batch "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar_batch.c")
+set(_fivebar_batch "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar/fivebar_batch.c")
 if(FIVEBAR_BATCH_SIMD AND EXISTS "${_fivebar_batch}" AND CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  file(STRINGS "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar_batch.h" _fivebar_batch_flags
+  file(STRINGS "${CMAKE_CURRENT_LIST_DIR}/generated/fivebar/fivebar_batch.h" _fivebar_batch_flags
        REGEX "^#define FIVEBAR_BATCH_CFLAGS ")
   string(REGEX REPLACE "^#define FIVEBAR_BATCH_CFLAGS \"(.*)\"$" "\\1" _fivebar_batch_flags "${_fivebar_batch_flags}")
   separate_arguments(_fivebar_batch_flags UNIX_COMMAND "${_fivebar_batch_flags}")

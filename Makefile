@@ -18,10 +18,9 @@ CBATCH      := $(shell $(CBUILD) flags batch)
 MECHANISMS  := $(shell $(CBUILD) mechanisms)
 # The default mechanism (the registry's first) is the one at generated/.
 LIB         := build/lib$(firstword $(MECHANISMS)).so
-GEN_SOURCES := $(wildcard generated/*.c generated/*.h generated/*.inc)
 STAMP       := build/$(firstword $(MECHANISMS)).verified.json
-# generated/ for the default mechanism, generated/<name>/ for the others.
-gendir       = $(if $(filter $(firstword $(MECHANISMS)),$(1)),generated,generated/$(1))
+# Every mechanism, the default included, has its folder generated/<name>/.
+gendir       = generated/$(1)
 LIBS        := $(foreach m,$(MECHANISMS),build/lib$(m).so)
 
 .PHONY: all derive check-generated lib test test-slow sim crosscheck bench fuzz clean venv robustness design identified-control bench-batch check-package
@@ -90,24 +89,25 @@ clean:
 check-package: $(VENV_STAMP)
 	tests/installed/check.sh $(PY)
 
-# Each later stage owns a fragment next to its code.
--include verify/verify.mk
--include sim/sim.mk
--include crosscheck/crosscheck.mk
--include bench/bench.mk
--include tests/tests.mk
--include tests/fuzz/fuzz.mk
--include mutation/mutate.mk
--include embedded/embedded.mk
+# Each later stage owns a fragment next to its code; a missing one is an error
+# (include, not -include), so no target disappears silently.
+include verify/verify.mk
+include sim/sim.mk
+include crosscheck/crosscheck.mk
+include bench/bench.mk
+include tests/tests.mk
+include tests/fuzz/fuzz.mk
+include mutation/mutate.mk
+include embedded/embedded.mk
 
-# The robustness study of issue 16 (sim/sweeps/robustness.toml): ~2400 runs.
+# The robustness study of issue 16 (studies/sweeps/robustness.toml): ~2400 runs.
 robustness: sim
-	$(PY) -m hmgen.sim sweep sim/sweeps/robustness.toml --out out/robustness
+	$(PY) -m hmgen sweep studies/sweeps/robustness.toml --out out/robustness
 
 # Issue 14, item 4: identify the five-bar from a simulated experiment, then
 # run the paper's controllers with the result (docs/identified_control.md).
 identified-control: sim
-	$(PY) -m hmgen.sim identified-control --out out/identified_control
+	$(PY) -m hmgen identified-control --out out/identified_control
 	cp out/identified_control/report.md docs/identified_control.md
 
 # The batch API's time per state from 1 to 1e6 states (issue 16).
@@ -115,8 +115,8 @@ bench-batch: lib $(VENV_STAMP)
 	$(PY) -m hmgen.bench.batch_scaling --out out/bench
 
 # Motion design (issue 15): hybrid machine vs direct drive, and an optimal servo motion.
-design: lib
-	$(PY) -m hmgen.sim hybrid-vs-direct --out docs
-	$(PY) -m hmgen.sim design sim/designs/fivebar_dwell.toml --out out/design
-	$(PY) -m hmgen.sim design sim/designs/sevenbar_dwell.toml --out out/design_sevenbar
-	$(PY) -m hmgen.sim cv-fluctuation sim/scenarios/cv_motor.toml --out out/cv_fluctuation
+design: verify
+	$(PY) -m hmgen hybrid-vs-direct --out docs
+	$(PY) -m hmgen design design/specs/fivebar_dwell.toml --out out/design
+	$(PY) -m hmgen design design/specs/sevenbar_dwell.toml --out out/design_sevenbar
+	$(PY) -m hmgen cv-fluctuation sim/scenarios/cv_motor.toml --out out/cv_fluctuation

@@ -26,7 +26,7 @@ except ImportError:  # setuptools < 70.1
     from wheel.bdist_wheel import bdist_wheel
 
 HERE = Path(__file__).resolve().parent
-CODE = ["derive", "codegen", "sim", "verify", "crosscheck", "bench"]  # Python packages
+CODE = ["derive", "codegen", "runtime", "sim", "ident", "design", "studies", "fmi", "verify", "crosscheck", "bench"]  # Python packages
 DATA = ["generated", "params"]  # folders the code reads, shipped whole
 DATA_FILES = ["*.toml", "*.md", "*.c", "*.h", "*.inc", "*.json", "*.jinja", "*.casadi", "*.txt"]
 

@@ -37,7 +37,7 @@ def _mujoco_available() -> str | None:
 
 def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinocchio: bool = False) -> dict:
     from hmgen.sim import binding
-    from hmgen.sim.batch import Batch
+    from hmgen.runtime.batch import Batch
     from hmgen.verify import parameters as vparams
 
     cfg = QUICK if quick else FULL
@@ -72,7 +72,7 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinoc
 
     model = fivebar_model()
     b: dict = {}
-    b["ctypes per call (sim.binding)"] = baselines.time_binding(lib, st, cfg["py_repeats"], cfg["py_calls"])
+    b["ctypes per call (runtime.binding)"] = baselines.time_binding(lib, st, cfg["py_repeats"], cfg["py_calls"])
     b["CasADi Function from Python"] = baselines.time_casadi(model, lib, st, cfg["py_repeats"], cfg["py_calls"] // 3)
     for variant in cfg["lambdify"]:
         for mod in ("math", "numpy"):

@@ -41,7 +41,7 @@ def lib_reference(lib, st: States, i):
 
 # --------------------------------------------------------------------------- ctypes per call
 def time_binding(lib, st: States, repeats, calls) -> dict:
-    """sim.binding per call: argument checks, numpy allocation, ctypes."""
+    """runtime.binding per call: argument checks, numpy allocation, ctypes."""
     p = st.p
     return {
         "inverse_dynamics": time_python(lambda i: lib.inverse_dynamics(p, 1, st.q(i), st.dq(i), st.ddq(i)),

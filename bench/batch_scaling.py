@@ -50,7 +50,7 @@ def build(name: str) -> Path:
 def states_file(name: str, path: Path, n: int = 1024) -> Path:
     import numpy as np
 
-    from hmgen.sim.binding import Library
+    from hmgen.runtime.binding import Library
     from hmgen.verify import parameters as VP
     from hmgen.verify.library import load_meta
 

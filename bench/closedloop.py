@@ -8,7 +8,7 @@
   timed next to it with its error against RK4.
 * MuJoCo, Python loop: the MJCF plant stepped by ``mj_step`` with MuJoCo's
   RK4 integrator at the same dt; the same controller (fivebar_sliding_mode of
-  our library through sim.binding, estimated parameters, sgn(s)) evaluated in
+  our library through runtime.binding, estimated parameters, sgn(s)) evaluated in
   Python every step from MuJoCo's q1, q2, dq1, dq2 - what a user who takes
   MuJoCo as the plant and our law as the controller would run.
 * MuJoCo, C rollout: ``mujoco.rollout`` replays our loop's torque sequence

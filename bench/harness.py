@@ -26,7 +26,7 @@ from hmgen.codegen import cbuild
 
 REPO = Path(__file__).resolve().parent.parent
 BUILD = REPO / "build"
-GENERATED = REPO / "generated"
+GENERATED = REPO / "generated" / "fivebar"
 CSRC = Path(__file__).resolve().parent / "csrc"
 # The flags every harness of ours builds with (codegen/cbuild.py owns them).
 CFLAGS = cbuild.FLAGS["strict"]

@@ -121,7 +121,7 @@ def render(res) -> str:
             notes.append(f"of which Python loop body {_ns(row['python_overhead']['median'])}")
         L.append(f"| {name} | {cells[0]} | {cells[1]} | {cells[2]} | {cells[3]} | {'; '.join(notes)} |")
     L.append("")
-    L.append("- *ctypes per call*: `sim.binding.Library` (shape checks, numpy output allocation, ctypes) - the "
+    L.append("- *ctypes per call*: `runtime.binding.Library` (shape checks, numpy output allocation, ctypes) - the "
              "price of calling the C library once per state from Python; see the batch API below.")
     L.append("- *CasADi Function*: the SX functions the C is generated from (`codegen.declarations.build`), called "
              "positionally from Python (virtual machine evaluation plus DM conversion).")
@@ -142,10 +142,10 @@ def render(res) -> str:
     L.append("## Batch API")
     L.append("")
     bt = res["batch"]
-    per = res["baselines"]["ctypes per call (sim.binding)"]
-    L.append(f"`sim.batch.Batch` (`build/libhmbatch_<p>.so`, forwarding to the generated vectorised `<p>_batch_*` "
+    per = res["baselines"]["ctypes per call (runtime.binding)"]
+    L.append(f"`runtime.batch.Batch` (`build/libhmbatch_<p>.so`, forwarding to the generated vectorised `<p>_batch_*` "
              f"calls), N = {bt['n']:,} states, "
-             f"{bt['inverse_dynamics']['repeats']} repeats, vs one `sim.binding` call per state:")
+             f"{bt['inverse_dynamics']['repeats']} repeats, vs one `runtime.binding` call per state:")
     L.append("")
     L.append("| function | batch, per state | per-call ctypes | speed-up | C alone |")
     L.append("|---|---:|---:|---:|---:|")
@@ -246,7 +246,7 @@ def render(res) -> str:
     L.append("## Operation counts")
     L.append("")
     fresh = res["derivation"]["operations"]
-    L.append("CasADi operation count of each generated function (`generated/fivebar_meta.json` `op_count`, the "
+    L.append("CasADi operation count of each generated function (`generated/fivebar/fivebar_meta.json` `op_count`, the "
              "sources of the measured library) and of the fresh derivation timed above:")
     L.append("")
     L.append("| function | ops (generated/) | ops (fresh derivation) |")
@@ -451,7 +451,7 @@ def peers_section(res) -> list[str]:
         L.append(f"Skipped: {res.get('pinocchio_skipped')}.")
     else:
         cv, a = pn["caveats"], pn["agreement"]
-        L.append(f"`bench/pinocchio_fivebar.py` builds the tree from `generated/fivebar_meta.json` and the Table 1 "
+        L.append(f"`bench/pinocchio_fivebar.py` builds the tree from `generated/fivebar/fivebar_meta.json` and the Table 1 "
                  f"parameters (bodies in the order {', '.join(pn['body_order'])}; revolute joints about z, each "
                  "body's mass centre, mass and inertia), with a `RigidConstraintModel` of type `CONTACT_3D` "
                  "joining the tips of links 3 and 4.  `bench/csrc/bench_pinocchio.cpp` is compiled against the "

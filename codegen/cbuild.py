@@ -83,7 +83,7 @@ class Paths:
 
 
 def generated_dir(name: str) -> Path:
-    return GENERATED if name == default_mechanism() else GENERATED / name
+    return GENERATED / name
 
 
 def paths(name: str | None = None, generated: Path | str | None = None, build: Path | str | None = None) -> Paths:

@@ -10,7 +10,7 @@
 :mod:`crosscheck.control` (Sec. 3).  :mod:`crosscheck.context` builds the
 derived model once per run; :mod:`crosscheck.compare` runs the checks;
 :mod:`crosscheck.report` renders ``docs/paper_crosscheck.json`` and ``.md``.
-Parameter names and order come from ``generated/fivebar_meta.json``
+Parameter names and order come from ``generated/fivebar/fivebar_meta.json``
 (:mod:`crosscheck.meta`), Tables 1 and 2 from ``params/``
 (:mod:`crosscheck.tables`).  Run ``python -m hmgen.crosscheck --out docs``.
 """

@@ -20,7 +20,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    from hmgen.sim.errors import InvalidParametersError
+    from hmgen.runtime.errors import InvalidParametersError
 
     try:
         ctx = context.build(context.FAST if args.fast else context.FULL, meta_path=args.meta)

@@ -68,7 +68,7 @@ class Context:
     ----------
     model : derive.model.DerivedModel
     meta : Meta
-        Parameter names and order (``generated/fivebar_meta.json``).
+        Parameter names and order (``generated/fivebar/fivebar_meta.json``).
     tables : dict
         ``{"Table 1": p, "Table 2": p}`` from ``params/``.
     sizes : Sizes

@@ -183,7 +183,7 @@ class Check:
     def recheck(self, ctx, cex, fb=None):
         """Re-evaluate a reported counterexample: (printed, correct) of its quantity and component.
 
-        ``fb``, a compiled library (``sim.binding.Library``), is used by the checks whose
+        ``fb``, a compiled library (``runtime.binding.Library``), is used by the checks whose
         counterexample is a simulation; the others ignore it.
         """
         st = ctx.state_from_json(cex["state"])

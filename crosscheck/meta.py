@@ -1,7 +1,7 @@
 """The five-bar's generated contract, as far as the cross-check needs it.
 
 The derivation decides the parameter names and their order in ``p[]``; the
-generator records them in ``generated/fivebar_meta.json`` (``docs/contract.md``).
+generator records them in ``generated/fivebar/fivebar_meta.json`` (``docs/contract.md``).
 The cross-check reads them from there, so a parameter renamed or reordered
 in the mechanism description reaches the report without a second edit.
 """

@@ -22,7 +22,7 @@ but another equation defines are given their correct values.
 
 Discrepancies are relative (to the size of the correct value, or of the terms of a residual);
 angles are compared mod 2 pi. `<1e-12` means agreement to round-off. A counterexample's state can
-be reproduced with the library (`sim.binding.Library`; `mode` is the assembly branch, +1 the
+be reproduced with the library (`runtime.binding.Library`; `mode` is the assembly branch, +1 the
 paper's) or with `derive.model.fivebar_model()`. The parameters, in the order of `p`:
 {order}.
 """

@@ -16,8 +16,8 @@ TABLE_FILES = {"Table 1": "table1.toml", "Table 2": "table2.toml"}
 
 
 def load_table(path: Path, meta: Meta) -> tuple:
-    """One parameter file as a tuple in the meta's ``p[]`` order (raises ``sim.errors.InvalidParametersError``)."""
-    from hmgen.sim.params import load_params
+    """One parameter file as a tuple in the meta's ``p[]`` order (raises ``runtime.errors.InvalidParametersError``)."""
+    from hmgen.runtime.params import load_params
 
     # No geometry scan: it needs the compiled library, and the cross-check
     # must run from the derivation alone.

@@ -4,8 +4,8 @@
 #
 # The measured function list comes from the meta files' "functions" (one set
 # per entry of their "precisions"), never from this file; the sources are
-# every generated/*.c.  The example is built once per controller precision in
-# EMB_EXAMPLES (f32 when generated/fivebar_f32.h exists).
+# every generated/fivebar/*.c.  The example is built once per controller precision in
+# EMB_EXAMPLES (f32 when generated/fivebar/fivebar_f32.h exists).
 
 ARM_PREFIX       ?= arm-none-eabi-
 ARM_CC           := $(ARM_PREFIX)gcc
@@ -13,10 +13,10 @@ ARM_SIZE         := $(ARM_PREFIX)size
 QEMU_ARM         ?= qemu-system-arm
 EMB_APT_PACKAGES := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
 
-EMB_LIB_SOURCES  ?= $(wildcard generated/*.c)
-EMB_LIB_DEPS     := $(wildcard generated/*.c generated/*.h generated/*.inc)
-EMB_EXAMPLES     ?= f64 $(if $(wildcard generated/fivebar_f32.h),f32)
-EMB_METAS        ?= generated/fivebar_meta.json
+EMB_LIB_SOURCES  ?= $(wildcard generated/fivebar/*.c)
+EMB_LIB_DEPS     := $(wildcard generated/fivebar/*.c generated/fivebar/*.h generated/fivebar/*.inc)
+EMB_EXAMPLES     ?= f64 $(if $(wildcard generated/fivebar/fivebar_f32.h),f32)
+EMB_METAS        ?= generated/fivebar/fivebar_meta.json
 EMB_DIR          := build/embedded
 EMB_DOC          ?= docs/embedded.md
 
@@ -29,12 +29,12 @@ EMB_INC     := -Igenerated -Iexamples -Iembedded -I$(EMB_DIR)
 # file I/O (output goes through semihost.c).
 EMB_LDFLAGS := $(EMB_ARCH) -nostartfiles --specs=nosys.specs -Wl,--gc-sections -Tembedded/m4.ld
 
-EMB_LIB_OBJS := $(patsubst generated/%.c,$(EMB_DIR)/lib/%.o,$(EMB_LIB_SOURCES))
+EMB_LIB_OBJS := $(patsubst generated/fivebar/%.c,$(EMB_DIR)/lib/%.o,$(EMB_LIB_SOURCES))
 EMB_SUPPORT  := $(EMB_DIR)/support/startup_m4.o $(EMB_DIR)/support/semihost.o $(EMB_DIR)/support/example_io.o
 EMB_LIB_A    := $(EMB_DIR)/libfivebar_m4.a
 # One measurement firmware per precision: every function in both forms does
 # not fit the 1 MB part the linker script describes.
-EMB_BENCHES  ?= f64 $(if $(wildcard generated/fivebar_f32.h),f32)
+EMB_BENCHES  ?= f64 $(if $(wildcard generated/fivebar/fivebar_f32.h),f32)
 EMB_ELFS     := $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.elf) $(EMB_BENCHES:%=$(EMB_DIR)/bench_%.elf)
 EMB_RUNS     := $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.out) $(EMB_BENCHES:%=$(EMB_DIR)/bench_%.out)
 EMB_PRECISION_f64 := double
@@ -43,7 +43,7 @@ EMB_PRECISION_f32 := float
 .SECONDARY: $(EMB_SUPPORT) $(EMB_BENCHES:%=$(EMB_DIR)/bench_calls_%.c)
 
 STATIC_LIB   := build/libfivebar.a
-STATIC_OBJS  := $(patsubst generated/%.c,build/static/%.o,$(wildcard generated/*.c))
+STATIC_OBJS  := $(patsubst generated/fivebar/%.c,build/static/%.o,$(wildcard generated/fivebar/*.c))
 EMB_F32_FLAG_f32 := -DEXAMPLE_CONTROLLER_F32
 
 .PHONY: embedded embedded-build embedded-examples embedded-toolchain check-embedded lib-static embedded-ci
@@ -82,7 +82,7 @@ check-embedded: $(EMB_RUNS) $(VENV_STAMP)
 	@if diff -u $(EMB_DOC) $(EMB_DIR)/embedded.check.md; then echo "$(EMB_DOC) is current"; \
 	else echo "$(EMB_DOC) differs from a fresh 'make embedded' (diff above)" >&2; exit 1; fi
 
-$(EMB_DIR)/lib/%.o: generated/%.c $(EMB_LIB_DEPS) | embedded-toolchain
+$(EMB_DIR)/lib/%.o: generated/fivebar/%.c $(EMB_LIB_DEPS) | embedded-toolchain
 	@mkdir -p $(@D)
 	$(ARM_CC) $(EMB_CFLAGS) -fstack-usage -fcallgraph-info=su $(EMB_INC) -c $< -o $@
 
@@ -129,7 +129,7 @@ $(STATIC_LIB): $(STATIC_OBJS)
 	@rm -f $@
 	ar rcs $@ $^
 
-build/static/%.o: generated/%.c $(EMB_LIB_DEPS)
+build/static/%.o: generated/fivebar/%.c $(EMB_LIB_DEPS)
 	@mkdir -p $(@D)
 	$(CC) $(CSTD) -fPIC -fvisibility=hidden -c $< -o $@
 

@@ -15,7 +15,7 @@ function needs no edit here.
 Usage::
 
     python embedded/gen_calls.py [--precision double|float] \
-        --out build/embedded/bench_calls_f64.c generated/fivebar_meta.json [...]
+        --out build/embedded/bench_calls_f64.c generated/fivebar/fivebar_meta.json [...]
 """
 
 from __future__ import annotations

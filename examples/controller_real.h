@@ -1,6 +1,6 @@
 /*
  * The controller's precision, chosen at compile time: double by default,
- * float with -DEXAMPLE_CONTROLLER_F32 (needs generated/fivebar_f32.h).  The
+ * float with -DEXAMPLE_CONTROLLER_F32 (needs generated/fivebar/fivebar_f32.h).  The
  * plant simulation stays in double either way, so a float run measures only
  * what single precision costs the controller.
  */

@@ -20,33 +20,65 @@ library.
 from __future__ import annotations
 
 import importlib
+import importlib.abc
+import importlib.util
+import sys
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
-# In a checkout the subpackages are this folder's siblings; let the package
-# find them there (an installed wheel has them inside this folder instead).
-if not (_HERE / "sim").is_dir() and (_HERE.parent / "sim" / "__init__.py").is_file():
-    __path__.append(str(_HERE.parent))
-ROOT = Path(__path__[-1])
+# The subpackages: in a checkout the editable install maps hmgen.<name> to
+# the folder <name>/ (setup.py's package_dir); a wheel has them inside.
+SUBPACKAGES = ("derive", "codegen", "runtime", "sim", "ident", "design", "studies", "fmi", "verify", "crosscheck",
+               "bench")
+INSTALLED = (_HERE / "sim").is_dir()
+"""True in an installed package, False in a repository checkout."""
+
+ROOT = _HERE if INSTALLED else _HERE.parent
 """The folder that holds ``generated/``, ``params/``, ``sim/`` and ``build/``."""
 
-INSTALLED = ROOT == _HERE
-"""True in an installed package, False in a repository checkout."""
+
+class _SameModule(importlib.abc.Loader):
+    """Loads ``derive.x`` as the module object ``hmgen.derive.x`` itself."""
+
+    def __init__(self, target: str):
+        self.target = target
+
+    def create_module(self, spec):
+        return importlib.import_module(self.target)
+
+    def exec_module(self, module):
+        pass  # already executed under its hmgen name
+
+
+class _OneImportPath(importlib.abc.MetaPathFinder):
+    """In a checkout the folders are also on sys.path under their bare names
+    (``derive``, ``sim``, ...).  Imported after hmgen, a bare name resolves to
+    the hmgen module, so that ``derive.mechanism.Slider`` and
+    ``hmgen.derive.mechanism.Slider`` are one class, not two copies."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname.partition(".")[0] not in SUBPACKAGES:
+            return None
+        return importlib.util.spec_from_loader(fullname, _SameModule("hmgen." + fullname))
+
+
+if not INSTALLED and not any(isinstance(f, _OneImportPath) for f in sys.meta_path):
+    sys.meta_path.insert(0, _OneImportPath())
 
 # name -> (module, attribute): the public API, loaded lazily.
 _EXPORTS = {
-    "Library": ("hmgen.sim.binding", "Library"),
-    "library": ("hmgen.sim.binding", "library"),
-    "HmgenError": ("hmgen.sim.errors", "HmgenError"),
-    "load_params": ("hmgen.sim.params", "load_params"),
-    "param_names": ("hmgen.sim.params", "param_names"),
+    "Library": ("hmgen.runtime.binding", "Library"),
+    "library": ("hmgen.runtime.binding", "library"),
+    "HmgenError": ("hmgen.runtime.errors", "HmgenError"),
+    "load_params": ("hmgen.runtime.params", "load_params"),
+    "param_names": ("hmgen.runtime.params", "param_names"),
     "load_scenario": ("hmgen.sim.scenario", "load_scenario"),
     "open_loop": ("hmgen.sim.run", "open_loop"),
     "simulate": ("hmgen.sim.run", "simulate"),
     "run_scenario": ("hmgen.sim.run", "run"),
-    "read_measurements": ("hmgen.sim.identification.data", "read_csv"),
-    "identify": ("hmgen.sim.identification.pipeline", "identify"),
-    "run_sweep": ("hmgen.sim.sweep", "run_sweep"),
+    "read_measurements": ("hmgen.ident.identification.data", "read_csv"),
+    "identify": ("hmgen.ident.identification.pipeline", "identify"),
+    "run_sweep": ("hmgen.studies.sweep", "run_sweep"),
     "mechanisms": ("hmgen.codegen.cbuild", "mechanisms"),
     "paths": ("hmgen.codegen.cbuild", "paths"),
 }
@@ -69,7 +101,7 @@ def _version() -> str:
 
 
 def data_path(relative: str | Path) -> Path:
-    """A file the package ships (``params/table1.toml``, ``generated/fivebar.h``, ...)."""
+    """A file the package ships (``params/table1.toml``, ``generated/fivebar/fivebar.h``, ...)."""
     p = ROOT / relative
     if not p.exists():
         raise FileNotFoundError(f"hmgen ships no {relative} (looked in {ROOT})")

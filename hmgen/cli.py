@@ -18,14 +18,28 @@ import sys
 COMMANDS = {
     "derive": ("hmgen.codegen.__main__", [], "derive a mechanism and write its C into --out"),
     "verify": ("hmgen.verify.gate", [], "the gate: compiled C against the independent reference"),
-    "sim": ("hmgen.sim.__main__", [], "closed-loop simulation (sim run) and the sim tools"),
-    "identify": ("hmgen.sim.__main__", ["identify"], "base parameters and friction from a measured CSV"),
-    "excite": ("hmgen.sim.__main__", ["excite"], "an excitation trajectory for identification"),
-    "design": ("hmgen.sim.__main__", ["design"], "optimal servo motion for a required output motion"),
-    "sweep": ("hmgen.sim.__main__", ["sweep"], "grid or Monte Carlo studies, on all cores or Dask"),
+    "sim": ("hmgen.sim.__main__", [], "closed-loop simulation (sim run) and animation (sim animate)"),
+    "identify": ("hmgen.ident.identify", [], "base parameters and friction from a measured CSV"),
+    "excite": ("hmgen.ident.excite", [], "an excitation trajectory for identification"),
+    "design": ("hmgen.design.motion", [], "optimal servo motion for a required output motion"),
+    "design-machine": ("hmgen.design.machine.__main__", [],
+                       "co-design the machine: linkage, counterweights, flywheel and servo motion for a task"),
+    "servo-motion": ("hmgen.design.servo_motion", [], "the servo motion that gives the output a law (e.g. a dwell)"),
+    "sweep": ("hmgen.studies.sweep", [], "grid or Monte Carlo studies, on all cores or Dask"),
+    "hybrid-vs-direct": ("hmgen.studies.hybrid_vs_direct", [],
+                         "servo torque, power and energy: hybrid machine vs direct drive"),
+    "cv-fluctuation": ("hmgen.studies.cv_fluctuation", [], "the CV motor's speed fluctuation against flywheel inertia"),
+    "identified-control": ("hmgen.studies.identified_control", [],
+                           "identify the five-bar from a simulated experiment and control it with the result"),
+    "fmu": ("hmgen.fmi.__main__", [], "a Functional Mock-up Unit (FMI 2 or 3) of a mechanism or a controller"),
     "crosscheck": ("hmgen.crosscheck.__main__", [], "the paper's equations against the derivation"),
     "bench": ("hmgen.bench.__main__", [], "benchmarks against a baseline and peers"),
 }
+
+# `hmgen sim <tool>` before the tools left sim/: still accepted, with a note
+# on stderr that names the command's new place.
+MOVED_FROM_SIM = ("identify", "excite", "design", "servo-motion", "sweep", "hybrid-vs-direct", "cv-fluctuation",
+                  "identified-control")
 
 
 def _usage() -> str:
@@ -68,6 +82,9 @@ def main(argv=None) -> int:
         print(f"hmgen: unknown command {argv[0]!r}; commands: {', '.join([*COMMANDS, 'scenarios'])}",
               file=sys.stderr)
         return 2
+    if argv[0] == "sim" and len(argv) > 1 and argv[1] in MOVED_FROM_SIM:
+        print(f"hmgen: `hmgen sim {argv[1]}` is now `hmgen {argv[1]}`", file=sys.stderr)
+        argv = argv[1:]
     module, prefix, _ = COMMANDS[argv[0]]
     rest = argv[1:]
     if argv[0] == "sim":

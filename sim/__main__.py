@@ -1,6 +1,7 @@
 """Command line: ``python -m hmgen.sim run SCENARIO --out DIR``, and the tools
-that parse their own arguments: ``identify``, ``excite``, ``sweep``, ``servo-motion``, ``design``,
-``hybrid-vs-direct``, ``animate``, ``cv-fluctuation`` (see each one's ``--help``).
+that parses its own arguments, ``animate``.  The other tools left sim/ for
+ident/, design/ and studies/; ``hmgen <tool>`` runs each (``hmgen sim
+<tool>`` still does, with a note).
 
 Exit status: 0 all cases complete; 2 refused before simulating (unverified
 library, invalid scenario or parameters, missing library, trajectories too
@@ -17,20 +18,14 @@ import sys
 
 import importlib
 
+from hmgen.cli import MOVED_FROM_SIM
+from hmgen import cli
+
 from .run import main_run
 
 # Subcommands implemented by a module's own main(argv) -> exit code.
 TOOLS = {
-    "identify": ("hmgen.sim.identify", "base parameters and friction from a measured CSV, with standard errors"),
-    "identified-control": ("hmgen.sim.identified_control",
-                           "identify the five-bar from a simulated experiment and control it with the result"),
-    "excite": ("hmgen.sim.excite", "an excitation trajectory that keeps the regressor well conditioned"),
-    "sweep": ("hmgen.sim.sweep", "grid or Monte Carlo studies of a scenario, on all cores or Dask"),
-    "servo-motion": ("hmgen.sim.servo_motion", "the servo motion that gives the output a law (e.g. a dwell)"),
-    "design": ("hmgen.sim.design", "optimal servo motion for a required output motion (CasADi + IPOPT)"),
-    "hybrid-vs-direct": ("hmgen.sim.hybrid_vs_direct", "servo torque, power and energy: hybrid machine vs direct drive"),
     "animate": ("hmgen.sim.animate", "a GIF of a run: links, output path, motor torques"),
-    "cv-fluctuation": ("hmgen.sim.cv_fluctuation", "the CV motor's speed fluctuation against flywheel inertia"),
 }
 
 
@@ -38,6 +33,9 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in TOOLS:
         return importlib.import_module(TOOLS[argv[0]][0]).main(argv[1:])
+    if argv and argv[0] in MOVED_FROM_SIM:
+        # `python -m hmgen identify ...`: the command lives at hmgen's top level now.
+        return cli.main(argv)
     ap = argparse.ArgumentParser(prog="python -m hmgen.sim", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     for name, (_, what) in TOOLS.items():
@@ -60,7 +58,7 @@ def main(argv=None) -> int:
                    help="replace the parameter file of [models] KEY (plant, true, estimated, ...); repeatable")
     r.add_argument("--measured-csv", metavar="FILE",
                    help="also write what the sensors log for one case (t,<q>,tau1.. with [sensors]' quantisation, "
-                        "noise and delay), the CSV `python -m hmgen.sim identify --data` reads")
+                        "noise and delay), the CSV `python -m hmgen identify --data` reads")
     r.add_argument("--measured-case", metavar="NAME",
                    help="the case --measured-csv writes (default: the scenario's only case)")
     args = ap.parse_args(argv)

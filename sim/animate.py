@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .binding import library
+from hmgen.runtime.binding import library
 from .figures import geometry_points
-from .params import load_params
+from hmgen.runtime.params import load_params
 
 
 class RunFolderError(ValueError):

@@ -22,11 +22,12 @@ import numpy as np
 
 from hmgen.codegen import cbuild
 
-from .binding import dimensions, load_meta
+from hmgen.runtime.binding import dimensions, load_meta
 from .cv_motor import HmsimCvMotor, cv_struct
-from .errors import InvalidScenarioError, SimulationFault
+from hmgen.runtime.errors import InvalidScenarioError, SimulationFault
 from .scenario import MAX_SINES, Case, Scenario
-from .stale import is_stale
+from hmgen.runtime.stale import is_stale
+from hmgen.runtime.stamp import require_verified, stamp_beside
 
 REPO = cbuild.REPO
 CSRC = Path(__file__).resolve().parent / "csrc"
@@ -238,13 +239,17 @@ class Loop:
     """
 
     def __init__(self, lib_path: str | Path | None = None, generated_dir: str | Path | None = None, *,
-                 name: str | None = None, build: bool = False):
+                 name: str | None = None, build: bool = False, stamp_path: str | Path | None = None,
+                 _trust: str | None = None):
         if name is None and generated_dir is not None:
             name = _name_in(Path(generated_dir))
         name = name or cbuild.default_mechanism()
         gen = _generated_dir(name, generated_dir)
         self.name = name
         self.path = Path(lib_path) if lib_path is not None else cbuild.paths(name).hmsim
+        # The loop compiles the generated sources into itself: it runs only
+        # sources the gate has stamped (the stamp lies beside the loop library).
+        self.stamp = None if _trust else require_verified(gen, stamp_path or stamp_beside(self.path, name))
         if build and (not self.path.exists() or library_is_stale(self.path, gen)):
             build_library(self.path, gen, name=name)
         if not self.path.exists():

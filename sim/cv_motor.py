@@ -34,7 +34,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from .errors import InvalidScenarioError
+from hmgen.runtime.errors import InvalidScenarioError
 
 KEYS = ("joint", "J", "k", "omega_sync", "tau_breakdown", "phase_lock")
 

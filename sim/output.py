@@ -22,7 +22,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from .errors import OutputDirectoryError
+from hmgen.runtime.errors import OutputDirectoryError
 
 #: A folder holding this file is a previous run: replacing it needs no --force.
 RUN_MARKER = "metrics.json"

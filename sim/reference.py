@@ -1,4 +1,4 @@
-"""Slow pure-Python closed loop over :mod:`sim.binding`, one library call at a time.
+"""Slow pure-Python closed loop over :mod:`runtime.binding`, one library call at a time.
 
 It exists only to check the C loop (``sim/csrc/hmsim.c``): same
 discretisation (ZOH controller at dt, RK4 plant, or the law at every RK4
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .binding import Library
-from .errors import LibraryStatusError, SimulationFault
+from hmgen.runtime.binding import Library
+from hmgen.runtime.errors import LibraryStatusError, SimulationFault
 from .scenario import Case, Scenario
 
 

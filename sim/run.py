@@ -4,7 +4,7 @@ Outputs in ``out_dir``: metrics.json, metrics.csv, trajectories.npz,
 report.md, fig*.png, optionally ``trajectories/<case>.csv``, and timing.json
 (wall times; the only output that differs between two runs of the same
 scenario).  ``measured_csv`` also writes one case's sensor signals (what
-``python -m hmgen.sim identify`` reads) to a file of its own.  The folder is written aside and renamed into place whole
+``python -m hmgen identify`` reads) to a file of its own.  The folder is written aside and renamed into place whole
 (:class:`sim.output.StagedDir`), so a run that fails while writing leaves
 ``out_dir`` as it was.
 
@@ -30,15 +30,15 @@ import numpy as np
 from hmgen.codegen import cbuild
 
 from . import adaptive, figures, report
-from .binding import Library
+from hmgen.runtime.binding import Library
 from .cloop import Loop, Run
-from .errors import (InsufficientMemoryError, InvalidScenarioError, LibraryStatusError, OutputDirectoryError,
+from hmgen.runtime.errors import (InsufficientMemoryError, InvalidScenarioError, LibraryStatusError, OutputDirectoryError,
                      OutputWriteError)
-from .identification.measure import write_measured_csv
+from hmgen.sim.sensors import write_measured_csv
 from .metrics import case_metrics, rounded
 from .output import StagedDir, atomic_path, write_json, write_text
 from .scenario import Scenario, load_scenario
-from .stamp import generated_hash, require_verified
+from hmgen.runtime.stamp import generated_hash, require_verified
 
 DISCRETISATION = {
     "controller_sampled": "torque computed every dt from the sampled state and held constant over the period "
@@ -546,7 +546,7 @@ def _warning_line(message, category, filename, lineno, file=None, line=None):
 
 
 def main_run(args) -> int:
-    from .errors import InvalidParametersError, InvalidScenarioError, UnverifiedLibraryError
+    from hmgen.runtime.errors import InvalidParametersError, InvalidScenarioError, UnverifiedLibraryError
 
     paths = Paths(args.lib, args.hmsim, args.generated, args.stamp)
     t0 = time.perf_counter()

@@ -70,13 +70,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InvalidParametersError, InvalidScenarioError
+from hmgen.runtime.errors import InvalidParametersError, InvalidScenarioError
 from .cv_motor import parse_cv_motor
-from .params import load_params
+from hmgen.runtime.params import load_params
 
 CONTROLLERS = ("computed_torque", "sliding_mode", "adaptive")
 CONTROL_MODES = ("sampled", "continuous")
-#: The gains of the fixed-model laws (sim.sweeping tabulates these).
+#: The gains of the fixed-model laws (studies.sweeping tabulates these).
 GAIN_KEYS = {"computed_torque": ("Kp", "Kv"), "sliding_mode": ("P", "Ks", "phi")}
 #: Every law's gains; Gamma has one entry per base parameter, the others one per joint.
 CASE_GAIN_KEYS = {**GAIN_KEYS, "adaptive": ("P", "KD", "Gamma")}

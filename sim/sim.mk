@@ -39,8 +39,8 @@ HMBATCH_LIBS := $(foreach m,$(SIM_MECHANISMS),build/libhmbatch_$(m).so)
 .PHONY: sim-libs
 sim-libs: $(HMSIM_LIBS) $(HMBATCH_LIBS)
 
-# The batch libraries are built here so that sim.batch works right after
-# `make` (sim.batch also builds a missing one on first use).
+# The batch libraries are built here so that runtime.batch works right after
+# `make` (runtime.batch also builds a missing one on first use).
 sim: verify sim-libs
 	$(PY) -m hmgen.sim run sim/scenarios/paper.toml --out out/paper
 	$(PY) -m hmgen.sim run sim/scenarios/slidercrank.toml --out out/slidercrank

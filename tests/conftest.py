@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim.stale import is_stale
+from hmgen.runtime.stale import is_stale
 from tests.approx import assert_approx
 from hmgen.verify import parameters as VP
 from hmgen.verify.gate import parameter_sets as _parameter_sets
@@ -72,8 +72,8 @@ def _made(name: str) -> Verified | None:
     """`make`'s gated build of ``name``, if it is current (see the module doc)."""
     if os.environ.get("HMGEN_TEST_OWN_BUILD"):
         return None
-    from hmgen.sim.errors import UnverifiedLibraryError
-    from hmgen.sim.stamp import require_verified
+    from hmgen.runtime.errors import UnverifiedLibraryError
+    from hmgen.runtime.stamp import require_verified
 
     src = cbuild.paths(name)
     files = parameter_files(name)
@@ -176,14 +176,14 @@ def pytest_report_header(config):
 
 
 def binding(v: Verified):
-    from hmgen.sim.binding import Library
+    from hmgen.runtime.binding import Library
 
     return Library(v.lib, v.meta)
 
 
 @pytest.fixture(scope="session")
 def fb(verified):
-    """The default mechanism's gate-verified library through sim.binding."""
+    """The default mechanism's gate-verified library through runtime.binding."""
     return binding(verified())
 
 

@@ -10,7 +10,7 @@ It transcribes five-bar formulas on purpose, so it is a test helper and the
 gate never uses it; tests/test_reference_numeric.py checks it against the
 generic reference, which makes the two independent routes check each other.
 
-Conventions (SI units), as in ``generated/fivebar.h``:
+Conventions (SI units), as in ``generated/fivebar/fivebar.h``:
 
 * ``p`` has shape (18,): L1 L2 L3 L4 L5 [m], Lc1..Lc4 [m], m1..m4 [kg],
   I1..I4 [kg m^2] (about the mass centre), g [m/s^2].

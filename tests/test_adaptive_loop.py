@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim.binding import Library
+from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import Loop
 from hmgen.sim.scenario import load_scenario, parse_scenario
 from tests.approx import assert_approx
@@ -299,7 +299,7 @@ def test_adaptive_law_runs_for_every_mechanism(sim_env, name, tmp_path):
 
 # ------------------------------------------------------------------ the scenario keys
 def test_adaptive_gains_are_checked_by_key(tmp_path):
-    from hmgen.sim.errors import InvalidScenarioError
+    from hmgen.runtime.errors import InvalidScenarioError
 
     doc = paper_doc()
     bad = copy.deepcopy(doc)

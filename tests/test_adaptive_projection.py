@@ -12,9 +12,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hmgen.sim.binding import Library
+from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import Loop
-from hmgen.sim.errors import InvalidScenarioError
+from hmgen.runtime.errors import InvalidScenarioError
 from hmgen.sim.scenario import parse_scenario
 from tests.scenario_text import paper_doc
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hmgen.sim import adaptive
-from hmgen.sim.binding import Library
+from hmgen.runtime.binding import Library
 from hmgen.sim.run import run
 from hmgen.sim.scenario import Trajectory, load_scenario
 from tests.scenario_text import paper_text

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from hmgen.sim import animate
-from hmgen.sim.binding import library
-from hmgen.sim.params import load_params
+from hmgen.runtime.binding import library
+from hmgen.runtime.params import load_params
 
 REPO = Path(__file__).resolve().parent.parent
 PARAMS = REPO / "params/table1.toml"

@@ -16,9 +16,9 @@ import pytest
 
 from hmgen.codegen import cbuild
 from hmgen.sim import errors
-from hmgen.sim.batch import Batch, BatchError, build_library
-from hmgen.sim.binding import Library
-from hmgen.sim.params import load_params
+from hmgen.runtime.batch import Batch, BatchError, build_library
+from hmgen.runtime.binding import Library
+from hmgen.runtime.params import load_params
 from hmgen.verify.batch import _Batched as VBatched
 from hmgen.verify.library import Library as VLibrary
 from hmgen.verify.reference import Reference
@@ -233,7 +233,7 @@ def test_batch_objects_do_not_allocate(tmp_path):
 
 
 def test_default_batch_builds_on_first_use(tmp_path, monkeypatch):
-    """sim.batch works right after `make lib`: a missing libhmbatch_<p>.so is built."""
+    """runtime.batch works right after `make lib`: a missing libhmbatch_<p>.so is built."""
     name = "slidercrank"
     paths = cbuild.paths(name, build=tmp_path)
     if not cbuild.paths(name).plant_header.exists():

@@ -46,7 +46,7 @@ def test_static_library_exports_only_the_documented_api():
     nm = subprocess.run(["nm", "-g", "--defined-only", str(REPO / "build" / "libfivebar.a")],
                         capture_output=True, text=True, check=True).stdout
     defined = {line.split()[2] for line in nm.splitlines() if len(line.split()) == 3}
-    headers = [p for p in (REPO / "generated").glob("*.h") if not p.name.endswith("_plant.h")]
+    headers = [p for p in (REPO / "generated" / "fivebar").glob("*.h") if not p.name.endswith("_plant.h")]
     declared = set()
     for h in headers:
         declared |= set(re.findall(r"FIVEBAR_API\s+[^;(]*?\b(\w+)\s*\(", h.read_text()))

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hmgen.codegen.casadi_model import UnknownFunctionError, casadi_model
-from hmgen.sim.binding import library
-from hmgen.sim.params import load_params
+from hmgen.runtime.binding import library
+from hmgen.runtime.params import load_params
 
 REPO = __import__("pathlib").Path(__file__).resolve().parent.parent
 

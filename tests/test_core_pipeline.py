@@ -21,7 +21,7 @@ from hmgen.derive.mechanism import GroundPoint, Link, Mechanism, MechanismError,
 from hmgen.derive.mechanisms.fivebar import FIVEBAR
 from hmgen.derive.model import fivebar_model
 from tests import fivebar_analytic as R
-from hmgen.sim.errors import NotAssembledError, SingularConfigurationError
+from hmgen.runtime.errors import NotAssembledError, SingularConfigurationError
 
 TABLE1, TABLE2 = R.TABLE1, R.TABLE2
 # Relative agreement expected between three evaluations of one expression in

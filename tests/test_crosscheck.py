@@ -307,7 +307,7 @@ def test_parameter_order_comes_from_the_generated_meta(ctx):
 
 def test_no_crosscheck_module_types_the_parameter_list():
     """No string or tuple literal in crosscheck/ lists the 18 names (they come from the meta)."""
-    meta = json.loads((REPO / "generated" / "fivebar_meta.json").read_text(encoding="utf-8"))
+    meta = json.loads((REPO / "generated" / "fivebar" / "fivebar_meta.json").read_text(encoding="utf-8"))
     names = {r["name"] for r in meta["parameters"]}
     for path in sorted((REPO / "crosscheck").glob("*.py")):
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):

@@ -1,4 +1,4 @@
-"""sim.cv_fluctuation: the CV speed fluctuation falls monotonically with the
+"""studies.cv_fluctuation: the CV speed fluctuation falls monotonically with the
 flywheel inertia and approaches the coefficient-of-fluctuation estimate
 E_fluct / (J_total omega^2) once the flywheel, not the motor's slip,
 carries the load; the energy swing is checked against a closed form."""
@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from hmgen.sim.binding import Library
+from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import REPO, Loop
 from hmgen.sim import cv_fluctuation
 from hmgen.sim.scenario import load_scenario

@@ -14,10 +14,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from hmgen.sim.binding import Library
+from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import REPO, Loop
 from hmgen.sim.cv_motor import cv_struct, flywheel_parameter
-from hmgen.sim.errors import InvalidScenarioError
+from hmgen.runtime.errors import InvalidScenarioError
 from hmgen.sim.scenario import load_scenario, parse_scenario
 
 SCENARIO = REPO / "sim" / "scenarios" / "cv_motor.toml"

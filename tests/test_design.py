@@ -10,7 +10,7 @@ import pytest
 from hmgen.sim import design
 
 REPO = Path(__file__).resolve().parent.parent
-SPEC = REPO / "sim/designs/fivebar_dwell.toml"
+SPEC = REPO / "design/specs/fivebar_dwell.toml"
 
 
 def _small_spec(tmp_path, **changes):

@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 from hmgen.sim import design
-from hmgen.sim.binding import Library
+from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import Loop
-from hmgen.sim.design_closed_loop import closed_loop, required_output
-from hmgen.sim.params import load_params
+from hmgen.design.closed_loop import closed_loop, required_output
+from hmgen.runtime.params import load_params
 
 REPO = Path(__file__).resolve().parent.parent
-SPEC = REPO / "sim/designs/fivebar_dwell.toml"
+SPEC = REPO / "design/specs/fivebar_dwell.toml"
 
 
 def _spec(tmp_path, **changes):
@@ -115,7 +115,7 @@ def test_bad_closed_loop_table_is_refused_naming_the_key(tmp_path, capsys, old, 
 
 
 def test_sevenbar_spec_is_valid():
-    spec = design.load_spec(REPO / "sim/designs/sevenbar_dwell.toml")
+    spec = design.load_spec(REPO / "design/specs/sevenbar_dwell.toml")
     assert spec.mechanism == "sevenbar" and spec.closed_loop["model"].name == "sevenbar_estimated.toml"
     assert spec.margin < spec.tolerance
 
@@ -123,7 +123,7 @@ def test_sevenbar_spec_is_valid():
 @pytest.mark.slow
 def test_sevenbar_design_converges_and_tracks_within_tolerance(tmp_path, sim_env):
     sim_env("sevenbar")  # a gate-verified seven-bar library exists
-    text = (REPO / "sim/designs/sevenbar_dwell.toml").read_text().replace('"../../params/', f'"{REPO / "params"}/')
+    text = (REPO / "design/specs/sevenbar_dwell.toml").read_text().replace('"../../params/', f'"{REPO / "params"}/')
     path = tmp_path / "spec.toml"
     path.write_text(text)
     assert design.main([str(path), "--out", str(tmp_path / "out")]) == 0

@@ -55,7 +55,7 @@ def _make_args() -> list[str]:
 
 @pytest.fixture(scope="module")
 def precisions() -> list[str]:
-    return ["f64", "f32"] if (REPO / "generated" / "fivebar_f32.h").exists() else ["f64"]
+    return ["f64", "f32"] if (REPO / "generated" / "fivebar" / "fivebar_f32.h").exists() else ["f64"]
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def target_runs(precisions) -> dict[str, str]:
 @pytest.fixture(scope="module")
 def host_runs(precisions, tmp_path_factory) -> dict[str, str]:
     d = tmp_path_factory.mktemp("host_example")
-    gen = REPO / "generated"
+    gen = REPO / "generated" / "fivebar"
     ex = REPO / "examples"
     strict = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{gen}", f"-I{ex}"]
     # The library objects once, linked into both precisions' examples.
@@ -124,13 +124,13 @@ def test_double_controller_on_target_matches_host(target_runs, host_runs):
 
 def test_float_controller_on_target_matches_host_float(target_runs, host_runs, precisions):
     if "f32" not in precisions:
-        pytest.skip("generated/fivebar_f32.h not generated")
+        pytest.skip("generated/fivebar/fivebar_f32.h not generated")
     assert_close(torques(target_runs["f32"]), torques(host_runs["f32"]), TOL_F32, "f32 QEMU vs f32 host")
 
 
 def test_float_controller_on_target_tracks_double_controller(target_runs, host_runs, precisions):
     if "f32" not in precisions:
-        pytest.skip("generated/fivebar_f32.h not generated")
+        pytest.skip("generated/fivebar/fivebar_f32.h not generated")
     assert_close(torques(target_runs["f32"]), torques(host_runs["f64"]), TOL_F32, "f32 QEMU vs f64 host")
 
 

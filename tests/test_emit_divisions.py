@@ -31,7 +31,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def table1():
-    meta = json.loads((REPO / "generated" / "fivebar_meta.json").read_text())
+    meta = json.loads((REPO / "generated" / "fivebar" / "fivebar_meta.json").read_text())
     given = tomllib.loads((REPO / "params" / "table1.toml").read_text())
     return np.array([given[p["name"]] for p in meta["parameters"]])
 

@@ -1,4 +1,4 @@
-"""Every failure status, from C and through sim.binding: the specific status
+"""Every failure status, from C and through runtime.binding: the specific status
 and exception class, a message that names the problem, the exception's
 status/function/inputs, and outputs left untouched on failure.
 
@@ -30,7 +30,7 @@ SENTINEL = np.frombuffer(np.uint64(0x7FF4DEAD0000BEEF).tobytes() * 1, dtype=np.f
 
 
 def _meta_functions():
-    from hmgen.sim.binding import load_meta
+    from hmgen.runtime.binding import load_meta
 
     return load_meta()["functions"]
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from hmgen.sim import excite
-from hmgen.sim.binding import library
-from hmgen.sim.geometry import Geometry
-from hmgen.sim.identification import estimate
-from hmgen.sim.params import load_params
+from hmgen.runtime.binding import library
+from hmgen.runtime.geometry import Geometry
+from hmgen.ident.identification import estimate
+from hmgen.runtime.params import load_params
 from hmgen.sim.scenario import parse_scenario
 from tests.scenario_text import PARAMS, SCENARIO, paper_doc
 

@@ -80,7 +80,7 @@ def _loop_points(meta, p, q):
 
 
 def test_mechanism_geometry_from_the_meta_closes_the_loop():
-    with open(SCENARIO.parent.parent.parent / "generated" / "fivebar_meta.json") as fh:
+    with open(SCENARIO.parent.parent.parent / "generated" / "fivebar" / "fivebar_meta.json") as fh:
         meta = json.load(fh)
     if "mechanism" not in meta:
         pytest.skip("meta.json has no geometry yet")

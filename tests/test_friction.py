@@ -9,12 +9,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hmgen.sim.binding import library
+from hmgen.runtime.binding import library
 from hmgen.sim.cloop import default_loop
-from hmgen.sim.errors import InvalidScenarioError
-from hmgen.sim.identification import data, pipeline
-from hmgen.sim.identification.measure import measured_signals, write_measured_csv
-from hmgen.sim.params import load_params
+from hmgen.runtime.errors import InvalidScenarioError
+from hmgen.ident.identification import data, pipeline
+from hmgen.sim.sensors import measured_signals, write_measured_csv
+from hmgen.runtime.params import load_params
 from hmgen.sim.scenario import load_scenario, parse_scenario
 from tests.scenario_text import PARAMS, SCENARIO, paper_doc
 

@@ -144,7 +144,7 @@ def test_gate_accepts_the_unmodified_library(name, tmp_path):
     r = _run_gate(name, lib, paths, paths.stamp)
     assert r.returncode == 0, r.stdout + r.stderr
     body = json.loads(paths.stamp.read_text())
-    from hmgen.sim.stamp import generated_hash
+    from hmgen.runtime.stamp import generated_hash
 
     assert body["generated_sha256"] == generated_hash(paths.generated)
     assert body["gate"]["mechanism"] == name

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from hmgen.sim import identify
-from hmgen.sim.batch import Batch
-from hmgen.sim.binding import library
-from hmgen.sim.identification import data, estimate, experiment as ex, filtering, pipeline
-from hmgen.sim.params import load_params
+from hmgen.runtime.batch import Batch
+from hmgen.runtime.binding import library
+from hmgen.ident.identification import data, estimate, experiment as ex, filtering, pipeline
+from hmgen.runtime.params import load_params
 from tests.conftest import PARAMS
 
 TRUE = dict(L1=0.08, L2=0.1, L3=0.25, L4=0.25, L5=0.25, Lc1=0.01, Lc2=0.03, Lc3=0.11, Lc4=0.14,
@@ -150,7 +150,7 @@ def test_realisation_reproduces_theta_hat_and_loads_as_a_parameter_file(lib, bat
 
 
 def test_realisation_of_the_prior_theta_is_the_prior_itself(lib):
-    from hmgen.sim.identification.realise import Realiser
+    from hmgen.ident.identification.realise import Realiser
 
     prior = load_params(PARAMS / "table1.toml", check_geometry=False)
     p = Realiser(lib, prior).realise(fivebar_theta(dict(zip(lib.param_names, prior))))
@@ -158,7 +158,7 @@ def test_realisation_of_the_prior_theta_is_the_prior_itself(lib):
 
 
 def test_impossible_theta_names_the_implausible_base_parameter(lib):
-    from hmgen.sim.identification.realise import Realiser, RealisationError
+    from hmgen.ident.identification.realise import Realiser, RealisationError
 
     prior = load_params(PARAMS / "table1.toml", check_geometry=False)
     theta = fivebar_theta(dict(zip(lib.param_names, prior)))

@@ -1,5 +1,5 @@
 """``python -m hmgen.sim run ... --measured-csv FILE``: the sensors' view of one
-case, in the CSV that ``python -m hmgen.sim identify`` reads back.  Checked
+case, in the CSV that ``python -m hmgen identify`` reads back.  Checked
 against the run's own trajectories: the encoder keeps q within half a count,
 on the count grid; the torque channel is the applied torque, delayed and
 noisy exactly as [sensors] says."""
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim.identification.data import read_csv
+from hmgen.ident.identification.data import read_csv
 from hmgen.sim.run import run
 
 EXPERIMENT = cbuild.REPO / "sim" / "scenarios" / "identification_experiment.toml"
@@ -118,7 +118,7 @@ def test_identify_reads_what_run_writes_and_recovers_theta(env, tmp_path):
                         "--out", str(out)])
     assert rc == 0
     doc = json.loads((out / "identified.json").read_text())
-    from hmgen.sim.binding import Library
+    from hmgen.runtime.binding import Library
 
     fb = Library(env.verified.lib, env.verified.meta)
     truth = fb.base_parameters(res.scenario.p_plant)

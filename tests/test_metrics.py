@@ -19,7 +19,7 @@ import pytest
 
 from hmgen.sim import metrics as M
 from hmgen.sim.cloop import Run
-from hmgen.sim.errors import SimulationFault
+from hmgen.runtime.errors import SimulationFault
 from hmgen.sim.scenario import Case
 
 

@@ -1,4 +1,4 @@
-"""Structural identities of the compiled model (C through sim.binding).
+"""Structural identities of the compiled model (C through runtime.binding).
 
 Each test is named after the identity it checks.  States come from the
 ``states`` fixture (consistent, closure residual asserted).  Tolerances are

@@ -24,7 +24,7 @@ import pytest
 
 from tests import fivebar_analytic as R
 from hmgen.verify.sampling import wrap
-from hmgen.sim.errors import SingularConfigurationError
+from hmgen.runtime.errors import SingularConfigurationError
 
 EPS = np.finfo(float).eps
 BOUND_K = 1e3

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim.params import load_params
+from hmgen.runtime.params import load_params
 
 DP = ctypes.POINTER(ctypes.c_double)
 PATHS = cbuild.paths("sevenbar")

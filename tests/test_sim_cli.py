@@ -12,9 +12,9 @@ import pytest
 
 from tests.scenario_text import PARAMS, paper_text
 from hmgen.sim.cloop import REPO
-from hmgen.sim.errors import UnverifiedLibraryError
+from hmgen.runtime.errors import UnverifiedLibraryError
 from hmgen.sim.run import Paths, run
-from hmgen.sim.stamp import require_verified
+from hmgen.runtime.stamp import require_verified
 
 
 def _cli(env_paths, scenario, out, *extra, stamp=None):

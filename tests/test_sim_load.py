@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim.binding import Library
+from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import Loop
-from hmgen.sim.errors import InvalidScenarioError
+from hmgen.runtime.errors import InvalidScenarioError
 from hmgen.sim.scenario import Load, load_scenario
 
 SCENARIO = cbuild.REPO / "sim" / "scenarios" / "sevenbar.toml"

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim.binding import Library
+from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import CSRC, CSTD, Loop, build_library, trajectory_struct
-from hmgen.sim.errors import SimulationFault
+from hmgen.runtime.errors import SimulationFault
 from hmgen.sim.reference import simulate as reference_simulate
 from hmgen.sim.scenario import load_scenario, parse_scenario
 

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hmgen.sim.errors import LibraryStatusError, SimulationFault
+from hmgen.runtime.errors import LibraryStatusError, SimulationFault
 
 from .test_sim_loop import _scenario, five  # noqa: F401  (the module fixture)
 

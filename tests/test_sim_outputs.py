@@ -17,7 +17,7 @@ import pytest
 import hmgen.sim.run as simrun
 from tests.scenario_text import paper_text
 from hmgen.sim.cloop import REPO
-from hmgen.sim.errors import InsufficientMemoryError, OutputDirectoryError, OutputWriteError
+from hmgen.runtime.errors import InsufficientMemoryError, OutputDirectoryError, OutputWriteError
 from hmgen.sim.run import check_memory, memory_needed, run
 from hmgen.sim.scenario import load_scenario
 
@@ -235,7 +235,7 @@ def test_unreachable_desired_path_is_reported_before_the_first_case(env, tmp_pat
     text = text.replace("amplitude = [0.6, 0.3, 0.1]", "amplitude = [0.0, 0.0, 0.0]")
     plant = next(line for line in text.splitlines() if line.startswith("plant = "))
     scn.write_text(text.replace(plant, f'plant = "{pf}"'))
-    from hmgen.sim.params import GeometryWarning
+    from hmgen.runtime.params import GeometryWarning
 
     events = []
     with pytest.warns(GeometryWarning, match="cannot close"):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim.binding import load_meta
-from hmgen.sim.errors import InvalidParametersError
-from hmgen.sim.params import load_params, param_names, parse_params
+from hmgen.runtime.binding import load_meta
+from hmgen.runtime.errors import InvalidParametersError
+from hmgen.runtime.params import load_params, param_names, parse_params
 
 PARAMS = cbuild.REPO / "params"
 
@@ -143,7 +143,7 @@ def test_unreadable_and_invalid_toml_name_the_file(tmp_path):
 
 
 def test_binding_names_the_broken_rule_from_the_meta_roles():
-    from hmgen.sim.binding import Library
+    from hmgen.runtime.binding import Library
 
     paths = cbuild.paths("slidercrank")
     if not paths.lib.exists():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tests.scenario_text import SCENARIO, paper_doc
-from hmgen.sim.errors import InvalidParametersError, InvalidScenarioError
+from hmgen.runtime.errors import InvalidParametersError, InvalidScenarioError
 from hmgen.sim.scenario import load_scenario, parse_scenario
 
 

@@ -1,4 +1,4 @@
-"""Sweeps (sim.sweep): the file's rules, the draws, the table, resume, and workers that do not change results."""
+"""Sweeps (studies.sweep): the file's rules, the draws, the table, resume, and workers that do not change results."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmgen.sim.sweep import main, run_sweep
-from hmgen.sim.sweeping.execute import dask_available
-from hmgen.sim.sweeping.figures import read_table
-from hmgen.sim.sweeping.spec import InvalidSweepError, load_sweep
-from hmgen.sim.sweeping.table import PARTIAL
+from hmgen.studies.sweep import main, run_sweep
+from hmgen.studies.sweeping.execute import dask_available
+from hmgen.studies.sweeping.figures import read_table
+from hmgen.studies.sweeping.spec import InvalidSweepError, load_sweep
+from hmgen.studies.sweeping.table import PARTIAL
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = REPO / "sim" / "scenarios" / "paper.toml"
@@ -163,7 +163,7 @@ def test_rows_hold_inputs_metrics_and_status(reference, sim_env):
 
 
 def test_row_equals_a_direct_run_of_its_inputs(reference, sim_env):
-    # Re-run one perturbed sliding-mode row by hand, without sim.sweeping, from the table's own columns.
+    # Re-run one perturbed sliding-mode row by hand, without studies.sweeping, from the table's own columns.
     from dataclasses import replace
 
     from hmgen.sim.metrics import case_metrics

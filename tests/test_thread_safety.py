@@ -4,7 +4,7 @@ no global mutable state.  Two checks:
 * a pthread program (tests/fuzz/threads.c) evaluates every exported function
   from 4 threads and compares bits with a serial pass; built plain and, when
   the compiler has it, under ThreadSanitizer;
-* Python threads through sim.binding (ctypes releases the GIL during the
+* Python threads through runtime.binding (ctypes releases the GIL during the
   call, so the C code runs concurrently) must give bit-identical arrays and
   identical exceptions to serial calls.
 """

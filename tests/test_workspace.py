@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim.binding import Library
-from hmgen.sim.errors import InvalidParametersError
-from hmgen.sim.geometry import Geometry, evaluate
-from hmgen.sim.params import GeometryWarning, parse_params
-from hmgen.sim.workspace import WARN_MARGIN, analyse, workspace_warnings
+from hmgen.runtime.binding import Library
+from hmgen.runtime.errors import InvalidParametersError
+from hmgen.runtime.geometry import Geometry, evaluate
+from hmgen.runtime.params import GeometryWarning, parse_params
+from hmgen.runtime.workspace import WARN_MARGIN, analyse, workspace_warnings
 
 PARAMS = cbuild.REPO / "params"
 

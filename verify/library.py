@@ -1,7 +1,7 @@
 """A ctypes view of any generated library, built from its meta.json.
 
 The gate talks to the library under test through this module only.  It
-does not use ``sim.binding`` on purpose: the gate must check the C exactly
+does not use ``runtime.binding`` on purpose: the gate must check the C exactly
 as the meta declares it (every exported function, every argument, raw
 status codes, NULL pointers), and must keep working when the simulator's
 binding changes.  Signatures, sizes and the storage order come from the

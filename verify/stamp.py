@@ -2,8 +2,8 @@
 
 The stamp records a hash of the generated *sources* (not of the ``.so``,
 whose bytes depend on the compiler), so editing or regenerating them without
-re-running the gate is caught by :func:`sim.stamp.require_verified`, which
-computes the same hash with :func:`sim.stamp.generated_hash`.
+re-running the gate is caught by :func:`runtime.stamp.require_verified`, which
+computes the same hash with :func:`runtime.stamp.generated_hash`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hmgen.sim.stamp import generated_hash
+from hmgen.runtime.stamp import generated_hash
 
 
 def write_stamp(report: dict, generated_dir: Path | str, stamp_path: Path | str) -> Path:

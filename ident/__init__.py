@@ -1,0 +1,1 @@
+"""Identification: excitation trajectories, and base parameters and friction from measured data."""
