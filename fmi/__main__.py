@@ -37,6 +37,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--q0", type=_floats, help="start angles, comma-separated (default: the scenario's)")
     ap.add_argument("--dq0", type=_floats, help="start rates, comma-separated (default: the scenario's)")
     ap.add_argument("--step", type=float, help="the plant's internal RK4 step [s] (default: the scenario's)")
+    ap.add_argument("--gain", action="append", default=[], metavar="NAME=V1,V2,...",
+                    help="a controller gain by the law's argument name (Kp, Kv, P, Ks, phi, KD, Gamma); repeatable")
     ap.add_argument("--cache", help="object cache folder shared between builds")
     return ap
 
@@ -46,10 +48,21 @@ def main(argv=None) -> int:
     from hmgen import HmgenError
 
     from .fmu import build_fmu
+    gains = {}
+    for g in args.gain:
+        name, eq, values = g.partition("=")
+        try:
+            gains[name] = float(values) if name == "phi" else _floats(values)
+        except (ValueError, argparse.ArgumentTypeError):
+            eq = ""
+        if not eq or not name:
+            print(f"hmgen fmu: --gain {g!r}: expected NAME=V1,V2,...", file=sys.stderr)
+            return 2
     try:
         out = build_fmu(args.mechanism, args.out, params=args.params, fmi_version=int(args.fmi), kind=args.kind,
                         controller=args.controller, scenario=args.scenario, case=args.case, mode=args.mode,
-                        q0=args.q0, dq0=args.dq0, step=args.step, cache_dir=args.cache)
+                        q0=args.q0, dq0=args.dq0, step=args.step, gains=gains or None,
+                        cache_dir=args.cache)
     except (HmgenError, FileNotFoundError) as e:
         print(f"hmgen fmu: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
         return 2

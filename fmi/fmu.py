@@ -76,7 +76,7 @@ def _case(sc, law: str, case_name: str | None):
     for c in sc.cases:
         if c.controller == law and c.control == "sampled":
             return c
-    raise FmuError(f"the scenario has no sampled {law} case to take the gains from; give --case")
+    return None
 
 
 def _check_state(lib, p, mode, q0, dq0) -> None:
@@ -89,7 +89,7 @@ def _check_state(lib, p, mode, q0, dq0) -> None:
 
 def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: str = "both",
               controller: str | None = None, scenario=None, case: str | None = None, mode: int | None = None,
-              q0=None, dq0=None, step: float | None = None, cache_dir=None) -> Path:
+              q0=None, dq0=None, step: float | None = None, gains: dict | None = None, cache_dir=None) -> Path:
     """Write the FMU ``out`` (a ``.fmu`` zip) and return its path.
 
     Parameters
@@ -109,6 +109,9 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
     mode, q0, dq0, step : optional
         Assembly mode, start state [rad, rad/s; m, m/s] and the plant's
         internal RK4 step [s].
+    gains : dict, optional
+        Controller gains by the law's argument names (``{"Kp": [...]}``),
+        over the case's; all of them where the scenario has no case of the law.
     cache_dir : path, optional
         Object cache shared between builds.
 
@@ -149,8 +152,8 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
                       f"on {meta['output']['point']})"
     else:
         c = _case(sc, controller, case)
-        if params is not None:
-            p = _params(params, mechanism)
+        if params is not None or c is None:
+            p = _params(params, mechanism) if params is not None else sc.p_plant
             theta0 = lib.base_parameters(p) if controller == "adaptive" else None
         else:
             p = c.p_geometry if (controller == "adaptive" and c.p_geometry is not None) else c.p_model
@@ -160,11 +163,12 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
             lib.base_parameters(p)
         except hmgen.HmgenError as e:
             raise FmuError(f"the controller's model parameters are refused: {e}") from e
-        layout = V.controller_layout(meta, controller, p, mode, c.gains, theta0)
+        law_gains = {**(c.gains if c is not None else {}), **(gains or {})}
+        layout = V.controller_layout(meta, controller, p, mode, law_gains, theta0)
         identifier = f"{meta['prefix']}_{controller}"
         has_me, has_cs = False, True
-        description = f"{mechanism}: the {controller} law, sampled at the communication step (gains from case " \
-                      f"{c.name} of {Path(sc.source).name})"
+        source = f"case {c.name} of {Path(sc.source).name}" if c is not None else "the caller"
+        description = f"{mechanism}: the {controller} law, sampled at the communication step (gains from {source})"
 
     cg = None
     if controller is None:

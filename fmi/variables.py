@@ -244,8 +244,8 @@ def controller_layout(meta: dict, law: str, p, mode: int, gains: dict, theta_hat
     for i, a in enumerate(order["gain"]):
         name, length = a["name"], int(a["length"])
         if name not in gains:
-            raise FmuError(f"gain {name} of the {law} law has no value (give it in the scenario's "
-                           f"[controller.{law}] table)")
+            raise FmuError(f"gain {name} of the {law} law has no value: the scenario has no sampled {law} case; "
+                           f"give it (--gain {name}=...)")
         values = list(gains[name])
         labels = q_ind if length == nq else theta if length == len(theta) else None
         if labels is None or len(values) != length:

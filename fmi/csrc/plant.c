@@ -37,8 +37,10 @@ typedef struct {
 
 static cg_int dense_length(const cg_int *sp)
 {
-    /* CasADi's compressed column form: nrow, ncol, colind[ncol + 1], row[nnz]. */
-    return sp[2 + sp[1]];
+    /* CasADi's compressed column form is nrow, ncol, colind[ncol + 1],
+     * row[nnz]; colind[0] is always 0 there, so a 1 in its place marks the
+     * short form CasADi writes for a dense matrix: nrow, ncol, 1. */
+    return sp[2] == 1 ? sp[0] * sp[1] : sp[2 + sp[1]];
 }
 
 int hmfmu_core_create(hmfmu *c)

@@ -1,0 +1,120 @@
+"""The second paths the FMU tests compare against, and a small FMI master.
+
+Nothing here imports ``hmgen.fmi``: the references are hmgen's library
+(ctypes) and its C loop, stepped by code that shares nothing with the FMU's
+C wrapper, so a mistake in the wrapper (a value reference, an order, a
+unit, a held input, a split step) shows as a difference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+import hmgen
+
+
+@dataclass
+class Plant:
+    """One mechanism's library with the parameters and mode its FMU was written with."""
+
+    name: str
+    lib: object
+    p: np.ndarray
+    mode: int
+
+    @property
+    def nq(self) -> int:
+        return self.lib.nq
+
+
+def rk4_reference(plant: Plant, x0, tau, force, h: float, n: int) -> np.ndarray:
+    """Classical RK4 in numpy over the library's forward dynamics, torque
+    ``tau`` and output-point force ``force`` held constant; the generalised
+    force J(q)^T F re-evaluated at every stage.  Shape (n + 1, 2 nq)."""
+    lib, p, m, nq = plant.lib, plant.p, plant.mode, plant.nq
+    tau, force = np.asarray(tau, float), np.asarray(force, float)
+
+    def f(x):
+        u = tau + (lib.output_force(p, m, x[:nq], force) if np.any(force) else 0.0)
+        return np.concatenate([x[nq:], lib.forward_dynamics(p, m, x[:nq], x[nq:], u)])
+
+    out = np.empty((n + 1, 2 * nq))
+    x = out[0] = np.asarray(x0, float)
+    for k in range(n):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = out[k + 1] = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return out
+
+
+def stable_equilibrium(plant: Plant, q_start, seconds: float = 5.0, h: float = 1e-3) -> np.ndarray:
+    """A stable rest configuration near ``q_start``: the library's RK4 with
+    strong viscous damping until the machine hangs still."""
+    lib, p, m, nq = plant.lib, plant.p, plant.mode, plant.nq
+    x = np.concatenate([np.asarray(q_start, float), np.zeros(nq)])
+    c = 20.0 * float(np.max(np.diag(lib.mass_matrix(p, m, x[:nq]))))
+    for _ in range(int(round(seconds / h))):
+        x = lib.rk4_step(p, m, x, -c * x[nq:], h)
+    assert np.max(np.abs(x[nq:])) < 1e-3, f"{plant.name}: did not come to rest ({x[nq:]})"
+    return x[:nq]
+
+
+def swing(plant: Plant, q_start) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A bounded open-loop test motion: released at rest 0.3 rad from a
+    stable equilibrium, with constant torques of a tenth of gravity's there
+    and a small force on the output point.  Returns (x0, tau, F)."""
+    q_eq = stable_equilibrium(plant, q_start)
+    q0 = q_eq + 0.3
+    g = plant.lib.gravity_vector(plant.p, plant.mode, q0)
+    tau = 0.1 * g
+    return np.concatenate([q0, np.zeros(plant.nq)]), tau, np.array([0.3, -0.2])
+
+
+class Log:
+    """Collects an FMU's log lines (FMPy logger callback)."""
+
+    def __init__(self):
+        self.lines: list[tuple[int, str]] = []
+
+    def fmi2(self, component, instance, status, category, message):
+        self.lines.append((int(status), message.decode() if isinstance(message, bytes) else str(message)))
+
+    def fmi3(self, env, status, category, message):
+        self.lines.append((int(status), message.decode() if isinstance(message, bytes) else str(message)))
+
+    def fmi2_callbacks(self):
+        """FMI 2 callbacks whose logger formats the FMU's printf-style message
+        (FMPy's native proxy) and hands it to this log."""
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                               fmi2CallbackLoggerTYPE)
+        from fmpy import calloc, free
+        from fmpy.logging import addLoggerProxy
+        from ctypes import byref
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self.fmi2)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(cb))
+        self._keep = cb  # the C side holds pointers into it
+        return cb
+
+    def errors(self) -> list[str]:
+        return [m for s, m in self.lines if s >= 3]
+
+
+def value_references(md) -> dict[str, int]:
+    return {v.name: v.valueReference for v in md.modelVariables}
+
+
+def start_values(md) -> dict[str, float]:
+    return {v.name: float(v.start) for v in md.modelVariables if v.start is not None}
+
+
+def plant_of(md, name: str) -> Plant:
+    lib = hmgen.library(name)
+    start = start_values(md)
+    return Plant(name, lib, np.array([start[n] for n in lib.param_names]), int(start["mode"]))
