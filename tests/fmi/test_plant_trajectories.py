@@ -1,0 +1,135 @@
+"""The plant FMU, simulated by FMPy, against RK4 over the library's forward dynamics.
+
+The reference (tests/fmi/support.py) steps the library's forward dynamics in
+numpy; the FMU steps the library's RK4 body in C behind FMI.  Same open-loop
+inputs (constant torques and a force on the output point) from rest near a
+stable equilibrium, so the motion is a bounded swing and round-off is not
+amplified: what differs is the wrapper.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+
+import hmgen  # noqa: E402
+from hmgen.fmi.fmu import default_scenario  # noqa: E402
+from tests.approx import assert_approx  # noqa: E402
+from tests.fmi import support as S  # noqa: E402
+
+MECHANISMS = list(hmgen.mechanisms())
+H = 1e-4        # s, the communication and internal step
+HORIZON = 2.0   # s
+
+
+@functools.lru_cache(maxsize=None)
+def motion(mechanism: str, with_force: bool):
+    """(plant, x0, tau, F, reference trajectory): computed once per mechanism and worker."""
+    sc = hmgen.load_scenario(default_scenario(mechanism))
+    plant = S.Plant(mechanism, hmgen.library(mechanism), sc.p_plant, sc.mode)
+    x0, tau, F = S.swing(plant, sc.initial_state()[:plant.nq])
+    F = F if with_force else np.zeros(2)
+    ref = S.rk4_reference(plant, x0, tau, F, H, int(round(HORIZON / H)))
+    return plant, x0, tau, F, ref
+
+
+def start_values(md, plant, x0, tau, F):
+    names = list(plant.lib.q_names)
+    point = plant.lib.meta["output"]["point"]
+    values = {n: x0[i] for i, n in enumerate(names)}
+    values.update({f"{n}_dot": x0[plant.nq + i] for i, n in enumerate(names)})
+    values.update({f"tau_{n}": tau[i] for i, n in enumerate(names)})
+    values.update({f"F_{point}_x": F[0], f"F_{point}_y": F[1]})
+    return values, names
+
+
+def simulate(path, plant, x0, tau, F, **kw):
+    md = fmpy.read_model_description(str(path))
+    values, names = start_values(md, plant, x0, tau, F)
+    res = fmpy.simulate_fmu(str(path), start_values=values, stop_time=HORIZON,
+                            output=names + [f"{n}_dot" for n in names], **kw)
+    t = res["time"]
+    return t, np.stack([res[n] for n in names], axis=1)
+
+
+def versions(mechanism):
+    return (2, 3) if mechanism in ("fivebar", "sevenbar") else (2,)
+
+
+@pytest.mark.parametrize("mechanism", MECHANISMS)
+def test_cosimulation_agrees_with_rk4_over_forward_dynamics(fmu, mechanism):
+    plant, x0, tau, F, ref = motion(mechanism, True)
+    for version in versions(mechanism):
+        t, q = simulate(fmu(mechanism, fmi_version=version), plant, x0, tau, F, fmi_type="CoSimulation",
+                        step_size=H, output_interval=H)
+        k = np.round(t / H).astype(int)
+        assert t[-1] == pytest.approx(HORIZON)
+        assert_approx(q, ref[k, :plant.nq], rtol=0.0, atol=1e-8, what=f"{mechanism} FMI {version} CS q [rad]")
+
+
+@pytest.mark.parametrize("mechanism", MECHANISMS)
+def test_model_exchange_with_cvode_agrees_with_rk4(fmu, mechanism):
+    # FMPy holds ME inputs at their start values, as the reference holds
+    # them; CVODE at rtol 1e-10 against RK4 at 1e-4 s (whose own error on
+    # this swing is far below CVODE's).
+    plant, x0, tau, F, ref = motion(mechanism, True)
+    for version in versions(mechanism):
+        t, q = simulate(fmu(mechanism, fmi_version=version), plant, x0, tau, F, fmi_type="ModelExchange",
+                        solver="CVode", relative_tolerance=1e-10, output_interval=0.01)
+        k = np.round(t / H).astype(int)
+        assert t[-1] == pytest.approx(HORIZON)
+        assert_approx(q, ref[k, :plant.nq], rtol=0.0, atol=1e-6, what=f"{mechanism} FMI {version} ME q [rad]")
+
+
+@pytest.mark.parametrize("mechanism", MECHANISMS)
+def test_internal_step_splits_a_long_communication_step(fmu, mechanism):
+    # One 1e-3 s communication step with rk4_step = 1e-4 s is ten library
+    # steps: the reference takes the same ten.
+    plant, x0, tau, F, ref = motion(mechanism, True)
+    t, q = simulate(fmu(mechanism), plant, x0, tau, F, fmi_type="CoSimulation", step_size=1e-3,
+                    output_interval=1e-3)
+    k = np.round(t / H).astype(int)
+    assert_approx(q, ref[k, :plant.nq], rtol=0.0, atol=1e-8, what=f"{mechanism} CS at 1e-3 s, q [rad]")
+
+
+@pytest.mark.parametrize("mechanism", MECHANISMS)
+def test_outputs_are_the_library_s_and_the_measure_the_geometry_s(fmu, mechanism):
+    from fmpy.fmi2 import FMU2Slave
+    from hmgen.runtime.geometry import Geometry
+
+    plant, x0, tau, F, ref = motion(mechanism, True)
+    path = fmu(mechanism)
+    md = fmpy.read_model_description(str(path))
+    vr = S.value_references(md)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="outputs")
+    s.instantiate()
+    values, names = start_values(md, plant, x0, tau, F)
+    s.setupExperiment(startTime=0.0)
+    s.setReal([vr[n] for n in values], list(values.values()))
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    lib, p, m = plant.lib, plant.p, plant.mode
+    point = lib.meta["output"]["point"]
+    t = 0.0
+    for _ in range(20):
+        s.doStep(t, 5e-3)
+        t += 5e-3
+    x = np.array(s.getReal([vr[n] for n in names] + [vr[f"{n}_dot"] for n in names]))
+    q, dq = x[:plant.nq], x[plant.nq:]
+    qdep = np.array(s.getReal([vr[n] for n in lib.qdep_names]))
+    assert_approx(qdep, lib.dependent_angles(p, m, q), rtol=0.0, atol=1e-15, what="dependent coordinates")
+    pos, vel, _, _ = lib.output_kinematics(p, m, q, dq, np.zeros(plant.nq))
+    out = np.array(s.getReal([vr[f"{point}_{c}"] for c in ("x", "y", "vx", "vy")]))
+    assert_approx(out, np.concatenate([pos, vel]), rtol=0.0, atol=1e-15, what="output point")
+    e = np.array(s.getReal([vr["kinetic_energy"], vr["potential_energy"]]))
+    assert_approx(e, lib.energy(p, m, q, dq), rtol=0.0, atol=1e-15, what="energy")
+    measure = s.getReal([vr["singularity_measure"]])[0]
+    geo = Geometry(lib.meta, p).singularity_measure(np.concatenate([q, qdep]))
+    assert measure == pytest.approx(float(geo), rel=1e-12)
+    s.terminate()
+    s.freeInstance()
