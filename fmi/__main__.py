@@ -44,7 +44,10 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as e:  # --help (0) or a refused option (2), as a return code
+        return int(e.code or 0)
     from hmgen import HmgenError
 
     from .fmu import build_fmu
