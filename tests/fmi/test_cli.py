@@ -58,4 +58,6 @@ def test_a_start_state_the_loop_cannot_close_on_is_refused(tmp_path, capsys):
     short.write_text(text.replace("ell = 0.2 ", "ell = 0.03"))  # rod shorter than the crank
     code, err = run(["--mechanism", "slidercrank", "--params", short, "--q0", "1.5707963", "--dq0", "0",
                      "--out", tmp_path / "x.fmu"], capsys)
-    assert code == 2 and "start state" in err and err.count("\n") == 1, err
+    # (load_params warns, on stderr too, where this geometry cannot close)
+    mine = [line for line in err.splitlines() if line.startswith("hmgen fmu:")]
+    assert code == 2 and len(mine) == 1 and "start state" in mine[0] and "cannot close" in mine[0], err
