@@ -85,7 +85,7 @@ def _digest(parts) -> str:
     return h.hexdigest()
 
 
-def _run(cmd: list[str]) -> None:
+def run_compiler(cmd: list[str]) -> None:
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise FmuBuildError(f"compile failed: {' '.join(cmd)}\n{r.stderr}")
@@ -98,7 +98,7 @@ def compile_object(source: Path, flags: list[str], include: list[Path], out_dir:
     key = _digest([cbuild.cc(), *flags, *[f.name for f in deps], *[f.read_bytes() for f in deps]])
     target = out_dir / f"{source.stem}.o"
     if cache_dir is None:
-        _run([cbuild.cc(), *flags, *[f"-I{i}" for i in include], "-c", "-o", str(target), str(source)])
+        run_compiler([cbuild.cc(), *flags, *[f"-I{i}" for i in include], "-c", "-o", str(target), str(source)])
         return target
     cache_dir.mkdir(parents=True, exist_ok=True)
     cached = cache_dir / f"{source.stem}-{key[:24]}.o"
@@ -107,7 +107,7 @@ def compile_object(source: Path, flags: list[str], include: list[Path], out_dir:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not cached.exists():
             tmp = cached.with_suffix(f".{os.getpid()}.tmp")
-            _run([cbuild.cc(), *flags, *[f"-I{i}" for i in include], "-c", "-o", str(tmp), str(source)])
+            run_compiler([cbuild.cc(), *flags, *[f"-I{i}" for i in include], "-c", "-o", str(tmp), str(source)])
             os.replace(tmp, cached)
     shutil.copyfile(cached, target)
     return target

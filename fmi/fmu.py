@@ -89,7 +89,8 @@ def _check_state(lib, p, mode, q0, dq0) -> None:
 
 def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: str = "both",
               controller: str | None = None, scenario=None, case: str | None = None, mode: int | None = None,
-              q0=None, dq0=None, step: float | None = None, gains: dict | None = None, cache_dir=None) -> Path:
+              q0=None, dq0=None, step: float | None = None, gains: dict | None = None, cache_dir=None,
+              sanitize: bool = False) -> Path:
     """Write the FMU ``out`` (a ``.fmu`` zip) and return its path.
 
     Parameters
@@ -114,6 +115,9 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
         over the case's; all of them where the scenario has no case of the law.
     cache_dir : path, optional
         Object cache shared between builds.
+    sanitize : bool
+        Build the binary under AddressSanitizer and UBSan (for tests: a
+        process that loads it needs the sanitizer runtime preloaded).
 
     Raises
     ------
@@ -197,7 +201,7 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
         objs = tmp / "obj"
         objs.mkdir()
         cache = Path(cache_dir) if cache_dir is not None else None
-        strict = [*cbuild.FLAGS["strict"], "-fPIC", "-fvisibility=hidden"]
+        strict = [*cbuild.FLAGS["strict"], "-fPIC", "-fvisibility=hidden", *(cbuild.FLAGS["asan"] if sanitize else [])]
         # The FMU calls the flat and model forms only; the bounded-stack forms
         # would triple the library's compile time for nothing.
         objects = [B.compile_object(src / lib_unit.name, strict + cbuild.FLAGS["loop"], [], objs, cache)]
@@ -205,15 +209,15 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
             # Only the singularity measure, an output, comes from this unit, so
             # it is compiled without optimisation: the same IEEE results under
             # -std=c99 (no contraction), in a seventh of the compile time.
-            objects.append(B.compile_object(src / cas_unit.name, strict + ["-O0"], [], objs, cache))
+            objects.append(B.compile_object(src / cas_unit.name, [*strict, "-O0"], [], objs, cache))
         for w in wrapper:
             if w.suffix == ".c":
                 objects.append(B.compile_object(src / w.name, strict, [include_fmi], objs, None))
         so = tmp / f"{identifier}.so"
         # -Bsymbolic: the library's exported names bind inside this binary,
         # even when a tool loads two FMUs of one mechanism into one process.
-        B._run([cbuild.cc(), "-shared", "-fPIC", "-Wl,-Bsymbolic", "-o", str(so), *map(str, objects),
-                *cbuild.FLAGS["libs"]])
+        B.run_compiler([cbuild.cc(), "-shared", "-fPIC", "-Wl,-Bsymbolic", *(cbuild.FLAGS["asan"][:1] if sanitize else []),
+                "-o", str(so), *map(str, objects), *cbuild.FLAGS["libs"]])
         files = {f"sources/{n}": (src / n).read_bytes() for n in sorted(f.name for f in src.iterdir())}
         for k, text in rendered.items():
             files[k] = text.encode("utf-8")
