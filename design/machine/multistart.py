@@ -79,6 +79,8 @@ def start_points(layout: Layout, n: int, servo0=None):
         vals["lock"] = spec.direct_servo_start
         if spec.direct_crank == "swing":
             vals["phase"] = 0.5 * math.pi
+            if layout.K:
+                vals["motion.b"] = np.r_[0.5, np.zeros(layout.K - 1)]  # a swing of +-0.5 rad to start from
     base = np.clip(layout.pack(vals), lo, hi)
     out = [base]
     for i in range(1, n):

@@ -58,6 +58,18 @@ def load_force(load: dict | None, t) -> np.ndarray:
     return out
 
 
+def ramp_angles(spec, per_ramp: int = 12) -> np.ndarray:
+    """Cycle angles inside the load's two ramps (where its force changes fast)."""
+    ld = spec.load
+    if ld is None:
+        return np.zeros(0)
+    out = []
+    for a in (ld["start"], ld["stop"] - ld["ramp"]):
+        ts = a + ld["ramp"] * (np.arange(per_ramp) + 0.5) / per_ramp
+        out.append(np.mod(ts * spec.rate, 2 * math.pi))
+    return np.concatenate(out)
+
+
 @dataclass
 class Row:
     name: str          # what the constraint block is
@@ -218,6 +230,18 @@ def build(layout: Layout, nodes: int, pareto: tuple | None = None, objective: st
     add("motor speed limit", dqm, -spec.speed_limit, spec.speed_limit, theta)
     add("peak epigraph (peak - tau)", peak - um, 0.0, inf, theta)
     add("peak epigraph (peak + tau)", peak + um, 0.0, inf, theta)
+    th_r = ramp_angles(spec)
+    if len(th_r):
+        # the load's ramps are shorter than a few node spacings and the torque peaks there: extra points
+        qr, dqr, ddqr = layout.motion(x, th_r)
+        nr = len(th_r)
+        Pr, Sr = ca.repmat(p, 1, nr), ca.repmat(sigma, 1, nr)
+        ur = (model.f("inverse_dynamics").map(nr)(Pr, Sr, qr, dqr, ddqr)
+              - model.f("output_force").map(nr)(Pr, Sr, qr, ca.DM(load_force(spec.load, th_r / spec.rate).T)))
+        ur = ur[m, :].T
+        add("peak epigraph at the load's ramps (peak - tau)", peak - ur, 0.0, inf, th_r)
+        add("peak epigraph at the load's ramps (peak + tau)", peak + ur, 0.0, inf, th_r)
+        add("motor torque limit at the load's ramps", ur, -spec.torque_limit, spec.torque_limit, th_r)
     if layout.drive == "hm":
         ucv = u[cv, :].T
         dth = 2 * math.pi / N

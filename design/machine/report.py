@@ -75,10 +75,10 @@ def report(spec, d, ev_hm, cl) -> str:
     for v in d["binding"][:15]:
         ang = "" if v["slack_angle"] is None else f" at cycle angle {v['slack_angle']:.3f} rad"
         L.append(f"- {v['name']}{ang} (slack {v['slack']:.2g})")
-    L += ["", "## Pareto front (servo peak minimised, servo energy bounded)", "",
-          "| energy bound [J] | servo energy [J] | servo peak [N m] | status |", "|---:|---:|---:|---|"]
+    L += ["", "## Pareto front (servo energy minimised, servo peak bounded; first row: the peak optimum)", "",
+          "| peak bound [N m] | servo energy [J] | servo peak [N m] | status |", "|---:|---:|---:|---|"]
     for f in d["pareto"]:
-        L.append(f"| {_f(f['energy_bound'])} | {_f(f['energy'])} | {_f(f['peak'])} | {f['status']} |")
+        L.append(f"| {_f(f['peak_bound'])} | {_f(f['energy'])} | {_f(f['peak'])} | {f['status']} |")
     L += ["", f"Design time {r['design_seconds']:.0f} s (all starts, baselines and front); with gate and C loop "
           f"{r['total_seconds']:.0f} s.", "", "Figures: " + ", ".join(f"`{f}`" for f in d["figures"]) + ".", ""]
     return "\n".join(L)

@@ -60,6 +60,26 @@ def _solve(layout, label, stream, servo0=None, x_starts=None, **kw):
     return best, attempts
 
 
+def fixed_baseline(spec, model, p0, fixed, what, stream):
+    """The direct drive of a given linkage (geometry and counterweights fixed): its motion optimised with the
+    crank turning and swinging (a fixed linkage's natural stroke seldom is the task's, so the swing, the servo
+    press's pendulum mode, is often the only feasible one); the better feasible one."""
+    import dataclasses
+
+    runs = []
+    for crank in ("rotate", "swing"):
+        sp = dataclasses.replace(spec, direct_crank=crank)
+        lay = Layout(sp, model, p0, "direct", fixed=fixed)
+        x0 = start_points(lay, 2)
+        best, att = _solve(lay, f"direct ({what}, {crank})", stream, x_starts=x0)
+        for a in att:
+            a.status = f"{crank}: {a.status}"
+        runs.append((lay, best, att))
+    ok = [r for r in runs if r[1] is not None]
+    lay, best, _ = min(ok, key=lambda r: r[1].objective) if ok else runs[0]
+    return lay, best, [a for r in runs for a in r[2]]
+
+
 def fixed_linkage(layout_from: Layout, x) -> dict:
     """The geometry and counterweights of ``x`` as fixed values for another drive's layout."""
     vals = layout_from.unpack(x)
@@ -86,14 +106,11 @@ def design_machine(spec, out, progress=None) -> dict:
                                                for a in att_hm))
     dd = Layout(spec, model, p0, "direct")
     best_dd, att_dd = _solve(dd, "direct (own linkage)", stream)
-    dd_hm = Layout(spec, model, p0, "direct", fixed=fixed_linkage(hm, best_hm.x))
-    x0 = start_points(dd_hm, 1)[0]
-    x0[dd_hm.block("lock").offset] = spec.direct_servo_start
-    best_ddhm, att_ddhm = _solve(dd_hm, "direct (HM's linkage)", stream, x_starts=[x0])
     shipped_fixed = {f"geometry.{k}": p0[hm.pindex[k]] for k in spec.geometry}
     shipped_fixed.update({f"cw.{c.link}.mass": 0.0 for c in spec.counterweights})
-    dd_ship = Layout(spec, model, p0, "direct", fixed=shipped_fixed)
-    best_ddship, att_ddship = _solve(dd_ship, "direct (shipped linkage)", stream)
+    dd_hm, best_ddhm, att_ddhm = fixed_baseline(spec, model, p0, fixed_linkage(hm, best_hm.x), "HM's linkage",
+                                                stream)
+    dd_ship, best_ddship, att_ddship = fixed_baseline(spec, model, p0, shipped_fixed, "shipped linkage", stream)
 
     ev_hm = evaluate(hm, best_hm.x)
     ev_dd = evaluate(dd, best_dd.x) if best_dd is not None else None
@@ -174,24 +191,22 @@ def _brief(ev):
 
 
 def pareto(hm: Layout, best, ev_best, spec, stream) -> list[dict]:
-    """Peak torque minimised with the servo energy bounded, the bound swept from the peak optimum's energy down to
-    the energy optimum's (warm-started from the best design)."""
-    e_hi = ev_best["energy"]
-    b_e, att, _ = run_starts(hm, "Pareto: energy optimum", x_starts=[best.x], objective="energy", stream=stream)
-    pts = [{"energy_bound": None, "peak": ev_best["peak"], "energy": e_hi, "status": best.status}]
-    if b_e is None:
-        return pts
-    ev_e = evaluate(hm, b_e.x)
-    e_lo = ev_e["energy"]
-    pts.append({"energy_bound": None, "peak": ev_e["peak"], "energy": e_lo, "status": b_e.status})
-    for bnd in np.linspace(e_lo, e_hi, spec.pareto_points)[1:-1]:
-        b, _ = run_starts(hm, f"Pareto: energy <= {bnd:.4g} J", x_starts=[best.x], pareto=("energy", float(bnd)),
-                          objective="peak", stream=stream)[:2]
-        if b is None:
-            pts.append({"energy_bound": float(bnd), "peak": None, "energy": None, "status": "failed"})
+    """The servo energy minimised with the servo peak torque bounded, the bound swept upward from the peak
+    optimum's (x 1.25 .. 3), each solve warm-started from the peak optimum, which meets every bound.  A point
+    counts when its solution meets the constraints on the dense grid (its IPOPT status is reported)."""
+    pts = [{"peak_bound": None, "peak": ev_best["peak"], "energy": ev_best["energy"], "status": best.status}]
+    factors = np.linspace(1.25, 3.0, max(spec.pareto_points - 1, 1))
+    for fct in factors:
+        bnd = float(best.objective * fct)
+        _, att, _ = run_starts(hm, f"Pareto: peak <= {bnd:.4g} N m", x_starts=[best.x], pareto=("peak", bnd),
+                               objective="energy", stream=stream, max_refine=0)
+        a = att[0]
+        ok, _, _, _ = dense_check(hm, a.x, a.nodes, spec.check_factor, {})
+        if not ok:
+            pts.append({"peak_bound": bnd, "peak": None, "energy": None, "status": a.status + " (infeasible)"})
             continue
-        ev = evaluate(hm, b.x)
-        pts.append({"energy_bound": float(bnd), "peak": ev["peak"], "energy": ev["energy"], "status": b.status})
+        ev = evaluate(hm, a.x)
+        pts.append({"peak_bound": bnd, "peak": ev["peak"], "energy": ev["energy"], "status": a.status})
     return sorted(pts, key=lambda d: (d["energy"] is None, d["energy"] or 0))
 
 
