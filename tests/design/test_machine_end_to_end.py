@@ -1,0 +1,62 @@
+"""The whole co-design on the five-bar task (slow: ~minutes): the design's cycle reproduces the spec's stroke and
+dwell on the dense grid, evaluated with the verified C library; and the proof's C-loop figures come from the C
+loop: a perturbed plant changes them."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hmgen
+
+SPEC = Path(hmgen.ROOT) / "design" / "specs" / "fivebar_press.toml"
+
+
+@pytest.fixture(scope="module")
+def design(tmp_path_factory):
+    from hmgen.design.machine import design_machine
+
+    out = tmp_path_factory.mktemp("dm5")
+    d = design_machine(SPEC, out, progress=open("/dev/null", "w"))
+    return out, d
+
+
+@pytest.mark.slow
+def test_cycle_reproduces_stroke_and_dwell_with_the_c_library(design):
+    from hmgen.design.machine.spec import load_spec
+
+    out, _ = design
+    d = json.loads((out / "design.json").read_text())
+    spec = load_spec(SPEC)
+    lib = hmgen.library(d["mechanism"])
+    p = np.array([d["params"][n] for n in hmgen.param_names(d["mechanism"])])
+    q = np.array(d["cycle"]["q"])
+    assert len(q) >= 2000
+    z = np.zeros(2)
+    y = np.array([lib.output_kinematics(p, d["mode"], qi, z, z)[0][spec.axis] for qi in q])
+    assert abs(y.max() - spec.top) <= spec.top_tol
+    assert abs(y.min() - spec.bottom) <= spec.bottom_tol
+    th = np.array(d["cycle"]["t"]) * spec.rate
+    dw = (th >= spec.dwell[0]) & (th <= spec.dwell[1])
+    assert np.max(np.abs(y[dw] - spec.bottom)) <= spec.dwell_band
+
+
+@pytest.mark.slow
+def test_closed_loop_figures_change_when_the_plant_changes(design):
+    from hmgen.design.machine.proof import c_loop
+    from hmgen.design.machine.spec import load_spec
+
+    out, d = design
+    spec = load_spec(SPEC)
+    sc = hmgen.load_scenario(out / "scenario.toml")
+    law = lambda th: np.zeros_like(th)  # noqa: E731
+    base = c_loop(spec, out / "scenario.toml", law)
+    heavy = sc.p_plant.copy()
+    names = hmgen.param_names(d["mechanism"])
+    heavy[names.index("m4")] *= 1.5
+    pert = c_loop(spec, out / "scenario.toml", law, plant_override=heavy)
+    assert base["servo"]["rms"] == pytest.approx(d["results"]["closed_loop"]["servo"]["rms"], rel=1e-9)
+    assert pert["servo"]["rms"] != pytest.approx(base["servo"]["rms"], rel=1e-3)
+    assert pert["cv_ripple"] != pytest.approx(base["cv_ripple"], rel=1e-4)
