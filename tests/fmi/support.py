@@ -51,6 +51,25 @@ def rk4_reference(plant: Plant, x0, tau, force, h: float, n: int) -> np.ndarray:
     return out
 
 
+def shared_result(folder, key: str, compute) -> np.ndarray:
+    """``compute()``, stored as ``folder/key.npy`` and read back by every
+    later caller, pytest workers included (one computes, the others wait)."""
+    import fcntl
+    import os
+    from pathlib import Path
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{key}.npy"
+    with open(folder / f"{key}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.exists():
+            tmp = folder / f"{key}.{os.getpid()}.tmp.npy"
+            np.save(tmp, compute())
+            os.replace(tmp, path)
+    return np.load(path)
+
+
 def stable_equilibrium(plant: Plant, q_start, seconds: float = 5.0, h: float = 1e-3) -> np.ndarray:
     """A stable rest configuration near ``q_start``: the library's RK4 with
     strong viscous damping until the machine hangs still."""

@@ -69,10 +69,10 @@ def test_plant_variables_are_the_meta_s_in_its_order(fmu, mechanism):
 
 @pytest.mark.parametrize("law", LAWS)
 def test_controller_gains_are_the_law_s_arguments(fmu, law):
-    m = meta("sevenbar")
-    md = fmpy.read_model_description(str(fmu("sevenbar", **law_options("sevenbar", law))))
+    m = meta("fivebar")
+    md = fmpy.read_model_description(str(fmu("fivebar", **law_options("fivebar", law))))
     names = [v.name for v in md.modelVariables]
-    fn = next(f for f in m["functions"] if f["name"] == f"sevenbar_{law}")
+    fn = next(f for f in m["functions"] if f["name"] == f"fivebar_{law}")
     for a in fn["args"]:
         if a["role"] == "gain":
             labels = m["q_ind"] if a["length"] == len(m["q_ind"]) else [t["name"] for t in m["theta"]]

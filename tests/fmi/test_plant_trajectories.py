@@ -26,15 +26,24 @@ H = 1e-4        # s, the communication and internal step
 HORIZON = 2.0   # s
 
 
-@functools.lru_cache(maxsize=None)
-def motion(mechanism: str, with_force: bool):
-    """(plant, x0, tau, F, reference trajectory): computed once per mechanism and worker."""
-    sc = hmgen.load_scenario(default_scenario(mechanism))
-    plant = S.Plant(mechanism, hmgen.library(mechanism), sc.p_plant, sc.mode)
-    x0, tau, F = S.swing(plant, sc.initial_state()[:plant.nq])
-    F = F if with_force else np.zeros(2)
-    ref = S.rk4_reference(plant, x0, tau, F, H, int(round(HORIZON / H)))
-    return plant, x0, tau, F, ref
+@pytest.fixture(scope="session")
+def motion(object_cache):
+    """``motion(mechanism)`` -> (plant, x0, tau, F, reference trajectory).
+
+    The reference (20 000 RK4 steps in numpy) is computed once per test run:
+    the first worker to need it stores it next to the object cache."""
+    store = object_cache.parent / "hmgen-fmi-references"
+
+    @functools.lru_cache(maxsize=None)
+    def get(mechanism: str):
+        sc = hmgen.load_scenario(default_scenario(mechanism))
+        plant = S.Plant(mechanism, hmgen.library(mechanism), sc.p_plant, sc.mode)
+        x0, tau, F = S.swing(plant, sc.initial_state()[:plant.nq])
+        ref = S.shared_result(store, f"{mechanism}-{H}-{HORIZON}",
+                              lambda: S.rk4_reference(plant, x0, tau, F, H, int(round(HORIZON / H))))
+        return plant, x0, tau, F, ref
+
+    return get
 
 
 def start_values(md, plant, x0, tau, F):
@@ -61,8 +70,8 @@ def versions(mechanism):
 
 
 @pytest.mark.parametrize("mechanism", MECHANISMS)
-def test_cosimulation_agrees_with_rk4_over_forward_dynamics(fmu, mechanism):
-    plant, x0, tau, F, ref = motion(mechanism, True)
+def test_cosimulation_agrees_with_rk4_over_forward_dynamics(fmu, motion, mechanism):
+    plant, x0, tau, F, ref = motion(mechanism)
     for version in versions(mechanism):
         t, q = simulate(fmu(mechanism, fmi_version=version), plant, x0, tau, F, fmi_type="CoSimulation",
                         step_size=H, output_interval=H)
@@ -72,11 +81,11 @@ def test_cosimulation_agrees_with_rk4_over_forward_dynamics(fmu, mechanism):
 
 
 @pytest.mark.parametrize("mechanism", MECHANISMS)
-def test_model_exchange_with_cvode_agrees_with_rk4(fmu, mechanism):
+def test_model_exchange_with_cvode_agrees_with_rk4(fmu, motion, mechanism):
     # FMPy holds ME inputs at their start values, as the reference holds
     # them; CVODE at rtol 1e-10 against RK4 at 1e-4 s (whose own error on
     # this swing is far below CVODE's).
-    plant, x0, tau, F, ref = motion(mechanism, True)
+    plant, x0, tau, F, ref = motion(mechanism)
     for version in versions(mechanism):
         t, q = simulate(fmu(mechanism, fmi_version=version), plant, x0, tau, F, fmi_type="ModelExchange",
                         solver="CVode", relative_tolerance=1e-10, output_interval=0.01)
@@ -86,10 +95,10 @@ def test_model_exchange_with_cvode_agrees_with_rk4(fmu, mechanism):
 
 
 @pytest.mark.parametrize("mechanism", MECHANISMS)
-def test_internal_step_splits_a_long_communication_step(fmu, mechanism):
+def test_internal_step_splits_a_long_communication_step(fmu, motion, mechanism):
     # One 1e-3 s communication step with rk4_step = 1e-4 s is ten library
     # steps: the reference takes the same ten.
-    plant, x0, tau, F, ref = motion(mechanism, True)
+    plant, x0, tau, F, ref = motion(mechanism)
     t, q = simulate(fmu(mechanism), plant, x0, tau, F, fmi_type="CoSimulation", step_size=1e-3,
                     output_interval=1e-3)
     k = np.round(t / H).astype(int)
@@ -97,11 +106,11 @@ def test_internal_step_splits_a_long_communication_step(fmu, mechanism):
 
 
 @pytest.mark.parametrize("mechanism", MECHANISMS)
-def test_outputs_are_the_library_s_and_the_measure_the_geometry_s(fmu, mechanism):
+def test_outputs_are_the_library_s_and_the_measure_the_geometry_s(fmu, motion, mechanism):
     from fmpy.fmi2 import FMU2Slave
     from hmgen.runtime.geometry import Geometry
 
-    plant, x0, tau, F, ref = motion(mechanism, True)
+    plant, x0, tau, F, ref = motion(mechanism)
     path = fmu(mechanism)
     md = fmpy.read_model_description(str(path))
     vr = S.value_references(md)
