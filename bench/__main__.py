@@ -36,7 +36,7 @@ def _mujoco_available() -> str | None:
 
 
 def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinocchio: bool = False) -> dict:
-    from hmgen.sim import binding
+    from hmgen.runtime import binding
     from hmgen.runtime.batch import Batch
     from hmgen.verify import parameters as vparams
 

@@ -23,6 +23,10 @@ TOOLS = ("sympy", "casadi", "jinja2")
 
 
 MECHANISMS_DIR = Path("derive") / "mechanisms"
+# Code beside the generator that writes none of its output: the command line
+# and the build helper (whose flag sets that do reach the output are hashed
+# by value below).
+_NOT_INPUTS = {Path("codegen") / "__main__.py", Path("codegen") / "cbuild.py"}
 
 
 def _description_files(mechanism_module: str) -> list[Path]:
@@ -53,7 +57,8 @@ def input_hash(mechanism_module: str) -> str:
     h = hashlib.sha256()
     shared = [p for d in ("derive", "codegen") for p in (REPO / d).rglob("*")
               if p.is_file() and p.suffix in (".py", ".jinja")
-              and MECHANISMS_DIR not in p.relative_to(REPO).parents and p.name != "cbuild.py"]
+              and MECHANISMS_DIR not in p.relative_to(REPO).parents
+              and p.relative_to(REPO) not in _NOT_INPUTS]
     for f in sorted(shared) + _description_files(mechanism_module):
         name = str(f.relative_to(REPO)) if f.is_relative_to(REPO) else f.name
         h.update(name.encode() + b"\0" + f.read_bytes() + b"\0")

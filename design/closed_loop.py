@@ -33,13 +33,17 @@ from pathlib import Path
 
 import numpy as np
 
+from hmgen.sim.cloop import default_loop
+from hmgen.sim.scenario import parse_scenario
+
+from .errors import SpecError
+from .servo_motion import dwell_profile
+
 KEYS = ("model", "P", "Ks", "phi", "dt", "cycles", "margin", "cv_motor")
 CV_KEYS = ("J", "k", "omega_sync", "tau_breakdown")
 
 
 def _spec_error(msg):
-    from .motion import SpecError
-
     return SpecError(msg)
 
 
@@ -126,7 +130,6 @@ def scenario_doc(spec, trajectory_text: str, q_names) -> dict:
 def required_output(spec, lib, p, theta):
     """The required output coordinate at CV angles ``theta`` past the phase [m]
     (the design's law on a fine periodic grid, interpolated)."""
-    from .servo_motion import dwell_profile
 
     grid = np.linspace(0.0, 2 * math.pi, 4096, endpoint=False)
     z = np.zeros(lib.nq)
@@ -141,8 +144,6 @@ def required_output(spec, lib, p, theta):
 
 def closed_loop(spec, lib, p, trajectory_text: str, out: Path, loop=None) -> dict:
     """Run the designed motion closed loop; returns the figures of merit (see the module docstring)."""
-    from hmgen.sim.cloop import default_loop
-    from hmgen.sim.scenario import parse_scenario
 
     loop = loop or default_loop(spec.mechanism)
     doc = scenario_doc(spec, trajectory_text, lib.q_names)

@@ -44,12 +44,12 @@ from hmgen.runtime.params import load_params
 from hmgen.sim.scenario import MAX_SINES
 from .servo_motion import ServoMotionError, dwell_profile, fourier_fit, servo_angles
 
+from .closed_loop import check_table, closed_loop, markdown
+from .errors import SpecError
+from hmgen.runtime.errors import HmgenError
+
 AXES = {"x": 0, "y": 1}
 OBJECTIVES = ("rms_torque", "energy")
-
-
-class SpecError(ValueError):
-    """A design spec the optimiser cannot use (names the key)."""
 
 
 @dataclass(frozen=True)
@@ -127,8 +127,6 @@ def load_spec(path) -> Spec:
     if spec.nodes < 8:
         raise SpecError(f"{path}: [solver] nodes must be at least 8, got {spec.nodes}")
     if "closed_loop" in doc:
-        from .closed_loop import check_table
-
         cl = check_table(doc["closed_loop"], path, spec.params.parent, path.parent)
         if not 0 <= cl["margin"] < spec.tolerance:
             raise SpecError(f"{path}: [closed_loop] margin must be >= 0 and below [output] tolerance "
@@ -318,8 +316,6 @@ def run(spec: Spec, out: Path) -> dict:
               "saving": 1 - ev_o[key] / ev_b[key], "figures": figs, "trajectory_fit_error": fit_error}
     cl_md = []
     if spec.closed_loop is not None:
-        from .closed_loop import closed_loop, markdown
-
         result["closed_loop"] = closed_loop(spec, lib, p, traj, out)
         figs.append(result["closed_loop"]["figure"])
         cl_md = markdown(spec, result["closed_loop"])
@@ -351,10 +347,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         spec = load_spec(args.spec)
+        library(spec.mechanism)  # refuse an unverified library before --out is touched
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         result = run(spec, out)
-    except (SpecError, ServoMotionError) as exc:
+    except (SpecError, ServoMotionError, HmgenError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     s = result["solver"]

@@ -57,7 +57,16 @@ class _OneImportPath(importlib.abc.MetaPathFinder):
     ``hmgen.derive.mechanism.Slider`` are one class, not two copies."""
 
     def find_spec(self, fullname, path=None, target=None):
-        if fullname.partition(".")[0] not in SUBPACKAGES:
+        top, _, rest = fullname.partition(".")
+        if top == "hmgen" and rest in SUBPACKAGES:
+            # hmgen.<name> is the folder <name>/ beside this hmgen/ (so that a
+            # copied tree, as the mutation tools make, imports its own folders)
+            init = ROOT / rest / "__init__.py"
+            if init.is_file():
+                return importlib.util.spec_from_file_location(fullname, init,
+                                                              submodule_search_locations=[str(init.parent)])
+            return None
+        if top not in SUBPACKAGES:
             return None
         return importlib.util.spec_from_loader(fullname, _SameModule("hmgen." + fullname))
 

@@ -17,7 +17,8 @@ import time
 
 def build_all(log=print) -> list[str]:
     from hmgen.codegen import cbuild
-    from hmgen.sim import batch, cloop
+    from hmgen.runtime import batch
+    from hmgen.sim import cloop
     from hmgen.verify import gate
 
     failed = []

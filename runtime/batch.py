@@ -1,6 +1,6 @@
 """The library's batch API for many states in one call, for any mechanism.
 
-``libhmbatch_<p>.so`` (sim/csrc/batch.c) exposes the generated
+``libhmbatch_<p>.so`` (runtime/csrc/batch.c) exposes the generated
 ``<p>_batch_*`` functions of ``lib<p>.so`` under generic names.  Those run
 the library's own checks and bodies for every state, vectorised across
 states (generated/<p>_batch.h); each state gets its own status.
@@ -32,7 +32,7 @@ from .stale import is_stale
 CSRC = Path(__file__).resolve().parent / "csrc"
 
 _DP = ctypes.POINTER(ctypes.c_double)
-# hmbatch_* -> number of state inputs (sim/csrc/batch.c).
+# hmbatch_* -> number of state inputs (runtime/csrc/batch.c).
 _FUNCTIONS = {"hmbatch_inverse_dynamics": 3, "hmbatch_forward_dynamics": 3, "hmbatch_mass_matrix": 1,
               "hmbatch_regressor": 3}
 

@@ -24,6 +24,7 @@ import numpy as np
 from hmgen.codegen import cbuild
 
 from . import errors, stamp
+from .parameter_rules import rule_broken
 
 _DP = ctypes.POINTER(ctypes.c_double)
 _CTYPES = {"const double *": _DP, "double *": _DP, "int": ctypes.c_int, "double": ctypes.c_double}
@@ -115,7 +116,7 @@ class Library:
     """
 
     def __init__(self, lib_path: Path | str | None = None, meta_path: Path | str | None = None,
-                 name: str | None = None, *, stamp_path: Path | str | None = None, _trust: str | None = None):
+                 name: str | None = None, *, stamp_path: Path | str | None = None, unverified_by: str | None = None):
         paths = None if (lib_path is not None and meta_path is not None) else cbuild.paths(name)
         self.lib_path = Path(lib_path) if lib_path is not None else paths.lib
         if not self.lib_path.exists():
@@ -125,12 +126,12 @@ class Library:
         self.prefix = _prefix(self.meta)
         # The trust boundary: C that the gate has not passed is not called,
         # except through the named door, unverified().
-        if _trust is None:
+        if unverified_by is None:
             self.stamp = stamp.require_verified(meta_path.parent, stamp_path or stamp.stamp_beside(self.lib_path,
                                                                                                    self.prefix))
         else:
             self.stamp = None
-        self.trusted_as = _trust
+        self.trusted_as = unverified_by
         self.dims = dimensions(self.meta)
         self.nq, self.ndep, self.np, self.ntheta = (self.dims[k] for k in ("nq", "ndep", "np", "ntheta"))
         self.param_names = tuple(p["name"] for p in self.meta["parameters"])
@@ -173,8 +174,6 @@ class Library:
 
     def parameter_problems(self, p) -> list[str]:
         """Human-readable list of the rules ``p`` breaks (empty if none)."""
-        from .params import rule_broken
-
         out = []
         for spec, v in zip(self.meta["parameters"], np.asarray(p, dtype=float)):
             why = rule_broken(spec["role"], float(v))
@@ -241,7 +240,7 @@ def unverified_library(lib_path: Path | str, meta_path: Path | str, *, who: str)
     it in ``trusted_as``."""
     if not who:
         raise ValueError("unverified_library needs who: the tool that takes responsibility for the build")
-    return Library(lib_path, meta_path, _trust=who)
+    return Library(lib_path, meta_path, unverified_by=who)
 
 
 def library(name: str | None = None, lib_path: Path | str | None = None) -> Library:

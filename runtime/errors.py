@@ -103,19 +103,40 @@ class SimulationFault(HmgenError, RuntimeError):
     step : int
         Index of the failing step.
     state : list of float
-        [q1, q2, dq1, dq2] at the start of the failing step.
+        [q_1 .. q_nq, dq_1 .. dq_nq] at the start of the failing step (any
+        nq; empty when the fault came before the first step).
+    units : sequence of str, optional
+        The unit of each coordinate q_i (``"rad"`` or ``"m"``, from the
+        meta's coordinate records); the message prints ``rad`` when absent.
     """
 
-    def __init__(self, status: int, message: str, time: float, step: int, state):
+    def __init__(self, status: int, message: str, time: float, step: int, state, units=None):
         self.status = status
         self.time = time
         self.step = step
         self.state = [float(x) for x in state]
         super().__init__(
-            f"simulation stopped at t={time:.6g} s (step {step}): status {status} ({message}); "
-            f"state q=({self.state[0]:.6g}, {self.state[1]:.6g}) rad, "
-            f"dq=({self.state[2]:.6g}, {self.state[3]:.6g}) rad/s"
+            f"simulation stopped at t={time:.6g} s (step {step}): status {status} ({message})"
+            + _state_text(self.state, units)
         )
+
+
+def _state_text(state: list, units=None) -> str:
+    """``; state q=(..) rad, dq=(..) rad/s`` for a state of any even length, "" for none."""
+    if not state:
+        return ""
+    if len(state) % 2:
+        return "; state (" + ", ".join(f"{x:.6g}" for x in state) + ")"
+    nq = len(state) // 2
+    units = list(units) if units is not None and len(units) == nq else None
+
+    def part(values, suffix):
+        if units is None or len(set(units)) == 1:
+            u = (units[0] if units else "rad") + suffix
+            return "(" + ", ".join(f"{x:.6g}" for x in values) + f") {u}"
+        return "(" + ", ".join(f"{x:.6g} {u}{suffix}" for x, u in zip(values, units)) + ")"
+
+    return f"; state q={part(state[:nq], '')}, dq={part(state[nq:], '/s')}"
 
 
 def _fmt(v) -> str:

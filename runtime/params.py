@@ -26,7 +26,10 @@ import numpy as np
 
 from hmgen.codegen import cbuild
 
+from .binding import Library, load_meta
 from .errors import InvalidParametersError, UnverifiedLibraryError
+from .parameter_rules import RULES, rule_broken  # noqa: F401  (part of this module's API)
+from .workspace import workspace_warnings
 
 
 class GeometryWarning(UserWarning):
@@ -34,27 +37,8 @@ class GeometryWarning(UserWarning):
     configuration, somewhere on the torus of its independent angles."""
 
 
-#: role -> (test, rule as printed); a value is accepted iff finite and test(value).
-RULES = {
-    "length": (lambda x: x > 0.0, "a length must be > 0"),
-    "offset": (lambda x: True, "an offset must be finite"),
-    "mass": (lambda x: x >= 0.0, "a mass must be >= 0"),
-    "inertia": (lambda x: x >= 0.0, "an inertia must be >= 0"),
-    "gravity": (lambda x: True, "gravity must be finite"),
-}
-
 # Shown once per distinct message (a scenario often loads one file twice).
 _WARNED: dict = {}
-
-
-def rule_broken(role: str, x: float) -> str | None:
-    """The rule of ``role`` that ``x`` breaks, or None."""
-    if role not in RULES:
-        raise InvalidParametersError(f"unknown parameter role {role!r} in meta.json (known: {', '.join(RULES)})")
-    test, rule = RULES[role]
-    if not math.isfinite(x):
-        return "non-finite value"
-    return None if test(x) else rule
 
 
 def _fail(path, key: str, rule: str):
@@ -81,7 +65,6 @@ def _resolve(doc: dict, path, mechanism: str | None, lib, meta: dict | None) -> 
     if meta is None:
         if mechanism not in cbuild.mechanisms():
             _fail(path, "mechanism", f"unknown mechanism {mechanism!r} (known: {', '.join(cbuild.mechanisms())})")
-        from .binding import load_meta
 
         meta_path = cbuild.paths(mechanism).meta
         if not meta_path.exists():
@@ -131,11 +114,7 @@ def _warn_geometry(p: np.ndarray, path, mechanism: str, lib) -> None:
     # A valid parameter set may still describe a linkage that cannot
     # assemble, or passes near a singularity, somewhere on the torus: legal,
     # but the user should hear where before a run stops there.
-    from .workspace import workspace_warnings
-
     if lib is None:
-        from .binding import Library
-
         paths = cbuild.paths(mechanism)
         if not paths.lib.exists():
             return

@@ -240,7 +240,7 @@ class Loop:
 
     def __init__(self, lib_path: str | Path | None = None, generated_dir: str | Path | None = None, *,
                  name: str | None = None, build: bool = False, stamp_path: str | Path | None = None,
-                 _trust: str | None = None):
+                 unverified_by: str | None = None):
         if name is None and generated_dir is not None:
             name = _name_in(Path(generated_dir))
         name = name or cbuild.default_mechanism()
@@ -249,7 +249,7 @@ class Loop:
         self.path = Path(lib_path) if lib_path is not None else cbuild.paths(name).hmsim
         # The loop compiles the generated sources into itself: it runs only
         # sources the gate has stamped (the stamp lies beside the loop library).
-        self.stamp = None if _trust else require_verified(gen, stamp_path or stamp_beside(self.path, name))
+        self.stamp = None if unverified_by else require_verified(gen, stamp_path or stamp_beside(self.path, name))
         if build and (not self.path.exists() or library_is_stale(self.path, gen)):
             build_library(self.path, gen, name=name)
         if not self.path.exists():

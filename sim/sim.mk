@@ -9,7 +9,7 @@
 #                           <p>_plant.h with the generated double-precision
 #                           unit <p>.c (the stamp covers it), so one ctypes
 #                           call runs a whole case;
-#   build/libhmbatch_<p>.so the batch API (sim/csrc/batch.c), linked against
+#   build/libhmbatch_<p>.so the batch API (runtime/csrc/batch.c), linked against
 #                           build/lib<p>.so with an $ORIGIN rpath.
 
 SIM_MECHANISMS := $(MECHANISMS)
@@ -25,9 +25,9 @@ build/libhmsim_$(1).so: sim/csrc/hmsim.c sim/csrc/hmsim.h $$(wildcard $(call sim
 	$$(CC) $$(SIM_CFLAGS) $$(SIM_LOOP) -DHM_PLANT_HEADER='"$(1)_plant.h"' -I$(call sim_gen,$(1)) -Isim/csrc -o $$@ \
 	    sim/csrc/hmsim.c $(call sim_gen,$(1))/$(1).c $$(SIM_LIBS)
 
-build/libhmbatch_$(1).so: sim/csrc/batch.c build/lib$(1).so $$(wildcard $(call sim_gen,$(1))/*.h)
+build/libhmbatch_$(1).so: runtime/csrc/batch.c build/lib$(1).so $$(wildcard $(call sim_gen,$(1))/*.h)
 	@mkdir -p build
-	$$(CC) $$(SIM_CFLAGS) -DHM_PLANT_HEADER='"$(1)_plant.h"' -DHM_BATCH_HEADER='"$(1)_batch.h"' -I$(call sim_gen,$(1)) -o $$@ sim/csrc/batch.c \
+	$$(CC) $$(SIM_CFLAGS) -DHM_PLANT_HEADER='"$(1)_plant.h"' -DHM_BATCH_HEADER='"$(1)_batch.h"' -I$(call sim_gen,$(1)) -o $$@ runtime/csrc/batch.c \
 	    -Lbuild -l$(1) -Wl,-rpath,'$$$$ORIGIN' $$(SIM_LIBS)
 endef
 $(foreach m,$(SIM_MECHANISMS),$(eval $(call SIM_MECHANISM_RULES,$(m))))

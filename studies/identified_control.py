@@ -25,6 +25,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+import hmgen
 from scipy import signal
 
 from hmgen.runtime.errors import HmgenError
@@ -33,9 +35,8 @@ from hmgen.runtime.params import load_params
 from hmgen.sim.run import Paths, run
 from hmgen.ident import identify
 
-HERE = Path(__file__).resolve().parent
-EXPERIMENT = HERE / "scenarios" / "identification_experiment.toml"
-PAPER = HERE / "scenarios" / "paper.toml"
+EXPERIMENT = hmgen.scenario_path("identification_experiment")
+PAPER = hmgen.scenario_path("paper")
 # The experiment's machine: its lengths and g are what a user measures with
 # a ruler; its masses and inertias are the identification's prior only.
 GEOMETRY_MODEL = "true"

@@ -1,4 +1,4 @@
-"""The batch API (generated/<p>_batch.c, sim/csrc/batch.c, sim/batch.py)
+"""The batch API (generated/<p>_batch.c, runtime/csrc/batch.c, sim/batch.py)
 against the per-call library, for the five-bar and the slider-crank: state
 by state, including bad states among good ones; an identity the batch
 functions must satisfy among themselves; the vectorised build (libmvec)
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.sim import errors
+from hmgen.runtime import errors
 from hmgen.runtime.batch import Batch, BatchError, build_library
 from hmgen.runtime.binding import Library
 from hmgen.runtime.params import load_params
@@ -37,6 +37,7 @@ def setup(request, verified, tmp_path_factory):
     v = verified(name)
     d = tmp_path_factory.mktemp(f"hmbatch_{name}")
     lib = shutil.copy2(v.lib, d / v.lib.name)  # the batch library finds it next to itself
+    shutil.copy2(v.stamp, d / v.stamp.name)  # and the stamp beside it: the same sources, gate-verified
     batch = Batch(build_library(d / f"libhmbatch_{name}.so", lib, name, v.generated), name)
     return name, batch, Library(lib, v.meta), load_params(PARAMS / FILES[name], name, check_geometry=False)
 
@@ -222,7 +223,7 @@ def test_batch_objects_do_not_allocate(tmp_path):
     for name in ("fivebar", "slidercrank"):
         p = cbuild.paths(name)
         for src, extra in ((p.generated / f"{name}_batch.c", cbuild.FLAGS["batch"]),
-                           (cbuild.REPO / "sim" / "csrc" / "batch.c",
+                           (cbuild.REPO / "runtime" / "csrc" / "batch.c",
                             [f'-DHM_PLANT_HEADER="{name}_plant.h"', f'-DHM_BATCH_HEADER="{name}_batch.h"'])):
             obj = tmp_path / f"{src.stem}_{name}.o"
             subprocess.run([cbuild.cc(), *cbuild.FLAGS["strict"], *extra, "-c", f"-I{p.generated}", "-o", str(obj),
@@ -239,6 +240,8 @@ def test_default_batch_builds_on_first_use(tmp_path, monkeypatch):
     if not cbuild.paths(name).plant_header.exists():
         pytest.skip("slidercrank not generated")
     cbuild.compile_shared(paths.sources, paths.lib, include=[paths.generated], vectorise=False)
+    # the committed sources' stamp covers this build of the same sources
+    shutil.copy(cbuild.paths(name).stamp, paths.stamp)
     monkeypatch.setattr(cbuild, "paths", lambda n=None, **kw: paths)
     assert not paths.batch.exists()
     b = Batch(name=name)

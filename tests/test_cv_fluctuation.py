@@ -12,7 +12,7 @@ import pytest
 
 from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import REPO, Loop
-from hmgen.sim import cv_fluctuation
+from hmgen.studies import cv_fluctuation
 from hmgen.sim.scenario import load_scenario
 
 SCENARIO = REPO / "sim" / "scenarios" / "cv_motor.toml"

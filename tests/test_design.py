@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from hmgen.sim import design
+from hmgen.design import motion as design
 
 REPO = Path(__file__).resolve().parent.parent
 SPEC = REPO / "design/specs/fivebar_dwell.toml"

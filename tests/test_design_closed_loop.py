@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmgen.sim import design
+from hmgen.design import motion as design
 from hmgen.runtime.binding import Library
 from hmgen.sim.cloop import Loop
 from hmgen.design.closed_loop import closed_loop, required_output

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from hmgen.sim import errors
+from hmgen.runtime import errors
 from tests import fivebar_analytic as R
 
 P = R.TABLE1.copy()

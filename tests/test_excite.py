@@ -8,7 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from hmgen.sim import excite
+from hmgen.ident import excite
 from hmgen.runtime.binding import library
 from hmgen.runtime.geometry import Geometry
 from hmgen.ident.identification import estimate

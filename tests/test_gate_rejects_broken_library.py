@@ -154,3 +154,46 @@ def test_gate_cli_refuses_an_unknown_mechanism():
     r = subprocess.run([sys.executable, "-m", "hmgen.verify", "--mechanism", "ninebar"], cwd=REPO,
                        capture_output=True, text=True)
     assert r.returncode == 2 and "unknown mechanism 'ninebar'" in r.stderr and not r.stdout
+
+
+# --------------------------------------------- one form changed, the others intact
+_WS_LITERAL = re.compile(r"^(\s*wv\[\d+\]=)(-?\d\.\d{16}e[-+]\d\d)(f?;)\s*$")
+_F32_LITERAL = re.compile(r"^(\s*a\d+=)(-?\d\.\d{16}e[-+]\d\d)(f;)\s*$")
+# (bodies file suffix, literal pattern, relative change).  The double
+# bounded-stack form must equal the flat form bit for bit, so 1e-6 is far
+# more than enough; the f32 form is held to its conditioning bound, against
+# which 1e-3 (the size of change the issue tried) must show.
+FORM_MUTANTS = {
+    "bounded-stack double": ("_bodies.inc", _WS_LITERAL, 1e-6),
+    "f32 flat": ("_f32_bodies.inc", _F32_LITERAL, 1e-3),
+    "bounded-stack f32": ("_f32_bodies.inc", _WS_LITERAL, 1e-3),
+}
+
+
+def _mutate_form(gen: Path, name: str, form: str) -> str:
+    suffix, pattern, rel = FORM_MUTANTS[form]
+    f = gen / f"{name}{suffix}"
+    lines = f.read_text(encoding="utf-8").splitlines(keepends=True)
+    # the first literal of the inverse-dynamics body of that form
+    start = next(i for i, ln in enumerate(lines) if ln.startswith("static int") and
+                 ("_cg_inverse_dynamics_ws(" in ln if pattern is _WS_LITERAL else
+                  "casadi_f" in ln and "_ws(" not in ln and i > next(j for j, m in enumerate(lines)
+                                                                      if "_cg_inverse_dynamics_ws(" in m)))
+    i = next(k for k in range(start, len(lines)) if pattern.match(lines[k]))
+    m = pattern.match(lines[i])
+    new = f"{m.group(1)}{float(m.group(2)) * (1 + rel):.16e}{m.group(3)}\n"
+    old, lines[i] = lines[i], new
+    f.write_text("".join(lines), encoding="utf-8")
+    return f"{f.name}:{i + 1}: {old.strip()} -> {new.strip()}"
+
+
+@pytest.mark.parametrize("form", sorted(FORM_MUTANTS))
+def test_gate_rejects_a_constant_changed_in_one_form_only(form, tmp_path):
+    name = "slidercrank"
+    paths = _copy(name, tmp_path)
+    what = _mutate_form(paths.generated, name, form)
+    lib = cbuild.compile_shared(paths.sources, paths.lib, include=[paths.generated], flags=("shared",))
+    r = _run_gate(name, lib, paths, paths.stamp)
+    assert r.returncode == 1, f"gate accepted a library whose {form} form differs ({what}):\n{r.stdout}"
+    assert not paths.stamp.exists()
+    assert "form" in r.stderr + r.stdout

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hmgen.sim import hybrid_vs_direct as hvd
+from hmgen.studies import hybrid_vs_direct as hvd
 
 SMALL = hvd.Setup(samples=360)
 

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from hmgen.sim import identified_control
+from hmgen.studies import identified_control
 
 
 @pytest.fixture(scope="module")

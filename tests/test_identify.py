@@ -15,7 +15,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from hmgen.sim import identify
+from hmgen.ident import identify
 from hmgen.runtime.batch import Batch
 from hmgen.runtime.binding import library
 from hmgen.ident.identification import data, estimate, experiment as ex, filtering, pipeline

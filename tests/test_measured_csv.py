@@ -112,7 +112,7 @@ def test_identify_reads_what_run_writes_and_recovers_theta(env, tmp_path):
     scn = _experiment(tmp_path, horizon=20.0)
     res = run(scn, tmp_path / "out", env.paths, measured_csv=csv, **QUIET)
     out = tmp_path / "id"
-    from hmgen.sim import identify
+    from hmgen.ident import identify
 
     rc = identify.main(["--data", str(csv), "--geometry", str(cbuild.REPO / "params" / "table1.toml"),
                         "--out", str(out)])

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+import hmgen
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -36,7 +38,7 @@ def _pytest_on_copy(tmp_path, patch):
     for d in ("hmgen", "sim", "tests"):
         shutil.copytree(REPO / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__"))
     # The rest of the namespace, unmutated: hmgen.<pkg> resolves next to the copied hmgen/.
-    for d in ("derive", "codegen", "verify", "crosscheck", "bench"):
+    for d in (d for d in hmgen.SUBPACKAGES if d != "sim" and (REPO / d).is_dir()):
         (tmp_path / d).symlink_to(REPO / d)
     src = tmp_path / "sim" / "metrics.py"
     text = src.read_text(encoding="utf-8")

@@ -14,7 +14,7 @@ import hmgen
 from hmgen import cli
 
 REPO = Path(__file__).resolve().parents[1]
-CODE = ["derive", "codegen", "sim", "verify", "crosscheck", "bench"]
+CODE = [d for d in hmgen.SUBPACKAGES if (REPO / d).is_dir()]
 
 
 def _sources():

@@ -15,7 +15,7 @@ import pytest
 
 from tests import fivebar_analytic as R
 from tests.approx import assert_approx
-from hmgen.verify.sampling import TOLERANCE_REL, sample_states
+from hmgen.verify.sampling import TOLERANCE_REL, base_parameter_count, sample_states
 
 EPS = np.finfo(float).eps
 
@@ -225,7 +225,7 @@ def test_regressor_has_full_column_rank_and_ntheta_is_minimal(fb, ref, capsys):
         sv = sv / sv[0]
         assert Y.shape[1] == fb.ntheta
         assert sv[-1] > 1e-6, sv  # full column rank with a wide gap to round-off (1e-15)
-        ref_rank, _ = ref.base_parameter_count(p, rng, nstates=15)
+        ref_rank, _ = base_parameter_count(ref, p, rng, nstates=15)
         assert fb.ntheta == ref_rank
         with capsys.disabled():
             print(f"\n{label}: regressor {Y.shape}, smallest scaled singular value {sv[-1]:.3e}; "

@@ -27,7 +27,7 @@ from hmgen.verify.expressions import ExpressionError, evaluate
 from hmgen.verify.inertia_bounds import inertia_bounds
 from hmgen.verify.machine import MechanismSchemaError, build
 from hmgen.verify.reference import NotAssembled, Reference
-from hmgen.verify.sampling import sample_states
+from hmgen.verify.sampling import base_parameter_count, sample_states
 
 EPS = np.finfo(float).eps
 
@@ -154,7 +154,7 @@ def test_reference_base_parameter_count_matches_hand_count(machine):
         pytest.skip(f"no hand count for {machine.name}")
     nphi, want = HAND_COUNT[machine.name]
     assert len(machine.ref.standard_parameters(machine.p)) == nphi
-    rank, s = machine.ref.base_parameter_count(machine.p, np.random.default_rng(0), nstates=25)
+    rank, s = base_parameter_count(machine.ref, machine.p, np.random.default_rng(0), nstates=25)
     assert rank == want, s
     assert s[want - 1] > 1e-4 and (want == nphi or s[want] < 1e-12), s
 

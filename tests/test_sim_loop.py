@@ -258,7 +258,7 @@ def test_loop_refuses_a_build_for_another_mechanism(slider, tmp_path):
     shutil.copy(four.meta, fake / "slidercrank_meta.json")
     os.utime(fake / "slidercrank_meta.json", (0, 0))  # not newer than the library
     with pytest.raises(FileNotFoundError, match="compiled for"):
-        Loop(loop.path, fake, name="slidercrank")
+        Loop(loop.path, fake, name="slidercrank", unverified_by="this test: the size check behind the stamp's")
 
 
 def test_loop_object_has_no_allocation(tmp_path):

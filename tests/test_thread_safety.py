@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmgen.sim import errors
+from hmgen.runtime import errors
 from tests.harness_build import build
 
 REPO = Path(__file__).resolve().parent.parent

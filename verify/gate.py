@@ -24,12 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from . import batch as B
+from . import forms as F
 from . import parameters as P
 from .inertia_bounds import DEFAULT_GRID, inertia_bounds
 from .library import StatusError
 from .machine import geometric_parameters
 from .reference import RANK_GAP, NotAssembled, Reference, Singular, kinematics, solve
-from .sampling import MIN_MEASURE, TOLERANCE_REL, sample_states, wrap
+from .sampling import MIN_MEASURE, TOLERANCE_REL, base_parameter_count, sample_states, wrap
 
 EPS = np.finfo(float).eps
 SEED = 20060601
@@ -460,7 +461,7 @@ def check_regressor_rank(lib, ref: Reference, rng, tally: Tally, p, n=30):
     sv = np.linalg.svd(Y / np.where(nrm > 0, nrm, 1.0), compute_uv=False)
     sv = sv / sv[0]
     rank = int(np.sum(sv > RANK_GAP))
-    ref_rank, ref_sv = ref.base_parameter_count(p, rng, nstates=n)
+    ref_rank, ref_sv = base_parameter_count(ref, p, rng, nstates=n)
     tally.ok("prop: regressor full column rank", rank == lib.ntheta and zero_cols == 0, f"{len(samples)} states",
              f"rank {rank} of {lib.ntheta} columns ({zero_cols} zero), s/s0 = {sv}")
     tally.ok("prop: NTHETA minimal (= reference rank)", lib.ntheta == ref_rank, "standard regressor",
@@ -637,6 +638,8 @@ def run(lib, given, seed=SEED, n_per_mode=25, status=True, out=print, n_random=4
     tally = Tally()
     report_extra: dict = {}
     sets = []
+    # a compiled library: its other forms (model, bounded-stack, f32) ride along on every checked call
+    forms = F.Forms(lib, tally).install() if hasattr(lib, "lib_path") else None
     try:
         sets = parameter_sets(ref, rng, given, n_random=n_random, n_boundary=n_boundary)
         samples = []
@@ -672,8 +675,12 @@ def run(lib, given, seed=SEED, n_per_mode=25, status=True, out=print, n_random=4
                 tally.figure("d_m (smallest eigenvalue of D)", b["d_m"], f"{sets[0][0]}; {b['sampling']}")
                 tally.figure("d_M (largest eigenvalue of D)", b["d_M"], f"{sets[0][0]}; same grid")
                 report_extra["inertia_bounds"] = {"parameters": sets[0][0], **b}
+        if forms is not None:
+            report_extra["forms_checked"] = forms.report_coverage()
     except Exception as exc:  # noqa: BLE001 - any library or reference error fails the gate, with its message
         tally.fail(f"exception: {type(exc).__name__}: {exc}")
+    if forms is not None:
+        forms.uninstall()
     out(tally.table())
     report = {
         "gate": {

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .reference import Reference
+from .sampling import coordinate_ranges
 
 
 class ParameterFileError(ValueError):
@@ -73,8 +74,6 @@ def roles(meta: dict) -> list[str]:
 def assembled_fraction(ref: Reference, p, n=9) -> float:
     """Fraction of an n^nq grid of the independent coordinates (both modes)
     where the loop closes."""
-    from .sampling import coordinate_ranges
-
     half = coordinate_ranges(ref, p)
     axes = [np.linspace(-h / 2, h / 2, n, endpoint=False) for h in half]  # one turn per angle
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, ref.nq)

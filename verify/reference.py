@@ -412,21 +412,6 @@ class Reference:
                     b.append(b_k)
         return np.array(A), np.array(b)
 
-    def base_parameter_count(self, p, rng, nstates=30, min_measure=0.2):
-        """Numerical rank of the column-normalised standard regressor stacked
-        over random consistent states, and its scaled singular values."""
-        from .sampling import sample_states
-
-        rows = [self.standard_regressor(s.p, s.mode, s.q, s.dq, s.ddq)
-                for s in sample_states(self, rng, p, (nstates + 1) // 2, "rank", min_measure=min_measure)]
-        Y = np.vstack(rows)
-        n = np.linalg.norm(Y, axis=0)
-        # Zero columns (a mass on a fixed pivot, a slider's MX) stay zero.
-        Y = Y / np.where(n > 0, n, 1.0)
-        s = np.linalg.svd(Y, compute_uv=False)
-        s = s / s[0]
-        return int(np.sum(s > RANK_GAP)), s
-
 
 # Scaled singular values of a regressor: dependent columns sit at round-off
 # (<~1e-13 after column scaling), genuine directions of the mechanisms here

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .reference import NotAssembled, Reference, Singular
+from .reference import RANK_GAP, NotAssembled, Reference, Singular
 
 # Smallest dyad measure (|sin| between RRR arms, |cos| between an RRP link and
 # its slider line) of a sampled state.  Dependent velocities scale like
@@ -82,3 +82,17 @@ def sample_states(ref: Reference, rng, p, n, label="", min_measure=MIN_MEASURE, 
 def wrap(a):
     """Angle difference mapped to (-pi, pi]."""
     return np.arctan2(np.sin(a), np.cos(a))
+
+
+def base_parameter_count(ref: Reference, p, rng, nstates=30, min_measure=0.2):
+    """Numerical rank of the column-normalised standard regressor stacked
+    over random consistent states, and its scaled singular values."""
+    rows = [ref.standard_regressor(s.p, s.mode, s.q, s.dq, s.ddq)
+            for s in sample_states(ref, rng, p, (nstates + 1) // 2, "rank", min_measure=min_measure)]
+    Y = np.vstack(rows)
+    n = np.linalg.norm(Y, axis=0)
+    # Zero columns (a mass on a fixed pivot, a slider's MX) stay zero.
+    Y = Y / np.where(n > 0, n, 1.0)
+    s = np.linalg.svd(Y, compute_uv=False)
+    s = s / s[0]
+    return int(np.sum(s > RANK_GAP)), s

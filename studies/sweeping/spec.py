@@ -52,6 +52,8 @@ import numpy as np
 from hmgen.runtime.errors import HmgenError
 from hmgen.sim.scenario import GAIN_KEYS, Scenario, load_scenario, mechanism_meta
 
+import hmgen
+
 DISTRIBUTIONS = ("uniform", "normal")
 GRID_KEYS = ("dt", "controller", "phi", "Kp", "Kv", "P", "Ks")
 #: Which controller a grid key applies to (None: every case).
@@ -201,10 +203,12 @@ def parse_sweep(doc: dict, path: Path, scenario: Scenario | None = None) -> tupl
         if k not in ("scenario", "cases", "seed", "labels", "simulation", "grid", "uncertainty"):
             _err(k, "unknown key (expected one of scenario, cases, seed, labels, simulation, grid, uncertainty)")
     if "scenario" not in doc:
-        _err("scenario", "missing (the base scenario file, relative to the sweep file)")
+        _err("scenario", "missing (the base scenario: a file relative to the sweep file, or a packaged name)")
     if not isinstance(doc["scenario"], str):
         _err("scenario", f"must be a path string, got {doc['scenario']!r}")
     spath = (path.parent / doc["scenario"]).resolve()
+    if not spath.is_file() and doc["scenario"] in hmgen.scenarios():
+        spath = hmgen.scenarios()[doc["scenario"]]  # a packaged scenario, by name
     if scenario is None:
         if not spath.is_file():
             _err("scenario", f"{doc['scenario']!r} is not a file (looked for {spath})")

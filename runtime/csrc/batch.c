@@ -1,6 +1,6 @@
 /*
  * hmbatch: the generated batch API of one mechanism (<p>_batch.h) under
- * generic names, so that sim/batch.py binds every mechanism the same way
+ * generic names, so that runtime/batch.py binds every mechanism the same way
  * (build/libhmbatch_<p>.so).  Compiled against the plant and batch headers:
  *
  *     cc -DHM_PLANT_HEADER='"<p>_plant.h"' -DHM_BATCH_HEADER='"<p>_batch.h"' \
