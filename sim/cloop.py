@@ -259,6 +259,8 @@ class Loop:
             raise FileNotFoundError(f"{self.path} is older than the sources it is built from "
                                     f"({gen}, {CSRC}); rebuild it with `make sim`")
         self.meta = load_meta(gen / f"{name}_meta.json")
+        # Unit of each independent coordinate ("rad", "m"), for fault messages.
+        self.units = [c.get("unit", "rad") for c in self.meta.get("coordinates", []) if c.get("independent")]
         dims = dimensions(self.meta)
         self.nq, self.ndep, self.np = dims["nq"], dims["ndep"], dims["np"]
         self.ntheta = int(dims.get("ntheta", 0))
@@ -435,7 +437,7 @@ class Loop:
             return Run(case.name, t, x, xdes, tau, qdep, True, None, wall, theta)
         where = SOURCES.get(res.source, "unknown")
         fault = SimulationFault(st, f"{self.status_message(st)} in {where}, case {case.name!r}",
-                                res.time, res.step, list(res.state))
+                                res.time, res.step, list(res.state), units=self.units)
         fault.source = where
         fault.nrows = res.nrows
         if raise_on_fault:

@@ -23,7 +23,11 @@ STATISTICS = ("rms_error", "max_error", "rms_torque", "max_torque", "chattering"
 def rms(a) -> np.ndarray:
     """Root mean square over the samples: ``sqrt(mean(a[k]^2))``, shape (n, m) -> (m,)."""
     a = np.asarray(a, dtype=np.float64)
-    return np.sqrt(np.mean(a**2, axis=0))
+    # Scaled by the peak so that a run that blew up to 1e200 before it
+    # faulted still gets a finite rms (a**2 would overflow to inf).
+    m = peak(a) if len(a) else np.zeros(a.shape[1:])
+    scale = np.where((m > 0) & np.isfinite(m), m, 1.0)
+    return scale * np.sqrt(np.mean((a / scale) ** 2, axis=0))
 
 
 def peak(a) -> np.ndarray:
