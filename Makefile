@@ -99,6 +99,7 @@ include tests/tests.mk
 include tests/fuzz/fuzz.mk
 include mutation/mutate.mk
 include embedded/embedded.mk
+include design/machine/machine.mk
 
 # The robustness study of issue 16 (studies/sweeps/robustness.toml): ~2400 runs.
 robustness: sim

@@ -5,7 +5,7 @@
 DESIGN_MACHINE_SPECS := sevenbar fivebar
 
 .PHONY: design-machine test-design-machine-slow
-design-machine:
+design-machine: verify sim-libs
 	@for t in $(DESIGN_MACHINE_SPECS); do \
 	  $(PY) -m hmgen.design.machine design/specs/$${t}_press.toml --out out/design_machine/$$t || exit $$?; \
 	done
