@@ -217,14 +217,25 @@ int hmfmu_core_step(hmfmu *c, double h)
         }
         memcpy(x, xn, sizeof x);
     }
-    /* The step is taken whole or not at all: the state moves only now. */
-    memcpy(c->r + HMFMU_VR_Q, x, sizeof(double) * NQ);
-    memcpy(c->r + HMFMU_VR_DQ, x + NQ, sizeof(double) * NQ);
-    c->time += h;
-    c->outputs_current = 0;
-    c->derivatives_current = 0;
-    /* Outputs at the new state now, so a state the step reached but the
-     * loop cannot close on is reported by this step, not by the next read. */
-    if (hmfmu_core_outputs(c) != 0) return -1;
+    /* The step is taken whole or not at all: the state moves only now, and
+     * only to a state whose outputs the library gives (a step that ends
+     * singular is refused by this step, not by the next read). */
+    {
+        double old[2 * NQ];
+        const double t_old = c->time;
+        memcpy(old, c->r + HMFMU_VR_Q, sizeof(double) * NQ);
+        memcpy(old + NQ, c->r + HMFMU_VR_DQ, sizeof(double) * NQ);
+        memcpy(c->r + HMFMU_VR_Q, x, sizeof(double) * NQ);
+        memcpy(c->r + HMFMU_VR_DQ, x + NQ, sizeof(double) * NQ);
+        c->time += h;
+        c->outputs_current = 0;
+        c->derivatives_current = 0;
+        if (hmfmu_core_outputs(c) != 0) {
+            memcpy(c->r + HMFMU_VR_Q, old, sizeof(double) * NQ);
+            memcpy(c->r + HMFMU_VR_DQ, old + NQ, sizeof(double) * NQ);
+            c->time = t_old;
+            return -1;
+        }
+    }
     return 0;
 }
