@@ -28,7 +28,7 @@ except ImportError:  # setuptools < 70.1
 HERE = Path(__file__).resolve().parent
 CODE = ["derive", "codegen", "runtime", "sim", "ident", "design", "studies", "fmi", "verify", "crosscheck", "bench"]  # Python packages
 DATA = ["generated", "params"]  # folders the code reads, shipped whole
-DATA_FILES = ["*.toml", "*.md", "*.c", "*.h", "*.inc", "*.json", "*.jinja", "*.casadi", "*.txt"]
+DATA_FILES = ["*.toml", "*.md", "*.c", "*.h", "*.inc", "*.json", "*.jinja", "*.casadi", "*.txt", "*.in"]
 
 
 def _packages():

@@ -18,6 +18,7 @@ import sympy as sp
 from hmgen.derive.inverse_kinematics import inverse_kinematics
 from hmgen.derive.model import DerivedModel
 
+from .dimensions import dimensions
 from .sympy_to_casadi import Converter
 
 
@@ -113,6 +114,27 @@ def _declare(model: DerivedModel):
     return p, sigma, sx_in
 
 
+# Per kind of independent coordinate: the unit of the coordinate, its rate,
+# its acceleration, the generalized force on it and a damping gain on it.
+_UNITS = {"angle": {"pos": "rad", "vel": "rad/s", "acc": "rad/s^2", "force": "N m", "damping": "N m s"},
+          "displacement": {"pos": "m", "vel": "m/s", "acc": "m/s^2", "force": "N", "damping": "N s/m"}}
+
+
+def coordinate_units(model) -> dict:
+    """quantity -> "[unit]" for the independent coordinates, from their kinds:
+    one unit when all are alike, else one per coordinate (``[q1: rad, x: m]``)."""
+    coords = [c for c in dimensions(model).coordinates if c.independent]
+    out = {}
+    for quantity in _UNITS["angle"]:
+        units = [_UNITS[c.kind][quantity] for c in coords]
+        out[quantity] = (f"[{units[0]}]" if len(set(units)) == 1
+                         else "[" + ", ".join(f"{c.name}: {u}" for c, u in zip(coords, units)) + "]")
+    out["generalized"] = "torques" if all(c.kind == "angle" for c in coords) else \
+        "forces" if all(c.kind == "displacement" for c in coords) else "torques and forces"
+    return out
+
+
+
 def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     mech = model.mechanism
     kin, dyn, base, ctl = model.kinematics, model.dynamics, model.base, model.control
@@ -120,6 +142,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     nth = len(base.retained)
     np_ = len(mech.parameters)
     p, sigma, X = _declare(model)
+    U = coordinate_units(model)
 
     def converter() -> Converter:
         cv = Converter({s: p[i] for i, s in enumerate(mech.parameter_symbols)})
@@ -184,9 +207,9 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     PH = arg("p_hat", "params", ("NP",), "the controller's estimate of the parameters")
     MODE = Arg("mode", "mode", 0, "assembly mode, +1 or -1" if len(mech.mode_symbols) == 1
                else f"assembly modes, a bit mask: bit j set puts dyad j on its -1 branch (see {P}_MODE)")
-    Q = arg("q", "state", ("NQ",), "independent coordinates [rad]")
-    DQ = arg("dq", "state", ("NQ",), "independent velocities [rad/s]")
-    DDQ = arg("ddq", "state", ("NQ",), "independent accelerations [rad/s^2]")
+    Q = arg("q", "state", ("NQ",), f"independent coordinates {U['pos']}")
+    DQ = arg("dq", "state", ("NQ",), f"independent velocities {U['vel']}")
+    DDQ = arg("ddq", "state", ("NQ",), f"independent accelerations {U['acc']}")
 
     D = cv(dyn.mass_matrix)
     Cm = cv(dyn.coriolis_matrix)
@@ -204,7 +227,8 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
 
     ex = [
         Exported(f"{prefix}_dependent_angles", f"dependent coordinates ({dep_names}), closed form",
-                 (P_, MODE, Q, out("q_dep", ("NDEP",), f"dependent coordinates {dep_names} [rad; m for a slider]")),
+                 (P_, MODE, Q, out("q_dep", ("NDEP",), "dependent coordinates " + ", ".join(
+                     f"{c.name} [{c.unit}]" for c in dimensions(model).coordinates if not c.independent))),
                  fn("dependent_angles", ("p", "sigma", "q"), [cv(kin.q_dep_solution)]), ("p", "sigma", "q")),
         Exported(f"{prefix}_mass_matrix", "reduced inertia matrix D(q) [kg m^2], column-major",
                  (P_, MODE, Q, out("D", ("NQ", "NQ"), "D, column-major")),
@@ -212,20 +236,20 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
         Exported(f"{prefix}_coriolis_matrix", "Coriolis matrix C(q, dq) in Christoffel form, column-major",
                  (P_, MODE, Q, DQ, out("C", ("NQ", "NQ"), "C, column-major")),
                  fn("coriolis_matrix", ("p", "sigma", "q", "dq"), [Cm]), ("p", "sigma", "q", "dq")),
-        Exported(f"{prefix}_gravity_vector", "gravity torque G(q) [N m]",
+        Exported(f"{prefix}_gravity_vector", f"gravity {U['generalized']} G(q) {U['force']}",
                  (P_, MODE, Q, out("G", ("NQ",), "G")),
                  fn("gravity_vector", ("p", "sigma", "q"), [G]), ("p", "sigma", "q")),
         Exported(f"{prefix}_mass_matrix_dot", "time derivative of D along dq, column-major",
                  (P_, MODE, Q, DQ, out("Ddot", ("NQ", "NQ"), "dD/dt, column-major")),
                  fn("mass_matrix_dot", ("p", "sigma", "q", "dq"), [cv(dyn.mass_matrix_dot)]),
                  ("p", "sigma", "q", "dq")),
-        Exported(f"{prefix}_inverse_dynamics", "tau = D ddq + C dq + G [N m]",
-                 (P_, MODE, Q, DQ, DDQ, out("tau", ("NQ",), "joint torques [N m]")),
+        Exported(f"{prefix}_inverse_dynamics", f"tau = D ddq + C dq + G {U['force']}",
+                 (P_, MODE, Q, DQ, DDQ, out("tau", ("NQ",), f"joint {U['generalized']} {U['force']}")),
                  fn("inverse_dynamics", ("p", "sigma", "q", "dq", "ddq"), [tau_id]),
                  ("p", "sigma", "q", "dq", "ddq")),
-        Exported(f"{prefix}_forward_dynamics", "ddq = D^-1 (tau - C dq - G) [rad/s^2]",
-                 (P_, MODE, Q, DQ, arg("tau", "state", ("NQ",), "joint torques [N m]"),
-                  out("ddq", ("NQ",), "joint accelerations [rad/s^2]")),
+        Exported(f"{prefix}_forward_dynamics", f"ddq = D^-1 (tau - C dq - G) {U['acc']}",
+                 (P_, MODE, Q, DQ, arg("tau", "state", ("NQ",), f"joint {U['generalized']} {U['force']}"),
+                  out("ddq", ("NQ",), f"joint accelerations {U['acc']}")),
                  _function(f"{prefix}_cg_forward_dynamics", [p, sigma, X["q"], X["dq"], X["tau"]],
                              [ddq, guard, inertia_guard], ["p", "sigma", "q", "dq", "tau"],
                              ["o0", "guard", "inertia_guard"]),
@@ -247,22 +271,25 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                  "eq. (28): tau = D (ddq_des - Kv de - Kp e) + C dq + G, e = q - q_des, diagonal gains",
                  (PH, MODE, arg("Kp", "gain", ("NQ",), "diagonal of Kp [1/s^2]"),
                   arg("Kv", "gain", ("NQ",), "diagonal of Kv [1/s]"), Q, DQ,
-                  arg("q_des", "state", ("NQ",), "desired angles [rad]"),
-                  arg("dq_des", "state", ("NQ",), "desired velocities [rad/s]"),
-                  arg("ddq_des", "state", ("NQ",), "desired accelerations [rad/s^2]"),
-                  out("tau", ("NQ",), "joint torques [N m]")),
+                  arg("q_des", "state", ("NQ",), f"desired coordinates {U['pos']}"),
+                  arg("dq_des", "state", ("NQ",), f"desired velocities {U['vel']}"),
+                  arg("ddq_des", "state", ("NQ",), f"desired accelerations {U['acc']}"),
+                  out("tau", ("NQ",), f"joint {U['generalized']} {U['force']}")),
                  fn("computed_torque", ("p", "sigma", "Kp", "Kv", "q", "dq", "q_des", "dq_des", "ddq_des"),
                     [cv(ctl.computed_torque)]),
                  ("p", "sigma", "Kp", "Kv", "q", "dq", "q_des", "dq_des", "ddq_des")),
         Exported(f"{prefix}_sliding_mode",
-                 "eq. (30): tau = D dv + C v + G - Ks sgn(s) (phi = 0) or - Ks sat(s/phi) (phi > 0)",
-                 (PH, MODE, arg("P", "gain", ("NQ",), "diagonal of the sliding slope P12 [1/s]"),
-                  arg("Ks", "gain", ("NQ",), "diagonal of the switching gain Ks [N m]"),
-                  Arg("phi", "phi", 0, "boundary-layer width (0: sgn)"), Q, DQ,
-                  arg("q_des", "state", ("NQ",), "desired angles [rad]"),
-                  arg("dq_des", "state", ("NQ",), "desired velocities [rad/s]"),
-                  arg("ddq_des", "state", ("NQ",), "desired accelerations [rad/s^2]"),
-                  out("tau", ("NQ",), "joint torques [N m]")),
+                 "eq. (30): tau = D dv + C v + G - Ks sgn(s) (phi = 0) or - Ks sat(s/phi) (phi > 0), with "
+                 "e = q - q_des, v = dq_des - P e, dv = ddq_des - P (dq - dq_des) and s = dq - v = de + P e, "
+                 "per coordinate.  Sampled at a period dt, the boundary layer is stable only while "
+                 "dt Ks_i (D^-1)_ii / phi < 2 for every i (a smaller phi chatters, a larger one is softer)",
+                 (PH, MODE, arg("P", "gain", ("NQ",), "diagonal of the sliding slope P (the paper's P12) [1/s]"),
+                  arg("Ks", "gain", ("NQ",), f"diagonal of the switching gain Ks {U['force']}"),
+                  Arg("phi", "phi", 0, f"boundary-layer width in s {U['vel']} (0: sgn)"), Q, DQ,
+                  arg("q_des", "state", ("NQ",), f"desired coordinates {U['pos']}"),
+                  arg("dq_des", "state", ("NQ",), f"desired velocities {U['vel']}"),
+                  arg("ddq_des", "state", ("NQ",), f"desired accelerations {U['acc']}"),
+                  out("tau", ("NQ",), f"joint {U['generalized']} {U['force']}")),
                  _function(f"{prefix}_cg_sliding_mode",
                              [p, sigma, X["P"], X["q"], X["dq"], X["q_des"], X["dq_des"], X["ddq_des"]],
                              [cv(ctl.sliding_model_part), guard, cv(ctl.sliding_surface)],
@@ -270,12 +297,12 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                              ["o0", "guard", "s"]),
                  ("p", "sigma", "P", "q", "dq", "q_des", "dq_des", "ddq_des"), kind="sliding_mode"),
     ]
-    ex += _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq,
+    ex += _derivative_functions(U, prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq,
                                 inertia_guard)
-    ex += _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard)
-    ex += _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard)
+    ex += _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard)
+    ex += _adaptive_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard)
     if mech.output is not None:
-        ex += _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X)
+        ex += _output_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X)
     ik = inverse_kinematics(mech)
     if not isinstance(ik, str):
         ex += _ik_functions(ik, mech, prefix, P, p, P_)
@@ -360,7 +387,7 @@ def _ik_functions(ik, mech, prefix, P, p, P_) -> list:
     return ex
 
 
-def _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq, inertia_guard):
+def _derivative_functions(U, prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq, inertia_guard):
     """Jacobians of the dynamics by CasADi's algorithmic differentiation of
     the same bodies (through the closed-form dependent coordinates), for
     optimisers and MPC."""
@@ -377,7 +404,7 @@ def _derivative_functions(prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, g
                  ("p", "sigma", "q", "dq", "ddq")),
         Exported(f"{prefix}_forward_dynamics_jacobian",
                  "J = d ddq / d[q, dq, tau], NQ x 3 NQ column-major (the last block is D^-1)",
-                 (P_, MODE, Q, DQ, arg("tau", "state", ("NQ",), "joint torques [N m]"),
+                 (P_, MODE, Q, DQ, arg("tau", "state", ("NQ",), f"joint {U['generalized']} {U['force']}"),
                   out("J", ("NQ", 3, "NQ"), "the Jacobian, column-major")),
                  _function(f"{prefix}_cg_forward_dynamics_jacobian", [p, sigma, X["q"], X["dq"], X["tau"]],
                            [J_fd, guard, inertia_guard], ["p", "sigma", "q", "dq", "tau"],
@@ -400,7 +427,7 @@ def _stage_min(vectors):
 STAGE_BOUND = 1e6
 
 
-def _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard):
+def _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard):
     """One classical RK4 step of x = [q, dq] with the torque held over the
     step (zero-order hold), and its Jacobian, as direct multiple shooting
     in an MPC solver uses them.  The forward dynamics body is evaluated at
@@ -437,8 +464,8 @@ def _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guar
     step_guard = ca.vertcat(_stage_min([g[:nm] for g in gs]), bound, _stage_min([ca.fabs(g[nm]) for g in gs]))
     step_inertia = _stage_min([i1, i2, i3, i4])
     J = ca.jacobian(x_next, ca.vertcat(x, X["tau"]))
-    X_ = Arg("x", "state", 2 * n, "state [q, dq] at the start of the step [rad, rad/s]", f"2 * {P}_NQ")
-    TAU = Arg("tau", "state", n, "joint torques, held over the step [N m]", f"{P}_NQ")
+    X_ = Arg("x", "state", 2 * n, f"state [q, dq] at the start of the step {U['pos']}, {U['vel']}", f"2 * {P}_NQ")
+    TAU = Arg("tau", "state", n, f"joint {U['generalized']}, held over the step {U['force']}", f"{P}_NQ")
     H = Arg("h", "phi", 0, "step length [s] (>= 0)")
     XN = Arg("x_next", "out", 2 * n, "state [q, dq] after the step", f"2 * {P}_NQ")
     JA = Arg("J", "out", 6 * n * n, "d x_next / d[x, tau], 2 NQ x 3 NQ column-major: columns 0 .. 2 NQ - 1 "
@@ -462,7 +489,7 @@ def _rk4_functions(prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guar
     ]
 
 
-def _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard):
+def _adaptive_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard):
     """Slotine-Li adaptive control: a regressor with separate velocity
     arguments, Y(q, dq, v, dv) theta = D dv + C(q, dq) v + G - with the
     Christoffel C, on which the Lyapunov argument rests - and the control law
@@ -484,16 +511,16 @@ def _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, gua
                          ca.vertcat(X["dq_des"] - X["P"] * e, X["ddq_des"] - X["P"] * de))
     tau = ca.mtimes(Y_at, X["theta_hat"]) - X["KD"] * s_sl
     theta_dot = -X["Gamma"] * ca.mtimes(Y_at.T, s_sl)
-    des = (arg("q_des", "state", ("NQ",), "desired coordinates [rad]"),
-           arg("dq_des", "state", ("NQ",), "desired velocities [rad/s]"),
-           arg("ddq_des", "state", ("NQ",), "desired accelerations [rad/s^2]"))
+    des = (arg("q_des", "state", ("NQ",), f"desired coordinates {U['pos']}"),
+           arg("dq_des", "state", ("NQ",), f"desired velocities {U['vel']}"),
+           arg("ddq_des", "state", ("NQ",), f"desired accelerations {U['acc']}"))
     ins = ("p", "sigma", "P", "KD", "Gamma", "theta_hat", "q", "dq", "q_des", "dq_des", "ddq_des")
     return [
         Exported(f"{prefix}_regressor_sl",
                  "Slotine-Li regressor: Y theta = D(q) dv + C(q, dq) v + G(q) (Christoffel C); "
                  "equals the regressor at v = dq, dv = ddq; NQ x NTHETA column-major",
-                 (P_, MODE, Q, DQ, arg("v", "state", ("NQ",), "reference velocity [rad/s]"),
-                  arg("dv", "state", ("NQ",), "reference acceleration [rad/s^2]"),
+                 (P_, MODE, Q, DQ, arg("v", "state", ("NQ",), f"reference velocity {U['vel']}"),
+                  arg("dv", "state", ("NQ",), f"reference acceleration {U['acc']}"),
                   out("Y", ("NQ", "NTHETA"), "Y, column-major")),
                  fn("regressor_sl", ("p", "sigma", "q", "dq", "v", "dv"), [Y_sl]),
                  ("p", "sigma", "q", "dq", "v", "dv")),
@@ -501,17 +528,17 @@ def _adaptive_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, gua
                  "Slotine-Li adaptive law: tau = Y theta_hat - KD s, theta_hat' = -Gamma Y^T s; "
                  "p supplies the geometry and g (its inertial values are not used)",
                  (P_, MODE, arg("P", "gain", ("NQ",), "diagonal of the sliding slope [1/s]"),
-                  arg("KD", "gain", ("NQ",), "diagonal of the damping gain KD [N m s]"),
+                  arg("KD", "gain", ("NQ",), f"diagonal of the damping gain KD {U['damping']}"),
                   arg("Gamma", "gain", ("NTHETA",), "diagonal of the adaptation gain Gamma"),
                   arg("theta_hat", "state", ("NTHETA",), "current estimate of the base parameters"),
                   Q, DQ, *des,
-                  out("tau", ("NQ",), "joint torques [N m]"),
+                  out("tau", ("NQ",), f"joint {U['generalized']} {U['force']}"),
                   out("theta_hat_dot", ("NTHETA",), "rate of the estimate (integrate it yourself)")),
                  fn("adaptive", ins, [tau, theta_dot]), ins),
     ]
 
 
-def _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X) -> list:
+def _output_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X) -> list:
     """Kinematics of the output point, and the generalized force of a force
     applied there (tau_ext = J^T F, to be added to the motor torques)."""
     mech, kin = model.mechanism, model.kinematics
@@ -536,10 +563,10 @@ def _output_functions(model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X) 
                  fn("output_kinematics", ("p", "sigma", "q", "dq", "ddq"), [cv(pos), cv(vel), cv(acc), Jc]),
                  ("p", "sigma", "q", "dq", "ddq")),
         Exported(f"{prefix}_output_force",
-                 f"generalized force tau_ext = J^T F [N m] of a force F [N] applied at {name}; "
+                 f"generalized force tau_ext = J^T F {U['force']} of a force F [N] applied at {name}; "
                  "add it to the motor torques in forward dynamics",
                  (P_, MODE, Q, arg("F", "state", (2,), f"force on {name}, (Fx, Fy) [N]"),
-                  out("tau_ext", ("NQ",), "generalized force [N m]")),
+                  out("tau_ext", ("NQ",), f"generalized force {U['force']}")),
                  fn("output_force", ("p", "sigma", "q", "F"), [Jc.T @ X["F"]]),
                  ("p", "sigma", "q", "F")),
     ]

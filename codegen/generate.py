@@ -6,7 +6,6 @@ import ast
 import hashlib
 import json
 import time
-import tomllib
 from importlib import metadata
 from pathlib import Path
 
@@ -70,9 +69,12 @@ def input_hash(mechanism_module: str) -> str:
 
 
 def library_version() -> tuple[int, int, int]:
-    """The package version from pyproject.toml, the one place it is set."""
-    with open(REPO / "pyproject.toml", "rb") as fh:
-        text = tomllib.load(fh)["project"]["version"]
+    """The package version (declared once, in pyproject.toml; an installed
+    package has no pyproject.toml, so this asks hmgen, which reads the
+    installed metadata there and the file in a checkout)."""
+    import hmgen
+
+    text = hmgen.__version__
     major, minor, patch = (int(x) for x in text.split(".")[:3])
     return major, minor, patch
 
@@ -87,6 +89,9 @@ def banner_lines(mechanism_module: str) -> list[str]:
 
 def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = False) -> dict:
     timings = {}
+    # Everything the banner and the meta need is read before a file is
+    # written, so a missing input leaves --out as it was.
+    version, inputs = library_version(), input_hash(mechanism_module)
     t0 = time.perf_counter()
     model = derive_model(mechanism)
     timings["derive"] = time.perf_counter() - t0
@@ -111,7 +116,7 @@ def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = Fals
     casadi_emit.save_functions(casadi_model.functions_of(exported, mechanism.name), mechanism.name, casadi_dir)
     ops = declarations.operation_counts(exported)
     ctx = render.context(model, exported, mechanism.name, bodies, lines, ops, work,
-                         library_version(), input_hash(mechanism_module))
+                         version, inputs)
     for rf in render.render_all(ctx) + batch.render_all(ctx):
         write_if_changed(out_dir / rf.name, rf.text)
     timings["generate"] = time.perf_counter() - t0

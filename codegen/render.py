@@ -195,6 +195,7 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "stage_flat": stage_flat,
         "stage_ws": stage_ws,
         "ws_length": ws_length,
+        "ws_len_macro": f"{P}_WS_LEN_{base.upper()}",
         "op_count": op_counts[e.name],
         "statuses": [f"{P}_{s}" for s in _statuses(e, model_form=False)],
         "model_statuses": [f"{P}_{s}" for s in _statuses(e, model_form=True)],
@@ -374,4 +375,10 @@ def render_all(ctx) -> list[RenderedFile]:
     out.append(RenderedFile(f"{prefix}_meta.json", env.get_template("meta.json.jinja").render(**ctx)))
     out.append(RenderedFile(f"{CASADI_DIR}/{prefix}_casadi.c",
                             env.get_template("casadi_external.c.jinja").render(**ctx)))
+    # the folder builds on its own: CMake package and pkg-config file
+    pkg = {**ctx, "cmake_sources": [pr["source"] for pr in ctx["precisions"]] + [f"{prefix}_batch.c"],
+           "cmake_headers": [ctx["common_header"], *(pr["header"] for pr in ctx["precisions"]), f"{prefix}_batch.h"]}
+    out.append(RenderedFile("CMakeLists.txt", env.get_template("cmake_lists.txt.jinja").render(**pkg)))
+    out.append(RenderedFile(f"{prefix}.pc.in", env.get_template("pc.in.jinja").render(**pkg)))
+    out.append(RenderedFile(f"{prefix}Config.cmake.in", env.get_template("config.cmake.in.jinja").render(**pkg)))
     return out
