@@ -17,6 +17,10 @@ from hmgen.derive.model import DerivedModel
 
 from .casadi_emit import WORKSPACE_FORM_MACRO
 from .cbuild import WORKSPACE_FORM_OPT_OUT
+
+# Defined by <p>_ws.c before it includes <p>.c: that unit compiles the
+# bounded-stack forms and nothing else.
+WS_UNIT_MACRO = "HMGEN_WS_UNIT"
 from .declarations import ik_record
 from .dimensions import dimensions
 from .geometry import geometry
@@ -220,6 +224,7 @@ def _precision(pr: Precision, exported, prefix: str, P: str, op_counts, work, bo
         "exponent_bits": pr.exponent_bits,
         "singularity_tol": repr(pr.singularity_tol), "inertia_tol": repr(pr.inertia_tol),
         "header": f"{prefix}{pr.suffix}.h", "source": f"{prefix}{pr.suffix}.c", "bodies": bodies,
+        "ws_source": f"{prefix}{pr.suffix}_ws.c",
         "guard_macro": f"{P}{pr.macro_suffix}_H",
         "model_type": f"{prefix}_model{pr.suffix}",
         "workspace_type": f"{prefix}_workspace{pr.suffix}",
@@ -295,6 +300,7 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
         "workspace_length": max(f["ws_length"] for f in precisions[0]["functions"]),
         "workspace_macro": WORKSPACE_FORM_MACRO,
         "workspace_opt_out": WORKSPACE_FORM_OPT_OUT,
+        "ws_unit_macro": WS_UNIT_MACRO,
         "nq": dims.nq,
         "params": params,
         "roles": {r: [p_["index"] for p_ in params if p_["role"] == r]
@@ -371,12 +377,14 @@ def render_all(ctx) -> list[RenderedFile]:
     for pr in ctx["precisions"]:
         out.append(RenderedFile(pr["header"], env.get_template("library.h.jinja").render(**ctx, pr=pr)))
         out.append(RenderedFile(pr["source"], env.get_template("library.c.jinja").render(**ctx, pr=pr)))
+        out.append(RenderedFile(pr["ws_source"], env.get_template("library_ws.c.jinja").render(**ctx, pr=pr)))
     out.append(RenderedFile(f"{prefix}_plant.h", env.get_template("plant.h.jinja").render(**ctx)))
     out.append(RenderedFile(f"{prefix}_meta.json", env.get_template("meta.json.jinja").render(**ctx)))
     out.append(RenderedFile(f"{CASADI_DIR}/{prefix}_casadi.c",
                             env.get_template("casadi_external.c.jinja").render(**ctx)))
     # the folder builds on its own: CMake package and pkg-config file
-    pkg = {**ctx, "cmake_sources": [pr["source"] for pr in ctx["precisions"]] + [f"{prefix}_batch.c"],
+    pkg = {**ctx, "cmake_sources": [f for pr in ctx["precisions"] for f in (pr["source"], pr["ws_source"])]
+           + [f"{prefix}_batch.c"],
            "cmake_headers": [ctx["common_header"], *(pr["header"] for pr in ctx["precisions"]), f"{prefix}_batch.h"]}
     out.append(RenderedFile("CMakeLists.txt", env.get_template("cmake_lists.txt.jinja").render(**pkg)))
     out.append(RenderedFile(f"{prefix}.pc.in", env.get_template("pc.in.jinja").render(**pkg)))

@@ -393,7 +393,7 @@ def main(argv=None) -> int:
     ap.add_argument("--arm-prefix", default="arm-none-eabi-")
     ap.add_argument("--qemu", default="qemu-system-arm")
     args = ap.parse_args(argv)
-    args.lib_sources_display = lambda objs: [f"generated/{o.stem}.c" for o in objs]
+    args.lib_sources_display = lambda objs: [f"generated/{o.stem.split('_')[0]}/{o.stem}.c" for o in objs]
     try:
         doc, summary, over = render(args)
     except (ReportError, OSError) as exc:

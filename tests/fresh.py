@@ -113,5 +113,6 @@ def double_sources(gen: Path, meta: dict) -> list[Path]:
     other precisions' (meta "precisions", e.g. ``<p>_f32.c``), which the
     double API does not need and which would double a sanitizer build."""
     prefix = meta.get("prefix") or next(gen.glob("*_meta.json")).name.removesuffix("_meta.json")
-    others = {f"{prefix}{p['suffix']}.c" for p in meta.get("precisions", {}).values() if p.get("suffix")}
+    others = {f"{prefix}{p['suffix']}{unit}.c" for p in meta.get("precisions", {}).values() if p.get("suffix")
+              for unit in ("", "_ws")}
     return sorted(p for p in gen.glob("*.c") if p.name not in others)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hmgen.codegen import cbuild
-from hmgen.runtime.binding import Library
+from hmgen.runtime.binding import Library, unverified_library
 from hmgen.runtime.errors import InvalidParametersError
 from hmgen.runtime.geometry import Geometry, evaluate
 from hmgen.runtime.params import GeometryWarning, parse_params
@@ -29,8 +29,8 @@ def current_library(name, scratch):
     newest = max(f.stat().st_mtime for f in p.generated.iterdir() if f.is_file())
     if p.lib.exists() and p.lib.stat().st_mtime >= newest:
         return Library(p.lib, p.meta)
-    lib = cbuild.compile_shared([p.generated / f"{name}.c"], scratch / f"lib{name}.so")
-    return Library(lib, p.meta)
+    lib = cbuild.compile_shared([p.generated / f"{name}.c", p.generated / f"{name}_ws.c"], scratch / f"lib{name}.so")
+    return unverified_library(lib, p.meta, who="tests/test_workspace.py: a scratch build of the committed sources")
 
 
 @pytest.fixture(scope="module")

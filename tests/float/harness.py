@@ -298,7 +298,9 @@ def cached_shared(tag: str, sources, include: Path, text: dict | None = None,
 def library_sources(meta: dict, gdir: Path) -> list[Path]:
     """The generated translation units of both precisions (each includes
     its .inc bodies)."""
-    return [gdir / f"{meta['prefix']}{info['suffix']}.c" for _, info in sorted(meta["precisions"].items())]
+    return [f for _, info in sorted(meta["precisions"].items())
+            for f in (gdir / f"{meta['prefix']}{info['suffix']}.c", gdir / f"{meta['prefix']}{info['suffix']}_ws.c")
+            if f.exists()]
 
 
 class Harness:
