@@ -100,10 +100,15 @@ def parse_params(doc: dict, path: str | Path = "<params>", mechanism: str | None
         v = doc[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             _fail(path, key, f"must be a number in {unit}, got {type(v).__name__} {v!r}")
-        why = rule_broken(s["role"], float(v))
+        try:
+            value = float(v)
+        except OverflowError:
+            _fail(path, key, f"{str(v)[:12]}... ({len(str(v))} digits) {unit}: too large for a double "
+                             f"(at most {np.finfo(float).max:.3g})")
+        why = rule_broken(s["role"], value)
         if why:
             _fail(path, key, f"{v!r} {unit}: {why}")
-        values.append(float(v))
+        values.append(value)
     p = np.array(values, dtype=np.float64)
     if check_geometry:
         _warn_geometry(p, path, mechanism, lib)
@@ -155,14 +160,10 @@ def load_params(path: str | Path, mechanism: str | None = None, *, lib=None, met
     InvalidParametersError
         Naming the file, the key and the rule broken.
     """
+    from hmgen.runtime.textfile import read_toml
+
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except OSError as exc:
-        raise InvalidParametersError(f"{path}: cannot read parameter file: {exc.strerror}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidParametersError(f"{path}: not valid TOML: {exc}") from exc
+    doc = read_toml(path, "parameter file", InvalidParametersError)
     return parse_params(doc, path, mechanism, lib=lib, meta=meta, check_geometry=check_geometry)
 
 

@@ -129,13 +129,36 @@ def _size(n: float) -> str:
         n /= 1000
 
 
+#: A lower bound on the wall time of one RK4 step of the C loop [s]: the
+#: fastest mechanism (the slider-crank) takes about 0.35 us a substep on one core.
+SECONDS_PER_STEP = 0.2e-6
+#: A run planned (at that lower bound) to take longer than this is refused.
+MAX_RUN_SECONDS = 3600.0
+
+
+def time_needed(scenario: Scenario) -> float:
+    """A lower bound on the wall time [s] of simulating every case and sweep point."""
+    nruns = len(scenario.cases) + len(scenario.phi_sweep)
+    return float(scenario.nsteps) * float(scenario.substeps) * nruns * SECONDS_PER_STEP
+
+
+def _duration(s: float) -> str:
+    for unit, n in (("s", 60), ("min", 60), ("h", 24)):
+        if s < n:
+            return f"{s:.3g} {unit}"
+        s /= n
+    return f"{s:.3g} days"
+
+
 def check_memory(scenario: Scenario, available: int | None = None) -> int:
-    """Refuse a scenario whose trajectories would not fit; return the bytes needed.
+    """Refuse a scenario whose trajectories would not fit, or that would run
+    for more than :data:`MAX_RUN_SECONDS`; return the bytes needed.
 
     Raises
     ------
     InsufficientMemoryError
-        Naming ``simulation.horizon``, the size needed and the size available.
+        Naming ``simulation.horizon``, the size needed and the size available;
+        or ``simulation.substeps``, the steps and the time they would take.
     """
     need = memory_needed(scenario)
     have = available_memory() if available is None else available
@@ -147,6 +170,16 @@ def check_memory(scenario: Scenario, available: int | None = None) -> int:
             f"{_size(have)} is available. Shorten simulation.horizon or raise simulation.dt (or run fewer "
             f"cases); simulation.output_every (now {scenario.output_every}) thins only the saved files, "
             "because the metrics use every sample")
+    secs = time_needed(scenario)
+    if secs > MAX_RUN_SECONDS:
+        nruns = len(scenario.cases) + len(scenario.phi_sweep)
+        key = "simulation.substeps" if scenario.substeps > 1 else "simulation.horizon"
+        raise InsufficientMemoryError(
+            f"{key}: {scenario.substeps:g} RK4 step(s) per period x {scenario.nsteps:g} periods x "
+            f"{nruns} run(s) is {float(scenario.substeps) * scenario.nsteps * nruns:.3g} plant steps: at least "
+            f"{_duration(secs)} (at {SECONDS_PER_STEP * 1e6:g} us a step; refused beyond "
+            f"{_duration(MAX_RUN_SECONDS)}), with {_size(need)} of memory. Lower simulation.substeps or "
+            "simulation.horizon, or raise simulation.dt")
     return need
 
 
@@ -459,6 +492,23 @@ def write_measured(path: str | Path, scenario: Scenario, run_: Run) -> Path:
     return path
 
 
+def check_output_file(path: str | Path, option: str) -> None:
+    """Refuse, before any work, an output file that cannot be written: a
+    folder, a path whose parent is missing or not a folder, or one in a
+    folder that cannot be written (OutputDirectoryError naming ``option``)."""
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise OutputDirectoryError(f"{option} {path}: is a folder; give a file name (e.g. {path / 'measured.csv'})")
+    if path.exists() and not path.is_file():
+        raise OutputDirectoryError(f"{option} {path}: exists and is not a regular file")
+    if not parent.is_dir():
+        why = "does not exist" if not parent.exists() else "is not a folder"
+        raise OutputDirectoryError(f"{option} {path}: its folder {parent} {why}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputDirectoryError(f"{option} {path}: its folder {parent} cannot be written")
+
+
 def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = None, figs: bool = True,
         log=print, model_overrides: dict | None = None, force: bool = False, csv_out: bool = False,
         warn=None, measured_csv: str | Path | None = None, measured_case_name: str | None = None) -> Result:
@@ -481,6 +531,8 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
         raise InvalidScenarioError("--measured-case: only with --measured-csv FILE")
     scenario = load_scenario(scenario_path, model_overrides)
     which = measured_case(scenario, measured_case_name) if measured_csv is not None else None
+    if measured_csv is not None:
+        check_output_file(measured_csv, "--measured-csv")
     paths = (paths or Paths()).for_mechanism(scenario.mechanism)
     require_verified(paths.generated, paths.stamp)
     check_memory(scenario)

@@ -64,6 +64,7 @@ import hashlib
 import json
 import math
 import re
+import sys
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -298,10 +299,23 @@ def _float(tab: dict, key: str, name: str, default=None) -> float:
     v = tab[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         _err(name, f"wrong type: must be a number, got {type(v).__name__} {v!r}")
-    x = float(v)
+    x = _as_double(v, name)
     if not math.isfinite(x):
         _err(name, f"non-finite value {v!r}")
     return x
+
+
+#: Largest |q_des| over the horizon a scenario may ask for (rad, or m for a slider).
+MAX_ANGLE = 1e9
+
+
+def _as_double(v, name: str) -> float:
+    """``float(v)``, or an InvalidScenarioError naming ``name`` for an integer too large for a double."""
+    try:
+        return float(v)
+    except OverflowError:
+        _err(name, f"{str(v)[:12]}... ({len(str(v))} digits) is too large for a double "
+                   f"(at most {sys.float_info.max:.3g})")
 
 
 def _int(tab: dict, key: str, name: str, default=None) -> int:
@@ -340,9 +354,10 @@ def _vector(tab: dict, key: str, name: str, length: int | None, default=None) ->
     for j, x in enumerate(v):
         if isinstance(x, bool) or not isinstance(x, (int, float)):
             _err(f"{name}[{j}]", f"wrong type: must be a number, got {type(x).__name__} {x!r}")
-        if not math.isfinite(float(x)):
+        value = _as_double(x, f"{name}[{j}]")
+        if not math.isfinite(value):
             _err(f"{name}[{j}]", f"non-finite value {x!r}")
-        out.append(float(x))
+        out.append(value)
     return tuple(out)
 
 
@@ -449,12 +464,17 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
     dt = _float(sim, "dt", "simulation.dt")
     if dt <= 0.0:
         _err("simulation.dt", f"must be > 0 s, got {dt!r}")
+    if not horizon / dt < 2.0**62:  # also catches an overflow to inf
+        _err("simulation.horizon", f"{horizon:g} s at dt = {dt:g} s is {horizon / dt:.3g} steps, more than the "
+                                   f"C loop counts (2^62) and than any machine could run")
     nsteps = int(round(horizon / dt))
     if nsteps < 1 or abs(nsteps * dt - horizon) > 1e-9 * horizon:
         _err("simulation.horizon", f"must be a whole number (>= 1) of dt = {dt!r} s, got {horizon!r} s")
     substeps = _int(sim, "substeps", "simulation.substeps", 1)
     if substeps < 1:
         _err("simulation.substeps", f"must be >= 1, got {substeps}")
+    if substeps > 2**31 - 1:
+        _err("simulation.substeps", f"must be at most {2**31 - 1} (the C loop's int), got {substeps}")
     mode_values = tuple(int(m) for m in meta.get("modes", {"values": [1, -1]})["values"])
     mode = _int(sim, "mode", "simulation.mode", mode_values[0])
     if mode not in mode_values:
@@ -488,6 +508,20 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
         amps.append(a)
         oms.append(w)
         phs.append(ph)
+        # Bounds of |q_des|, |ddq_des| over the horizon: a path that reaches
+        # 1e9 rad keeps less than 1e-7 rad of a double's resolution, and one
+        # whose acceleration overflows cannot be tracked by any law.
+        reach = abs(offs[-1]) + abs(rates[-1]) * horizon + sum(abs(x) for x in a)
+        if reach > MAX_ANGLE:
+            key = f"{pre}.rate" if abs(rates[-1]) * horizon > MAX_ANGLE / 2 else (
+                f"{pre}.offset" if abs(offs[-1]) > MAX_ANGLE / 2 else f"{pre}.amplitude")
+            _err(key, f"the desired {qn} reaches {reach:.3g} over the {horizon:g} s horizon, beyond "
+                      f"{MAX_ANGLE:g} where a double resolves it to no better than "
+                      f"{math.ulp(MAX_ANGLE):.2g}; an absurd rate, offset or amplitude?")
+        for j, (aj, wj) in enumerate(zip(a, w)):
+            if not math.isfinite(abs(aj) * wj * wj):
+                _err(f"{pre}.omega[{j}]", f"amplitude {aj:g} x omega {wj:g}^2: the desired acceleration "
+                                          "overflows a double")
     traj = Trajectory(tuple(offs), tuple(rates), tuple(amps), tuple(oms), tuple(phs))
 
     ini = _table(doc, "initial", "initial", required=False) or {}
@@ -713,14 +747,10 @@ def load_scenario(path: str | Path, model_overrides: dict[str, str | Path] | Non
     same experiment on another machine or with another estimate.  Relative
     override paths resolve against the current directory.
     """
+    from hmgen.runtime.textfile import read_toml
+
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except OSError as exc:
-        raise InvalidScenarioError(f"{path}: cannot read scenario: {exc.strerror}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidScenarioError(f"{path}: not valid TOML: {exc}") from exc
+    doc = read_toml(path, "scenario", InvalidScenarioError)
     for key, file in (model_overrides or {}).items():
         models = doc.get("models")
         if not isinstance(models, dict) or key not in models:

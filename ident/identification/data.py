@@ -10,6 +10,7 @@ header is row 1, the first sample row 2.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,11 +74,9 @@ def read_csv(path: str | Path, q_names, min_samples: int = MIN_SAMPLES) -> Measu
     """
     path = Path(path)
     qcols, taucols = expected_columns(q_names)
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read: {exc.strerror}") from exc
+    from hmgen.runtime.textfile import read_text
+
+    rows = list(csv.reader(io.StringIO(read_text(path, "measured CSV", DataError), newline="")))
     if not rows:
         raise DataError(f"{path}: empty file (expected a header row t,{','.join(qcols + taucols)})")
     header = [h.strip() for h in rows[0]]

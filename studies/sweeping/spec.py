@@ -184,14 +184,10 @@ def load_sweep(path: str | Path, scenario: Scenario | None = None) -> tuple[Swee
 
     ``scenario`` (optional) is the base already loaded, to skip reading it again.
     """
+    from hmgen.runtime.textfile import read_toml
+
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except OSError as exc:
-        raise InvalidSweepError(f"{path}: cannot read sweep file: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidSweepError(f"{path}: not valid TOML: {exc}") from None
+    doc = read_toml(path, "sweep file", InvalidSweepError)
     try:
         return parse_sweep(doc, path, scenario)
     except InvalidSweepError as exc:
@@ -216,8 +212,9 @@ def parse_sweep(doc: dict, path: Path, scenario: Scenario | None = None) -> tupl
             scenario = load_scenario(spath)
         except HmgenError as exc:
             _err("scenario", f"invalid base scenario: {exc}")
-    with open(spath, "rb") as fh:
-        base_doc = tomllib.load(fh)
+    from hmgen.runtime.textfile import read_toml
+
+    base_doc = read_toml(spath, "scenario", InvalidSweepError)
     nq = scenario.nq
 
     names = [c.name for c in scenario.cases]
