@@ -6,9 +6,10 @@ one table in DIR (:mod:`studies.sweeping.table`), then the figures and a report
 (:mod:`studies.sweeping.figures`).  Running it again on the same DIR resumes: the
 runs already in the table are not made again.
 
-Exit status: 0 every run made (some may be recorded as fault/error: see the
-table's ``status``); 2 refused (invalid sweep or scenario, unverified
-library, an --out holding another sweep, dask missing), one line on stderr;
+Exit status: 0 every run made and ok; 3 every run made but some faulted or
+failed (see the table's ``status``); 2 refused (invalid sweep or scenario, unverified
+library, an --out holding another sweep or other files without --force, dask missing
+or its scheduler without workers, a sweep too large to run), one line on stderr;
 130 interrupted (the table made so far is kept for a resume).
 """
 
@@ -32,8 +33,11 @@ def columns(sweep) -> list[str]:
 
 
 def run_sweep(sweep_path, out, workers: int | None = None, dask=None, paths=None, figures: bool = True,
-              stream=None) -> dict:
-    """Make every run not yet in ``out``'s table; return the timing summary.
+              stream=None, force: bool = False) -> dict:
+    """Make every run not yet in ``out``'s table; return the timing summary
+    (``failed``: the runs whose status is not ok).
+
+    ``force``: write into an --out that holds files that are not a sweep's.
 
     ``paths``: a :class:`sim.run.Paths` (default: the mechanism's build);
     ``dask``: a scheduler address or a ``distributed.Client``.
@@ -45,7 +49,7 @@ def run_sweep(sweep_path, out, workers: int | None = None, dask=None, paths=None
     open_loop(paths, mechanism=scenario.mechanism)  # refuse an unverified library before any run
     out = Path(out)
     cols = columns(sweep)
-    table = Table(out, cols, sweep.identity(), str(sweep.source))
+    table = Table(out, cols, sweep.identity(), str(sweep.source), force=force)
     rows = {k: r for k, r in table.done_rows().items() if k < len(sweep.runs)}
     todo = [r for r in sweep.runs if r.index not in rows]
     if rows:
@@ -75,15 +79,15 @@ def run_sweep(sweep_path, out, workers: int | None = None, dask=None, paths=None
               # CPU seconds of the runs alone: the sweep's time on one free core, less start-up
               "run_cpu_s_sum": round(sum(cpus), 3),
               "load_average": _loadavg()}
+    failed = sum(1 for r in rows.values() if r["status"] != "ok")
     (out / "timing.json").write_text(json.dumps(timing, indent=1) + "\n", encoding="utf-8")
     if figures:
         from .sweeping import figures as figs
 
         figs.write_all(out, out / "results.csv", sweep)
-    failed = sum(1 for r in rows.values() if r["status"] != "ok")
     stream.write(f"sweep: {len(sweep.runs)} runs ({failed} fault/error) in {wall:.1f} s -> "
                  f"{', '.join(str(p) for p in written)}\n")
-    return timing
+    return {**timing, "failed": failed}
 
 
 def _loadavg():
@@ -95,26 +99,32 @@ def _loadavg():
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen sweep", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="hmgen sweep", description=__doc__.splitlines()[0])
     ap.add_argument("sweep", help="sweep TOML (e.g. studies/sweeps/robustness.toml)")
     ap.add_argument("--out", required=True, help="output folder; a partial table there is resumed")
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, help="local worker processes (default: every core)")
     g.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler's address, e.g. tcp://host:8786")
     ap.add_argument("--no-figures", action="store_true", help="skip the figures and report.md")
+    ap.add_argument("--force", action="store_true", help="write into an --out that holds files that are not a sweep's")
     args = ap.parse_args(argv)
     if args.workers is not None and args.workers < 1:
-        print(f"python -m hmgen sweep: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
+        print(f"hmgen sweep: --workers: must be >= 1, got {args.workers}", file=sys.stderr)
         return 2
     try:
-        run_sweep(args.sweep, args.out, workers=args.workers, dask=args.dask, figures=not args.no_figures)
+        res = run_sweep(args.sweep, args.out, workers=args.workers, dask=args.dask, figures=not args.no_figures,
+                        force=args.force)
     except KeyboardInterrupt:
-        print(f"python -m hmgen sweep: interrupted; run the same command again to resume from {args.out}",
+        print(f"hmgen sweep: interrupted; run the same command again to resume from {args.out}",
               file=sys.stderr)
         return 130
     except (HmgenError, FileNotFoundError) as exc:
-        print(f"python -m hmgen sweep: {exc}", file=sys.stderr)
+        print(f"hmgen sweep: {exc}", file=sys.stderr)
         return 2
+    if res["failed"]:
+        print(f"hmgen sweep: {res['failed']} of {res['runs']} runs faulted or failed (status in "
+              f"{Path(args.out) / 'results.csv'}); the table is complete, those rows are marked", file=sys.stderr)
+        return 3
     return 0
 
 

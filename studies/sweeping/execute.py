@@ -201,6 +201,10 @@ def dask_available() -> str | None:
     return None
 
 
+#: Seconds to wait for a Dask scheduler to have a worker before giving up.
+DASK_WORKER_TIMEOUT = 60.0
+
+
 def _execute_dask(job: Job, todo: list[RunSpec], address, done, progress):
     why = dask_available()
     if why:
@@ -214,6 +218,12 @@ def _execute_dask(job: Job, todo: list[RunSpec], address, done, progress):
     except (OSError, TimeoutError, ValueError) as exc:
         raise HmgenError(f"--dask {address}: cannot reach the scheduler ({type(exc).__name__}: {exc})") from None
     try:
+        try:
+            # A scheduler with no workers would take the tasks and never run them.
+            client.wait_for_workers(1, timeout=DASK_WORKER_TIMEOUT)
+        except (TimeoutError, OSError) as exc:
+            raise HmgenError(f"--dask {address}: the scheduler has no workers after {DASK_WORKER_TIMEOUT:g} s "
+                             f"({type(exc).__name__}); start some with `dask worker {address}`") from None
         workers = max(1, sum(client.nthreads().values()))
         parts = chunks(todo, workers)
         futs = client.map(run_chunk, [job] * len(parts), parts, pure=False)

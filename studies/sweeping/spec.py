@@ -154,10 +154,61 @@ def _gain_vector(v, key: str, nq: int) -> tuple[float, ...]:
 
 
 def _steps(horizon: float, dt: float, key: str) -> int:
+    if not horizon / dt < 2.0**62:  # also an overflow to inf
+        _err(key, f"the horizon {horizon!r} s is {horizon / dt:.3g} steps of dt = {dt!r} s, more than any run can take")
     n = int(round(horizon / dt))
     if n < 1 or abs(n * dt - horizon) > 1e-9 * horizon:
         _err(key, f"the horizon {horizon!r} s must be a whole number (>= 1) of dt = {dt!r} s")
     return n
+
+
+#: Bytes one run of the run list takes in memory (its RunSpec with gains and
+#: a parameter vector, and its row of the results), a generous estimate.
+BYTES_PER_RUN = 4096
+#: A sweep planned (at the loop's lower-bound speed, on every core) to take
+#: longer than this is refused.
+MAX_SWEEP_SECONDS = 24 * 3600.0
+
+
+def check_size(spath, scenario, cases, axes, levels, draws, horizon, dt) -> None:
+    """Refuse, before building it, a sweep whose run list or trajectories would
+    not fit in memory or that would run for more than a day, naming the keys."""
+    import os
+
+    from hmgen.sim.run import MEMORY_SHARE, SECONDS_PER_STEP, _duration, _size, available_memory
+
+    def points(c):
+        mine = [k for k in axes if k != "controller" and GRID_APPLIES[k] in (None, c)]
+        return math.prod(len(axes[k]) for k in mine)
+
+    per_level = sum(1 if lv == 0.0 else draws for lv in levels) if levels != [None] else 1
+    nruns = sum(points(c) for case in cases for c in axes.get("controller", [case.controller])) * per_level
+    dts = axes.get("dt", [dt])
+    steps_max = max(horizon / d for d in dts)
+    cores = os.cpu_count() or 1
+    have = available_memory()
+    keys = ", ".join([f"grid.{k} ({len(v)} values)" for k, v in axes.items()]
+                     + ([f"uncertainty.draws ({draws})"] if levels != [None] else []))
+    list_bytes = float(nruns) * BYTES_PER_RUN
+    # Each worker holds one run's trajectories (sim.run.memory_needed per run).
+    per_row = 8 * (1 + 6 * scenario.nq + scenario.ndep + 4 * scenario.nq)
+    run_bytes = (steps_max + 1) * per_row * cores
+    if have is not None and list_bytes > MEMORY_SHARE * have / 2:
+        _err("grid" if axes else "uncertainty",
+             f"the sweep has {nruns:.4g} runs ({keys}): its run list alone needs about {_size(list_bytes)} and "
+             f"{_size(have)} is available; sweep fewer values")
+    if have is not None and run_bytes > MEMORY_SHARE * have:
+        key = "grid.dt" if "dt" in axes else "simulation.dt"
+        _err(key, f"a run of {horizon:g} s at dt = {min(dts):g} s keeps {steps_max + 1:.4g} samples: "
+                  f"{_size(run_bytes)} on {cores} worker(s), and {_size(have)} is available; raise the dt "
+                  "or shorten simulation.horizon")
+    secs = nruns * steps_max * scenario.substeps * SECONDS_PER_STEP / cores
+    if secs > MAX_SWEEP_SECONDS:
+        _err("grid" if axes else "simulation",
+             f"the sweep has {nruns:.4g} runs ({keys}) of up to {steps_max:.4g} steps: at least {_duration(secs)} "
+             f"on {cores} core(s) (at {SECONDS_PER_STEP * 1e6:g} us a step; refused beyond "
+             f"{_duration(MAX_SWEEP_SECONDS)}), with {_size(list_bytes)} for the run list; sweep fewer values or "
+             "shorter runs")
 
 
 def _recast(scenario_path: Path, doc: dict, case, controller: str, key: str):
@@ -322,6 +373,7 @@ def parse_sweep(doc: dict, path: Path, scenario: Scenario | None = None) -> tupl
         p[idx] = p_plant[idx] * (1.0 + level * u)
         return tuple(float(x) for x in p)
 
+    check_size(spath, scenario, cases, axes, levels, draws, horizon, dt)
     runs: list[RunSpec] = []
     for case in cases:
         names_ = [k for k in axes if k != "controller"]

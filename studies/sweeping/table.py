@@ -43,9 +43,15 @@ def cell(v) -> str:
 
 
 class Table:
-    def __init__(self, out: Path, columns: list[str], identity: str, source: str):
+    def __init__(self, out: Path, columns: list[str], identity: str, source: str, force: bool = False):
         self.out, self.columns = Path(out), list(columns)
         self.identity = identity
+        if self.out.exists() and not self.out.is_dir():
+            raise SweepOutputError(f"--out {out}: is not a folder")
+        if (self.out.is_dir() and not (self.out / IDENTITY).exists() and any(self.out.iterdir())
+                and not force):
+            raise SweepOutputError(f"--out {out}: holds files that are not a sweep's (no {IDENTITY}); give an "
+                                   "empty or new folder, or --force to write into it")
         try:
             self.out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
