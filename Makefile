@@ -56,19 +56,32 @@ check-generated: $(VENV_STAMP)
 	if [ $$status = 0 ]; then echo "generated/ is current for: $(MECHANISMS)"; \
 	else echo "generated/ differs from a fresh derivation (see above)"; exit 1; fi
 
-# Each library needs only its generated folder, a C compiler and libm.
-lib: $(LIBS)
+# Each library needs only its generated folder, a C compiler and libm.  Its
+# translation units (flat and model forms, bounded-stack forms, each in both
+# precisions, and the batch unit) compile to objects of their own, so
+# `make lib` compiles them on every core; the C loop links the flat unit's
+# object instead of compiling it again.
+NPROC := $(shell nproc 2>/dev/null || echo 2)
+lib:
+	@$(MAKE) --no-print-directory -j$(NPROC) $(LIBS)
 
 # The batch unit is compiled on its own, with CBATCH; as plain C99 (the
 # embedder's "cc *.c -lm") it also works, one state at a time.
 define LIB_RULE
-build/$(1)_batch.o: $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
+GEN_DEPS_$(1) := $(wildcard $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
+LIB_OBJS_$(1) := $(patsubst $(call gendir,$(1))/%.c,build/obj/$(1)/%.o,$(filter-out %_batch.c,$(wildcard $(call gendir,$(1))/*.c)))
+
+build/obj/$(1)/%.o: $(call gendir,$(1))/%.c $$(GEN_DEPS_$(1))
+	@mkdir -p build/obj/$(1)
+	$$(CC) $$(CSTD) $$(CSHARED) -c -o $$@ $$<
+
+build/$(1)_batch.o: $(call gendir,$(1))/$(1)_batch.c $$(GEN_DEPS_$(1))
 	@mkdir -p build
 	$$(CC) $$(CSTD) $$(CSHARED) $$(CBATCH) -c -o $$@ $(call gendir,$(1))/$(1)_batch.c
 
-build/lib$(1).so: build/$(1)_batch.o $(wildcard $(call gendir,$(1))/*.c $(call gendir,$(1))/*.h $(call gendir,$(1))/*.inc)
+build/lib$(1).so: build/$(1)_batch.o $$(LIB_OBJS_$(1))
 	@mkdir -p build
-	$$(CC) $$(CSTD) $$(CSHARED) -o $$@ $$(filter-out %_batch.c,$$(wildcard $(call gendir,$(1))/*.c)) build/$(1)_batch.o -lm
+	$$(CC) $$(CSTD) $$(CSHARED) -o $$@ $$(LIB_OBJS_$(1)) build/$(1)_batch.o -lm
 endef
 $(foreach m,$(MECHANISMS),$(eval $(call LIB_RULE,$(m))))
 

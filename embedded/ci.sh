@@ -34,7 +34,7 @@ same() {  # same <label> <file>: the file's output equals the first consumer's
 
 step "static library"
 make -s "${MAKE_ARGS[@]}" lib-static
-$CC $STRICT -Igenerated examples/consumer/consumer.c build/libfivebar.a -lm -o "$WORK/consumer_static"
+$CC $STRICT -Igenerated/fivebar examples/consumer/consumer.c build/libfivebar.a -lm -o "$WORK/consumer_static"
 "$WORK/consumer_static" > "$WORK/ref.txt"
 echo "ok: static library: $(cat "$WORK/ref.txt")"
 
@@ -71,7 +71,7 @@ else
 fi
 
 step "C++ consumer"
-$CXX -std=c++11 -O2 -Wall -Wextra -Werror -pedantic -Igenerated examples/consumer_cpp.cpp build/libfivebar.a -lm \
+$CXX -std=c++11 -O2 -Wall -Wextra -Werror -pedantic -Igenerated/fivebar examples/consumer_cpp.cpp build/libfivebar.a -lm \
     -o "$WORK/consumer_cpp"
 "$WORK/consumer_cpp" | head -1 > "$WORK/cpp.txt"
 same "g++ (C++11)" "$WORK/cpp.txt"

@@ -20,10 +20,10 @@ SIM_DEFAULT    := $(firstword $(SIM_MECHANISMS))
 sim_gen         = $(call gendir,$(1))
 
 define SIM_MECHANISM_RULES
-build/libhmsim_$(1).so: sim/csrc/hmsim.c sim/csrc/hmsim.h $$(wildcard $(call sim_gen,$(1))/*.c $(call sim_gen,$(1))/*.h $(call sim_gen,$(1))/*.inc)
+build/libhmsim_$(1).so: sim/csrc/hmsim.c sim/csrc/hmsim.h build/obj/$(1)/$(1).o
 	@mkdir -p build
 	$$(CC) $$(SIM_CFLAGS) $$(SIM_LOOP) -DHM_PLANT_HEADER='"$(1)_plant.h"' -I$(call sim_gen,$(1)) -Isim/csrc -o $$@ \
-	    sim/csrc/hmsim.c $(call sim_gen,$(1))/$(1).c $$(SIM_LIBS)
+	    sim/csrc/hmsim.c build/obj/$(1)/$(1).o $$(SIM_LIBS)
 
 build/libhmbatch_$(1).so: runtime/csrc/batch.c build/lib$(1).so $$(wildcard $(call sim_gen,$(1))/*.h)
 	@mkdir -p build
@@ -37,7 +37,8 @@ HMSIM_LIBS   := $(foreach m,$(SIM_MECHANISMS),build/libhmsim_$(m).so)
 HMBATCH_LIBS := $(foreach m,$(SIM_MECHANISMS),build/libhmbatch_$(m).so)
 
 .PHONY: sim-libs
-sim-libs: $(HMSIM_LIBS) $(HMBATCH_LIBS)
+sim-libs:
+	@$(MAKE) --no-print-directory -j$(NPROC) $(HMSIM_LIBS) $(HMBATCH_LIBS)
 
 # The batch libraries are built here so that runtime.batch works right after
 # `make` (runtime.batch also builds a missing one on first use).

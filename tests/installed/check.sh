@@ -28,7 +28,7 @@ cd "$work"   # nothing of the checkout is importable from here
 if [ -s "$work/stray" ]; then
     echo "FAIL: files outside the hmgen namespace:"; head "$work/stray"; exit 1
 fi
-for top in sim derive tests bench crosscheck codegen verify; do
+for top in sim derive tests bench crosscheck codegen verify runtime ident design studies fmi; do
     if "$work/venv/bin/python" -c "import $top" 2>/dev/null; then
         echo "FAIL: 'import $top' works in the installed environment"; exit 1
     fi
@@ -42,4 +42,12 @@ grep "^  sim " "$work/help" > /dev/null || { echo "FAIL: hmgen --help lists no s
 test -s "$work/paper/metrics.json" || { echo "FAIL: sim run wrote no metrics.json"; cat "$work/run.log"; exit 1; }
 set +e; "$work/venv/bin/hmgen" sim run no_such_scenario --out "$work/x" 2> "$work/err"; rc=$?; set -e
 [ "$rc" = 2 ] && grep -q "no_such_scenario" "$work/err" || { echo "FAIL: a missing scenario gave rc=$rc"; cat "$work/err"; exit 1; }
+# The smallest real invocation of the commands that write files (each once
+# failed only when installed): derive a mechanism from the packaged
+# description, list the packaged inputs.
+"$work/venv/bin/hmgen" derive --mechanism slidercrank --out "$work/derived" --quiet
+test -s "$work/derived/slidercrank.h" || { echo "FAIL: hmgen derive wrote no header"; exit 1; }
+cmp -s "$work/derived/slidercrank.h" "$repo/generated/slidercrank/slidercrank.h" \
+    || { echo "FAIL: the installed derive differs from the committed generated/slidercrank"; exit 1; }
+"$work/venv/bin/hmgen" scenarios | grep -q "^paper" || { echo "FAIL: hmgen scenarios lists no paper"; exit 1; }
 echo "package check passed: $(basename "$wheel") installs, imports and simulates outside the checkout"
