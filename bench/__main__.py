@@ -270,7 +270,7 @@ def targets(res) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen.bench", description=__doc__)
+    ap = argparse.ArgumentParser(prog="hmgen bench", description=__doc__)
     ap.add_argument("--out", type=Path, default=Path("out/bench"))
     ap.add_argument("--quick", action="store_true", help="few repeats, short horizon: checks that it runs")
     ap.add_argument("--skip-mujoco", action="store_true", help="leave out the MuJoCo rows (with a reason)")

@@ -12,7 +12,7 @@ from .meta import META_PATH, MetaError
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen.crosscheck", description=__doc__)
+    ap = argparse.ArgumentParser(prog="hmgen crosscheck", description=__doc__)
     ap.add_argument("--out", default="docs", help="output folder (default: docs)")
     ap.add_argument("--fast", action="store_true",
                     help="fewer sampled states and no symbolic simplification (quick looks; not for docs/)")

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.binding import library
 from hmgen.runtime.params import load_params
 from hmgen.sim.scenario import MAX_SINES
@@ -87,14 +88,14 @@ def _get(doc, table, key, kind, path, default=None):
 
 
 def load_spec(path) -> Spec:
-    path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: not TOML ({exc})") from None
+    from hmgen.runtime.packaged import known_names, resolve
+    from hmgen.runtime.textfile import read_toml
+
+    path = resolve(path, "spec")
+    if not path.exists():
+        raise SpecError(f"{path}: no such file, and no packaged design spec of that name "
+                        f"(packaged: {known_names('spec')})")
+    doc = read_toml(path, "design spec", SpecError)
     mech = doc.get("mechanism")
     if not isinstance(mech, str):
         raise SpecError(f"{path}: mechanism (a string) is missing")
@@ -341,8 +342,9 @@ def run(spec: Spec, out: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen.design.motion", description=__doc__.split("\n\n")[0])
-    ap.add_argument("spec", help="design spec (TOML), see design/specs/")
+    ap = argparse.ArgumentParser(prog="hmgen design", description=__doc__.split("\n\n")[0])
+    ap.add_argument("spec", type=arg_type("spec"),
+                    help="design spec: a TOML file or a packaged name (`hmgen scenarios` lists them)")
     ap.add_argument("--out", required=True, help="output directory")
     args = ap.parse_args(argv)
     try:

@@ -19,6 +19,7 @@ import sys
 
 import numpy as np
 
+from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.binding import library
 from hmgen.runtime.params import load_params
 
@@ -83,9 +84,10 @@ def dwell_profile(theta, natural, start, stop, ramp):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen.design.servo_motion", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="hmgen servo-motion", description=__doc__.split("\n\n")[0])
     ap.add_argument("--mechanism", default="sevenbar")
-    ap.add_argument("--params", required=True)
+    ap.add_argument("--params", required=True, type=arg_type("params"),
+                    help="parameter TOML, or a packaged name (e.g. sevenbar)")
     ap.add_argument("--mode", type=int, default=0)
     ap.add_argument("--cv-speed", type=float, required=True, help="CV crank speed [rad/s]")
     ap.add_argument("--cv-phase", type=float, default=0.0, help="CV angle at t = 0 [rad]")

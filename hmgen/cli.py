@@ -74,9 +74,17 @@ def main(argv=None) -> int:
         print(f"hmgen {hmgen.__version__}")
         return 0
     if argv[0] == "scenarios":
+        # Scenarios first, as before (name<TAB>path); then every other
+        # packaged input by kind (name<TAB>path<TAB>kind): the tools take
+        # each by its name.
         import hmgen
+        from hmgen.runtime.packaged import packaged
         for name, path in hmgen.scenarios().items():
             print(f"{name}\t{path}")
+        for kind, what in (("spec", "design spec (hmgen design NAME)"), ("sweep", "sweep (hmgen sweep NAME)"),
+                           ("params", "parameter set (--params NAME)")):
+            for name, path in packaged(kind).items():
+                print(f"{name}\t{path}\t{what}")
         return 0
     if argv[0] not in COMMANDS:
         print(f"hmgen: unknown command {argv[0]!r}; commands: {', '.join([*COMMANDS, 'scenarios'])}",

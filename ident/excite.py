@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 from scipy import optimize
 
+from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.errors import HmgenError
 from hmgen.runtime.geometry import Geometry
 from .identification import estimate
@@ -162,8 +163,9 @@ def _vec(text, n, name):
 
 
 def main(argv=None) -> int:
-    ap = _Parser(prog="python -m hmgen.ident.excite", description=__doc__.split("\n")[0])
-    ap.add_argument("--params", required=True, help="parameter TOML of the machine (lengths decide the regressor)")
+    ap = _Parser(prog="hmgen excite", description=__doc__.split("\n")[0])
+    ap.add_argument("--params", required=True, type=arg_type("params"),
+                    help="parameter TOML of the machine, or a packaged name (lengths decide the regressor)")
     ap.add_argument("--out", required=True, help="scenario fragment to write")
     ap.add_argument("--mechanism")
     ap.add_argument("--mode", type=int, default=1)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.errors import HmgenError, InvalidParametersError
 from .identification import data, estimate, outputs, pipeline
 from hmgen.ident.identification.filtering import FilterError
@@ -30,9 +31,10 @@ class _UsageError(Exception):
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="python -m hmgen.ident.identify", description=__doc__.split("\n")[0])
+    ap = _Parser(prog="hmgen identify", description=__doc__.split("\n")[0])
     ap.add_argument("--data", required=True, help="measurement CSV: t,<q_ind...>,tau1..")
-    ap.add_argument("--geometry", required=True, help="parameter TOML: lengths and g used, inertial values = prior")
+    ap.add_argument("--geometry", required=True, type=arg_type("params"),
+                    help="parameter TOML (or a packaged name, e.g. table1): lengths and g used, inertial values = prior")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--validate", help="second CSV to predict with the identified model")
     ap.add_argument("--mechanism", help="generated mechanism (default: the geometry file's, else fivebar)")

@@ -18,6 +18,7 @@ import sys
 
 import importlib
 
+from hmgen.runtime.packaged import arg_type
 from hmgen.cli import MOVED_FROM_SIM
 from hmgen import cli
 
@@ -36,12 +37,13 @@ def main(argv=None) -> int:
     if argv and argv[0] in MOVED_FROM_SIM:
         # `python -m hmgen identify ...`: the command lives at hmgen's top level now.
         return cli.main(argv)
-    ap = argparse.ArgumentParser(prog="python -m hmgen.sim", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="hmgen sim", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     for name, (_, what) in TOOLS.items():
         sub.add_parser(name, help=what, add_help=False)
     r = sub.add_parser("run", help="simulate every case of a scenario")
-    r.add_argument("scenario", help="scenario TOML (e.g. sim/scenarios/paper.toml)")
+    r.add_argument("scenario", type=arg_type("scenario"),
+                   help="scenario TOML, or a packaged name (e.g. paper; `hmgen scenarios` lists them)")
     r.add_argument("--out", required=True,
                    help="output directory; a previous run there is replaced whole (other content needs --force)")
     own = "(default: the scenario's mechanism's, see codegen/cbuild.py)"

@@ -123,7 +123,7 @@ def animate(run: dict, out: Path, n_frames: int = 60, fps: int = 15) -> Path:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen.sim.animate", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="hmgen sim animate", description=__doc__.split("\n\n")[0])
     ap.add_argument("run", help="run folder written by `python -m hmgen.sim run`")
     ap.add_argument("--case", help="case name (default: the first)")
     ap.add_argument("--out", help="GIF path (default RUN/animation_<case>.gif)")

@@ -608,7 +608,9 @@ def main_run(args) -> int:
         if not sep or not key or not file:
             _error(f"--params expects KEY=FILE (a key of the scenario's [models]), got {spec!r}")
             return 2
-        overrides[key] = file
+        from hmgen.runtime.packaged import resolve
+
+        overrides[key] = str(resolve(file, "params"))
     with warnings.catch_warnings():
         warnings.showwarning = _warning_line
         try:

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.errors import InvalidParametersError, InvalidScenarioError
 
 DEFAULT_J = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0)  # kg m^2
@@ -219,8 +220,8 @@ def write(res, out: Path) -> list[str]:
 def main(argv=None) -> int:
     from hmgen.sim.scenario import load_scenario
 
-    ap = argparse.ArgumentParser(prog="python -m hmgen cv-fluctuation", description=__doc__.split("\n\n")[0])
-    ap.add_argument("scenario", help="a scenario with a [cv_motor] table (e.g. sim/scenarios/cv_motor.toml)")
+    ap = argparse.ArgumentParser(prog="hmgen cv-fluctuation", description=__doc__.split("\n\n")[0])
+    ap.add_argument("scenario", type=arg_type("scenario"), help="a scenario with a [cv_motor] table (e.g. sim/scenarios/cv_motor.toml)")
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--J", help="comma-separated flywheel inertias [kg m^2] (default: 0 .. 30)")
     ap.add_argument("--case", help="the case to run (default: the scenario's first)")

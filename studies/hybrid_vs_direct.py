@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.binding import library
 from hmgen.runtime.params import load_params
 
@@ -556,12 +557,12 @@ Figure: `{figs[3]}`.
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen.studies.hybrid_vs_direct", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="hmgen hybrid-vs-direct", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--omega", type=float, default=Setup.omega, help="CV speed = cycle rate [rad/s]")
     ap.add_argument("--load", type=float, default=Setup.load, help="process load on the ram [N]")
     ap.add_argument("--samples", type=int, default=Setup.samples, help="samples per cycle")
-    ap.add_argument("--scenario", default=Setup.scenario, help="seven-bar scenario giving the ram motion and load")
+    ap.add_argument("--scenario", default=Setup.scenario, type=arg_type("scenario"), help="seven-bar scenario giving the ram motion and load")
     ap.add_argument("--lock", type=float, default=Setup.lock, help="direct drive's locked servo crank angle [rad]")
     args = ap.parse_args(argv)
     if args.omega is not None and not (args.omega > 0 and math.isfinite(args.omega)):

@@ -198,7 +198,7 @@ def _report(doc, sc, case, ex) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen identified-control",
+    ap = argparse.ArgumentParser(prog="hmgen identified-control",
                                  description="identify the five-bar from a simulated experiment and control it "
                                              "with the identified model")
     ap.add_argument("--out", required=True, help="output folder (experiment, identification, both paper runs, "

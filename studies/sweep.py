@@ -22,6 +22,7 @@ import sys
 import time
 from pathlib import Path
 
+from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.errors import HmgenError
 from hmgen.studies.sweeping.execute import Progress, execute, job_for, result_columns
 from hmgen.studies.sweeping.spec import load_sweep, run_inputs
@@ -100,7 +101,8 @@ def _loadavg():
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="hmgen sweep", description=__doc__.splitlines()[0])
-    ap.add_argument("sweep", help="sweep TOML (e.g. studies/sweeps/robustness.toml)")
+    ap.add_argument("sweep", type=arg_type("sweep"),
+                    help="sweep TOML, or a packaged name (e.g. robustness)")
     ap.add_argument("--out", required=True, help="output folder; a partial table there is resumed")
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, help="local worker processes (default: every core)")

@@ -22,3 +22,21 @@ def scenario_text(name: str, **edits) -> str:
         text, n = re.subn(rf"(?m)^{re.escape(key)}\s*=.*$", f"{key} = {value}", text, count=1)
         assert n == 1, f"{name}.toml has no line {key} = ..."
     return text
+
+
+def gated(sim_env, name: str):
+    """``sim_env(name).paths``, with the gate's stamp also beside the C loop.
+
+    The loop refuses to run without the stamp next to its library; where the
+    session compiled the loop into a temp folder next to make's gated build,
+    the stamp the gate wrote for those same sources is copied beside it
+    (a copy of the gate's stamp, never a new one)."""
+    import shutil
+
+    from hmgen.runtime.stamp import stamp_beside
+
+    p = sim_env(name).paths
+    beside = stamp_beside(p.hmsim, name)
+    if not beside.exists():
+        shutil.copy2(p.stamp, beside)
+    return p

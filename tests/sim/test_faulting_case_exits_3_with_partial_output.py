@@ -11,7 +11,7 @@ import pytest
 
 from hmgen.codegen import cbuild
 from hmgen.runtime.errors import SimulationFault
-from tests.sim.scenario_copy import REPO, SCENARIO_OF, scenario_text
+from tests.sim.scenario_copy import REPO, SCENARIO_OF, gated, scenario_text
 
 MECHANISMS = sorted(cbuild.mechanisms())
 
@@ -22,7 +22,7 @@ def _hmgen(*args):
 
 
 @pytest.mark.parametrize("mechanism", MECHANISMS)
-def test_faulting_case_exits_3_with_partial_output_marked_incomplete(mechanism, tmp_path):
+def test_faulting_case_exits_3_with_partial_output_marked_incomplete(mechanism, sim_env, tmp_path):
     # An initial velocity offset of 1e6 rad/s drives every plant off its
     # workspace (or to a non-finite state) within a few steps.
     scenario = SCENARIO_OF[mechanism]
@@ -33,7 +33,9 @@ def test_faulting_case_exits_3_with_partial_output_marked_incomplete(mechanism, 
     path = tmp_path / f"{scenario}.toml"
     path.write_text(text, encoding="utf-8")
     out = tmp_path / "out"
-    r = _hmgen("sim", "run", path, "--out", out, "--no-figures")
+    p = gated(sim_env, mechanism)
+    r = _hmgen("sim", "run", path, "--out", out, "--no-figures", "--lib", p.lib, "--hmsim", p.hmsim,
+               "--generated", p.generated, "--stamp", p.stamp)
     assert r.returncode == 3, r.stdout + r.stderr
     assert "Traceback" not in r.stderr, r.stderr
     err = [line for line in r.stderr.splitlines() if line.strip()]

@@ -12,14 +12,14 @@ import pytest
 
 from hmgen.runtime.errors import InvalidScenarioError
 from hmgen.runtime.textfile import read_text
-from tests.sim.scenario_copy import PARAMS, REPO, scenario_text
+from tests.sim.scenario_copy import PARAMS, REPO, gated, scenario_text
 
 BIG_INT = "1" + "0" * 330  # a TOML integer no double holds
 
 
 @pytest.fixture(scope="module")
 def sc(sim_env):
-    return sim_env("slidercrank").paths
+    return gated(sim_env, "slidercrank")
 
 
 def _run(paths, scenario, out, *extra):

@@ -16,7 +16,7 @@ from hmgen.runtime.errors import HmgenError
 from hmgen.studies import sweep as sweep_mod
 from hmgen.studies.sweeping import execute
 from hmgen.studies.sweeping.spec import InvalidSweepError, load_sweep
-from tests.sim.scenario_copy import SCENARIOS
+from tests.sim.scenario_copy import SCENARIOS, gated
 
 
 def _sweep(tmp_path, body, case="ct_exact", scenario="slidercrank"):
@@ -30,7 +30,7 @@ def _sweep(tmp_path, body, case="ct_exact", scenario="slidercrank"):
 def main(sim_env, monkeypatch):
     """studies.sweep.main on the gate-verified slider-crank of this session."""
     monkeypatch.setattr(sweep_mod, "run_sweep", functools.partial(sweep_mod.run_sweep,
-                                                                  paths=sim_env("slidercrank").paths))
+                                                                  paths=gated(sim_env, "slidercrank")))
     return sweep_mod.main
 
 
