@@ -69,7 +69,8 @@ def _case(sc, law: str, case_name: str | None):
         try:
             case = sc.case(case_name)
         except KeyError:
-            raise FmuError(f"scenario has no case {case_name!r}; cases: {', '.join(c.name for c in sc.cases)}") from None
+            known = ", ".join(c.name for c in sc.cases)
+            raise FmuError(f"scenario has no case {case_name!r}; cases: {known}") from None
         if case.controller != law:
             raise FmuError(f"case {case_name} runs {case.controller}, not {law}")
         return case
@@ -141,39 +142,55 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
     lib = hmgen.library(mechanism)
     sc = _scenario(mechanism, scenario)
     mode = sc.mode if mode is None else int(mode)
-
     if controller is None:
-        p = _params(params, mechanism) if params is not None else sc.p_plant
-        x0 = sc.initial_state()
-        q0 = x0[:lib.nq] if q0 is None else np.asarray(q0, dtype=float)
-        dq0 = x0[lib.nq:] if dq0 is None else np.asarray(dq0, dtype=float)
-        _check_state(lib, p, mode, q0, dq0)
-        step = sc.dt / sc.substeps if step is None else float(step)
-        layout = V.plant_layout(meta, p, q0, dq0, mode, step)
-        identifier = f"{meta['prefix']}_plant"
+        layout, identifier, description = _plant(meta, lib, sc, mechanism, params, mode, q0, dq0, step)
         has_me, has_cs = kind in ("me", "both"), kind in ("cs", "both")
-        description = f"{mechanism}: the generated dynamics as a plant (states q, dq; inputs torques and the force " \
-                      f"on {meta['output']['point']})"
     else:
-        c = _case(sc, controller, case)
-        if params is not None or c is None:
-            p = _params(params, mechanism) if params is not None else sc.p_plant
-            theta0 = lib.base_parameters(p) if controller == "adaptive" else None
-        else:
-            p = c.p_geometry if (controller == "adaptive" and c.p_geometry is not None) else c.p_model
-            theta0 = (np.asarray(c.theta_hat0) if c.theta_hat0 is not None else lib.base_parameters(c.p_model)) \
-                if controller == "adaptive" else None
-        try:
-            lib.base_parameters(p)
-        except hmgen.HmgenError as e:
-            raise FmuError(f"the controller's model parameters are refused: {e}") from e
-        law_gains = {**(c.gains if c is not None else {}), **(gains or {})}
-        layout = V.controller_layout(meta, controller, p, mode, law_gains, theta0)
-        identifier = f"{meta['prefix']}_{controller}"
+        layout, identifier, description = _controller(meta, lib, sc, mechanism, controller, case, params, mode, gains)
         has_me, has_cs = False, True
-        source = f"case {c.name} of {Path(sc.source).name}" if c is not None else "the caller"
-        description = f"{mechanism}: the {controller} law, sampled at the communication step (gains from {source})"
+    return _write(Path(out), layout, meta, paths, sc, include_fmi, controller, fmi_version, identifier, description,
+                  has_me, has_cs, cache_dir, sanitize)
 
+
+def _plant(meta, lib, sc, mechanism, params, mode, q0, dq0, step):
+    p = _params(params, mechanism) if params is not None else sc.p_plant
+    x0 = sc.initial_state()
+    q0 = x0[:lib.nq] if q0 is None else np.asarray(q0, dtype=float)
+    dq0 = x0[lib.nq:] if dq0 is None else np.asarray(dq0, dtype=float)
+    _check_state(lib, p, mode, q0, dq0)
+    step = sc.dt / sc.substeps if step is None else float(step)
+    description = (f"{mechanism}: the generated dynamics as a plant (states q, dq; inputs torques and the force "
+                   f"on {meta['output']['point']})")
+    return V.plant_layout(meta, p, q0, dq0, mode, step), f"{meta['prefix']}_plant", description
+
+
+def _controller(meta, lib, sc, mechanism, controller, case, params, mode, gains):
+    c = _case(sc, controller, case)
+    adaptive = controller == "adaptive"
+    if params is not None or c is None:
+        p = _params(params, mechanism) if params is not None else sc.p_plant
+        theta0 = lib.base_parameters(p) if adaptive else None
+    else:
+        # The adaptive law takes its geometry from the case's `geometry` file
+        # and starts from the base parameters of its `model` (the scenario's rule).
+        p = c.p_geometry if (adaptive and c.p_geometry is not None) else c.p_model
+        theta0 = None
+        if adaptive:
+            theta0 = np.asarray(c.theta_hat0) if c.theta_hat0 is not None else lib.base_parameters(c.p_model)
+    try:
+        lib.base_parameters(p)
+    except hmgen.HmgenError as e:
+        raise FmuError(f"the controller's model parameters are refused: {e}") from e
+    law_gains = {**(c.gains if c is not None else {}), **(gains or {})}
+    layout = V.controller_layout(meta, controller, p, mode, law_gains, theta0)
+    source = f"case {c.name} of {Path(sc.source).name}" if c is not None else "the caller"
+    description = f"{mechanism}: the {controller} law, sampled at the communication step (gains from {source})"
+    return layout, f"{meta['prefix']}_{controller}", description
+
+
+def _write(out: Path, layout, meta, paths, sc, include_fmi, controller, fmi_version, identifier, description,
+           has_me, has_cs, cache_dir, sanitize) -> Path:
+    """Render, compile and zip."""
     cg = None
     if controller is None:
         cg = next(f["name"] for f in meta["casadi"]["external_functions"]
@@ -203,12 +220,12 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
         cache = Path(cache_dir) if cache_dir is not None else None
         strict = [*cbuild.FLAGS["strict"], "-fPIC", "-fvisibility=hidden", *(cbuild.FLAGS["asan"] if sanitize else [])]
         # The FMU calls the flat and model forms only; the bounded-stack forms
-        # would triple the library's compile time for nothing.
+        # would be most of the library's compile time (cbuild's "loop" flags).
         objects = [B.compile_object(src / lib_unit.name, strict + cbuild.FLAGS["loop"], [], objs, cache)]
         if cas_unit is not None:
             # Only the singularity measure, an output, comes from this unit, so
-            # it is compiled without optimisation: the same IEEE results under
-            # -std=c99 (no contraction), in a seventh of the compile time.
+            # it is compiled without optimisation: the same IEEE arithmetic
+            # under -std=c99 (no contraction), in a seventh of the compile time.
             objects.append(B.compile_object(src / cas_unit.name, [*strict, "-O0"], [], objs, cache))
         for w in wrapper:
             if w.suffix == ".c":
@@ -216,10 +233,11 @@ def build_fmu(mechanism: str, out, *, params=None, fmi_version: int = 2, kind: s
         so = tmp / f"{identifier}.so"
         # -Bsymbolic: the library's exported names bind inside this binary,
         # even when a tool loads two FMUs of one mechanism into one process.
-        B.run_compiler([cbuild.cc(), "-shared", "-fPIC", "-Wl,-Bsymbolic", *(cbuild.FLAGS["asan"][:1] if sanitize else []),
-                "-o", str(so), *map(str, objects), *cbuild.FLAGS["libs"]])
+        sanitizer_link = cbuild.FLAGS["asan"][:1] if sanitize else []  # -fsanitize=...
+        B.run_compiler([cbuild.cc(), "-shared", "-fPIC", "-Wl,-Bsymbolic", *sanitizer_link, "-o", str(so),
+                        *map(str, objects), *cbuild.FLAGS["libs"]])
         files = {f"sources/{n}": (src / n).read_bytes() for n in sorted(f.name for f in src.iterdir())}
         for k, text in rendered.items():
             files[k] = text.encode("utf-8")
         files[f"binaries/{B.PLATFORM_DIR[fmi_version]}/{identifier}.so"] = so.read_bytes()
-        return B.write_zip(Path(out), files)
+        return B.write_zip(out, files)
