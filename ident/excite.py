@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -188,18 +189,33 @@ def main(argv=None) -> int:
             raise ExcitationError("--harmonics must be 1..8 (the simulator takes at most 8 sine terms per joint)")
         from hmgen.runtime.binding import library
         from hmgen.runtime.params import load_params
+        from hmgen.sim.run import check_output_file
 
+        for name in ("period", "vmax", "amax", "margin"):
+            if not math.isfinite(getattr(args, name)):
+                raise ExcitationError(f"--{name} must be finite, got {getattr(args, name)}")
+        if args.maxiter < 1 or args.restarts < 1:
+            raise ExcitationError("--maxiter and --restarts must be >= 1")
+        check_output_file(args.out, "--out")  # before the optimisation, not after it
         lib = library(args.mechanism)
         p = load_params(args.params, lib.prefix, lib=lib, check_geometry=False)
         offset = _vec(args.offset, lib.nq, "offset") if args.offset else None
         rate = _vec(args.rate, lib.nq, "rate") if args.rate else None
         d = design(lib, p, args.mode, args.period, args.harmonics, offset, rate, args.vmax, args.amax, args.margin,
                    args.maxiter, args.seed, args.restarts)
-        Path(args.out).write_text(fragment(d, lib.q_names, " ".join(argv if argv is not None else sys.argv[1:])),
-                                  encoding="utf-8")
+        text = fragment(d, lib.q_names, " ".join(argv if argv is not None else sys.argv[1:]))
     except (HmgenError, ValueError, FileNotFoundError) as exc:
-        print(f"python -m hmgen.ident.excite: {exc}", file=sys.stderr)
+        print(f"hmgen excite: {exc}", file=sys.stderr)
         return 2
+    out = Path(args.out)
+    tmp = out.with_name(f".{out.name}.partial")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, out)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        print(f"hmgen excite: --out {out}: writing failed: {exc.strerror or exc}", file=sys.stderr)
+        return 4
     print(f"excitation: condition number {d.condition_number:.4g}, min singularity measure {d.min_margin:.3g} "
           f"-> {args.out}")
     return 0

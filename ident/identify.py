@@ -7,16 +7,24 @@
 Writes DIR/identified.json, DIR/identified.toml (one physical realisation),
 DIR/torque_fit.png (and torque_validation.png), DIR/report.md.  See
 :mod:`ident.identification` for the method.  Exit codes: 0 ok, 2 bad input or
-data that cannot be identified (one line on stderr).
+data that cannot be identified, an --out that cannot be written (one line
+on stderr); 4 writing the results failed (nothing is left behind).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import shutil
 import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
 
 from hmgen.runtime.packaged import arg_type
-from hmgen.runtime.errors import HmgenError, InvalidParametersError
+from hmgen.runtime.errors import HmgenError, InvalidParametersError, OutputDirectoryError, OutputWriteError
 from .identification import data, estimate, outputs, pipeline
 from hmgen.ident.identification.filtering import FilterError
 
@@ -58,14 +66,71 @@ def run(args) -> dict:
                 mechanism = tomllib.load(fh).get("mechanism")
         except (OSError, tomllib.TOMLDecodeError):
             mechanism = None  # load_params below reports the file's problem
+    check_options(args)
+    check_out(args.out)
     lib = library(mechanism)
     p = load_params(args.geometry, lib.prefix, lib=lib, check_geometry=False)
-    if args.coulomb_eps <= 0:
-        raise InvalidParametersError(f"--coulomb-eps must be > 0 rad/s, got {args.coulomb_eps}")
     meas = data.read_csv(args.data, lib.q_names)
-    ident = pipeline.identify(lib, meas, p, args.mode, args.cutoff, args.decimation, args.coulomb_eps)
-    val = pipeline.validate(ident, data.read_csv(args.validate, lib.q_names)) if args.validate else None
-    return outputs.write(args.out, ident, args.geometry, val)
+    check_torques(meas)
+    try:
+        ident = pipeline.identify(lib, meas, p, args.mode, args.cutoff, args.decimation, args.coulomb_eps)
+        val = pipeline.validate(ident, data.read_csv(args.validate, lib.q_names)) if args.validate else None
+    except np.linalg.LinAlgError as exc:
+        raise data.DataError(f"{args.data}: the least-squares problem cannot be solved ({exc}); "
+                             "the torques or the motion carry no information on the parameters") from None
+    return write_staged(args.out, lambda tmp: outputs.write(tmp, ident, args.geometry, val))
+
+
+def check_options(args) -> None:
+    """Refuse option values no identification can use (one line naming the option)."""
+    if not (math.isfinite(args.coulomb_eps) and args.coulomb_eps > 0):
+        raise InvalidParametersError(f"--coulomb-eps must be a finite number > 0 rad/s, got {args.coulomb_eps}")
+    if args.decimation is not None and args.decimation < 1:
+        raise InvalidParametersError(f"--decimation must be an integer >= 1 (keep every K-th sample), "
+                                     f"got {args.decimation}")
+    if args.cutoff is not None and not (math.isfinite(args.cutoff) and args.cutoff > 0):
+        raise InvalidParametersError(f"--cutoff must be a finite frequency > 0 Hz, got {args.cutoff}")
+
+
+def check_out(out) -> None:
+    """Refuse an --out that cannot take the results, before any work."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputDirectoryError(f"--out {out}: exists and is not a folder")
+    parent = out if out.is_dir() else out.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputDirectoryError(f"--out {out}: {parent} cannot be written")
+
+
+def check_torques(meas) -> None:
+    """A torque column that never changes carries no information (and an all-zero one makes LAPACK fail)."""
+    for j, name in enumerate(meas.tau_names):
+        col = meas.tau[:, j]
+        if not np.any(col != col[0]):
+            raise data.DataError(f"{meas.path}: column {name} is constant ({col[0]:g}) over all {len(col)} rows: "
+                                 "no torque was measured, nothing to identify")
+
+
+def write_staged(out, write):
+    """Run ``write(folder)`` into a hidden folder beside ``out``, then move the
+    files into ``out``; on any failure nothing is left behind."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        doc = write(tmp)
+        out.mkdir(exist_ok=True)
+        for f in tmp.iterdir():
+            os.replace(f, out / f.name)
+        if not (tmp / "identified.toml").exists() and doc.get("realisation") is False:
+            (out / "identified.toml").unlink(missing_ok=True)  # a stale realisation must not pass for this one's
+        return doc
+    except OSError as exc:
+        raise OutputWriteError(f"--out {out}: writing the results failed: {exc.strerror or exc}") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def main(argv=None) -> int:
@@ -73,10 +138,13 @@ def main(argv=None) -> int:
         args = parser().parse_args(argv)
         doc = run(args)
     except _UsageError as exc:
-        print(f"python -m hmgen.ident.identify: {exc}", file=sys.stderr)
+        print(f"hmgen identify: {exc}", file=sys.stderr)
         return 2
+    except OutputWriteError as exc:
+        print(f"hmgen identify: {exc}", file=sys.stderr)
+        return 4
     except (HmgenError, FilterError, FileNotFoundError, ValueError) as exc:
-        print(f"python -m hmgen.ident.identify: {exc}", file=sys.stderr)
+        print(f"hmgen identify: {exc}", file=sys.stderr)
         return 2
     print(f"identified {len(doc['theta'])} base parameters and {len(doc['friction'])} friction coefficients "
           f"from {doc['samples_used']} samples (condition number {doc['condition_number']:.3g}); "
