@@ -72,6 +72,7 @@ def run(args) -> dict:
     p = load_params(args.geometry, lib.prefix, lib=lib, check_geometry=False)
     meas = data.read_csv(args.data, lib.q_names)
     check_torques(meas)
+    check_units(meas)
     try:
         ident = pipeline.identify(lib, meas, p, args.mode, args.cutoff, args.decimation, args.coulomb_eps)
         val = pipeline.validate(ident, data.read_csv(args.validate, lib.q_names)) if args.validate else None
@@ -111,6 +112,32 @@ def check_torques(meas) -> None:
         if not np.any(col != col[0]):
             raise data.DataError(f"{meas.path}: column {name} is constant ({col[0]:g}) over all {len(col)} rows: "
                                  "no torque was measured, nothing to identify")
+
+
+#: Above this joint speed [rad/s] (about 4800 rpm) a record is taken to be in degrees.
+MAX_SPEED = 500.0
+#: A sampling period above this [s] is taken to be a time column in milliseconds.
+MAX_DT = 0.1
+
+
+def check_units(meas) -> None:
+    """Refuse a record whose angles or time are in the wrong unit, naming the likely cause."""
+    dq = np.diff(meas.q, axis=0)
+    if dq.size:
+        k, j = np.unravel_index(int(np.argmax(np.abs(dq))), dq.shape)
+        jump = float(dq[k, j])
+        if abs(jump) > np.pi and np.any(np.abs(meas.q[:, j]) <= np.pi + 1e-9):
+            raise data.DataError(f"{meas.path}: column {meas.q_names[j]} jumps by {jump:.3g} rad between rows "
+                                 f"{k + 2} and {k + 3}: encoder angles wrapped to [-pi, pi)? unwrap them "
+                                 "(numpy.unwrap) before identifying")
+    if meas.dt > MAX_DT:
+        raise data.DataError(f"{meas.path}: column t: samples {meas.dt:g} s apart ({1 / meas.dt:.3g} Hz), too slow "
+                             "for the dynamics: is t in milliseconds? give it in seconds")
+    speed = np.abs(dq).max(axis=0) / meas.dt if dq.size else np.zeros(0)
+    for j, v in enumerate(speed):
+        if v > MAX_SPEED:
+            raise data.DataError(f"{meas.path}: column {meas.q_names[j]} moves at up to {v:.3g} rad/s, beyond "
+                                 f"{MAX_SPEED:g} rad/s: are the angles in degrees? give them in radians")
 
 
 def write_staged(out, write):

@@ -120,3 +120,34 @@ def test_excite_out_that_cannot_be_written_is_refused_before_the_optimisation(ma
     assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err, err
     for w in words:
         assert w in err
+
+
+def _edited_csv(path, edit):
+    t = np.arange(2000) * 1e-3
+    q = np.column_stack([0.4 + 3.0 * t, 1.2 + 0.2 * np.cos(2 * np.pi * t)])
+    tau = np.column_stack([0.1 * np.sin(3 * t), 0.2 * np.cos(5 * t)])
+    t, q = edit(t, q)
+    rows = "".join(f"{a:.17g},{b:.17g},{c:.17g},{d:.17g},{e:.17g}\n"
+                   for a, b, c, d, e in zip(t, q[:, 0], q[:, 1], tau[:, 0], tau[:, 1]))
+    path.write_text("t,q1,q2,tau1,tau2\n" + rows)
+    return path
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda t, q: (t, np.column_stack([np.angle(np.exp(1j * q[:, 0])), q[:, 1]])), ("q1", "wrapped")),
+    (lambda t, q: (t * 1000.0, q), ("t", "milliseconds")),
+    # a crank at 10 rad/s logged in degrees (573 deg/s); a slow motion in degrees is not caught
+    (lambda t, q: (t, np.degrees(np.column_stack([0.4 + 10.0 * t, q[:, 1]]))), ("degrees",)),
+])
+def test_data_in_the_wrong_unit_is_refused_naming_the_likely_cause(edit, words, tmp_path, capsys):
+    csv = _edited_csv(tmp_path / "m.csv", edit)
+    rc, err = _main(capsys, "--data", csv, "--geometry", GEOMETRY, "--out", tmp_path / "out")
+    assert rc == 2 and err.count("\n") == 1, err
+    for w in words:
+        assert w in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_data_in_the_right_units_passes_the_unit_checks(tmp_path):
+    meas = data.read_csv(_edited_csv(tmp_path / "m.csv", lambda t, q: (t, q)), ("q1", "q2"))
+    identify.check_units(meas)
