@@ -45,19 +45,28 @@ def points(model, p, mode, q):
     return pts, lines
 
 
-def figures(out, spec, hm, ev_hm, dd, ev_dd, ev_ship, front, cl, p0) -> list[str]:
+def figures(out, spec, hm, ev_hm, dd, ev_dd, ev_ship, front, cl, p0, dd_peak, dd_energy) -> list[str]:
     plt = _plt()
     files = []
-    # Pareto front
+    # Pareto front, as fractions of the optimised direct drive's peak and energy
     fig, ax = plt.subplots(figsize=(5.5, 4))
     ok = [f for f in front if f.get("peak") is not None]
     if ok:
-        ax.plot([f["energy"] for f in ok], [f["peak"] for f in ok], "o-", color="C0", label="HM servo (front)")
-    if ev_dd is not None:
-        ax.plot([ev_dd["energy"]], [ev_dd["peak"]], "s", color="C3", label="direct drive, optimised")
-        ax.plot([0.15 * ev_dd["energy"]], [0.25 * ev_dd["peak"]], "x", color="k", label="target (25 % peak, 15 % energy)")
-    ax.set_xlabel("servo energy per cycle, int |P| dt [J]")
-    ax.set_ylabel("servo peak torque [N m]")
+        ax.plot([f["energy"] / dd_energy for f in ok], [f["peak"] / dd_peak for f in ok], "o-", color="C0",
+                label="HM servo, optimiser's model (front)")
+    cl_ok = [f for f in front if f.get("c_loop_ratio_energy") is not None]
+    if cl_ok:
+        ax.plot([f["c_loop_ratio_energy"] for f in cl_ok], [f["c_loop_ratio_peak"] for f in cl_ok], "^", color="C2",
+                label="the same designs in the C loop")
+    ch = [f for f in front if f.get("chosen")]
+    if ch and ch[0].get("c_loop_ratio_energy") is not None:
+        ax.plot([ch[0]["c_loop_ratio_energy"]], [ch[0]["c_loop_ratio_peak"]], "*", color="C3", ms=12,
+                label="chosen design, C loop")
+    ax.axvline(0.15, color="k", ls="--", lw=0.8)
+    ax.axhline(0.25, color="k", ls="--", lw=0.8, label="targets (25 % peak, 15 % energy)")
+    ax.plot([0.12], [0.15], "P", color="0.4", label="Tso & Li 2008 (12 % energy, 15 % torque)")
+    ax.set_xlabel("servo energy per cycle / direct drive's")
+    ax.set_ylabel("servo peak torque / direct drive's")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

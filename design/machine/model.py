@@ -2,10 +2,14 @@
 
 ``codegen.casadi_model.casadi_model`` derives the mechanism (SymPy, ~15 s
 for the five-bar, ~30 s for the seven-bar).  The few Functions used here are
-serialised (CasADi's own format) under ``$HMGEN_CACHE`` (default
-``~/.cache/hmgen``), keyed by a hash of the mechanism registry's sources,
+serialised (CasADi's own format) under ``$HMGEN_CACHE`` if set, else in
+the checkout's ``build/cache`` (``hmgen.codegen.cbuild.BUILD / "cache"``)
+when running from a repository, and in ``~/.cache/hmgen`` only in an
+installed package; keyed by a hash of the mechanism registry's sources,
 the derivation and the code generation (derive/, codegen/) and the CasADi
-version, so a changed description is derived again, never read stale.
+version, so a changed description is derived again, never read stale.  A
+cache file that cannot be read (truncated, corrupted) is derived and
+written again, never a crash.
 """
 
 from __future__ import annotations
@@ -54,7 +58,31 @@ def _key(mechanism: str) -> str:
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("HMGEN_CACHE", Path.home() / ".cache" / "hmgen")) / "design_machine"
+    """Where the Functions are cached (see the module docstring)."""
+    import hmgen
+
+    env = os.environ.get("HMGEN_CACHE")
+    if env:
+        root = Path(env)
+    elif hmgen.INSTALLED:
+        root = Path.home() / ".cache" / "hmgen"
+    else:
+        root = cbuild.BUILD / "cache"
+    return root / "design_machine"
+
+
+def _read(d: Path, names) -> dict | None:
+    """The cached Functions, or None when one is missing or unreadable (then they are derived again)."""
+    fs = {}
+    for n in names:
+        f = d / f"{n}.casadi"
+        if not f.is_file():
+            return None
+        try:
+            fs[n] = ca.Function.load(str(f))
+        except Exception:  # noqa: BLE001 - a truncated or corrupted file: derive again
+            return None
+    return fs
 
 
 @lru_cache(maxsize=None)
@@ -65,9 +93,8 @@ def load_model(mechanism: str) -> Model:
     meta = load_meta(cbuild.paths(mechanism).meta)
     d = cache_dir() / f"{mechanism}-{_key(mechanism)}"
     names = (*NEEDED, "guard")
-    if all((d / f"{n}.casadi").is_file() for n in names):
-        fs = {n: ca.Function.load(str(d / f"{n}.casadi")) for n in names}
-    else:
+    fs = _read(d, names)
+    if fs is None:
         from hmgen.codegen.casadi_model import casadi_model
 
         m = casadi_model(mechanism)

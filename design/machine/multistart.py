@@ -16,7 +16,10 @@ feasibility on their own.
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 import sys
+import time
 import tomllib
 from dataclasses import dataclass
 
@@ -26,7 +29,7 @@ from .problem import build, solve, violations
 from .variables import Layout
 
 FEAS_TOL = 1e-6
-AUX = ("peak epigraph", "energy swing")
+AUX = ("peak epigraph", "energy swing", "energy slack")
 
 
 def servo_coefficients(path, servo_joint: int, rate: float, K: int):
@@ -113,11 +116,16 @@ class Attempt:
     feasible: bool
     worst: dict          # the worst dense-grid violation (name, violation, angle)
     x: np.ndarray
+    label: str = ""
+    key: str = ""
+    cpu: float = 0.0
+    wall: float = 0.0
 
     def summary(self) -> dict:
-        return {"start": self.start, "status": self.status, "success": self.success, "iterations": self.iterations,
+        return {"start": self.start, "label": self.label, "status": self.status, "success": self.success, "iterations": self.iterations,
                 "objective": self.objective, "seconds": round(self.seconds, 2), "nodes": self.nodes,
-                "feasible_on_dense_grid": self.feasible, "worst_dense_violation": self.worst}
+                "feasible_on_dense_grid": self.feasible, "worst_dense_violation": self.worst,
+                "wall_seconds": round(self.wall, 2), "cpu_seconds": round(self.cpu, 2)}
 
 
 def dense_check(layout, x, nodes, factor, cache):
@@ -129,8 +137,19 @@ def dense_check(layout, x, nodes, factor, cache):
     dp = cache[m]
     xa = refresh_aux(dp, x)
     vs = [v for v in violations(dp, xa) if not v["name"].startswith(AUX)]
-    worst = max(vs, key=lambda v: v["violation"])
-    return worst["violation"] <= FEAS_TOL, worst, vs, xa
+    for v in vs:
+        v["tolerance"] = tolerance(layout.spec, v["name"])
+    worst = max(vs, key=lambda v: v["violation"] / v["tolerance"])
+    return worst["violation"] <= worst["tolerance"], worst, vs, xa
+
+
+def tolerance(spec, name: str) -> float:
+    """The dense check's feasibility tolerance of a constraint block: FEAS_TOL in the block's own unit, except
+    the sign of the load's power F . v [W], held to 1e-4 of the process's power scale |F| x stroke x rate (where
+    the output turns, F . v crosses zero between the nodes by a few microwatts)."""
+    if name.startswith("output moves against the load") and spec.load is not None:
+        return max(FEAS_TOL, 1e-4 * math.hypot(*spec.load["force"]) * (spec.top - spec.bottom) * spec.rate)
+    return FEAS_TOL
 
 
 def run_starts(layout: Layout, label: str, servo0=None, x_starts=None, pareto=None, objective=None,
@@ -148,7 +167,8 @@ def run_starts(layout: Layout, label: str, servo0=None, x_starts=None, pareto=No
                 probs[nodes] = build(layout, nodes, pareto=pareto, objective=objective)
             prob = probs[nodes]
             x = refresh_aux(prob, x)
-            r = solve(prob, x, spec.max_iter, f"{label} start {i + 1}/{len(starts)} ({nodes} nodes)", stream)
+            r = solve(prob, x, spec.max_iter, f"{label} start {i + 1}/{len(starts)} ({nodes} nodes)", stream,
+                      history=spec.history)
             tot_it += r["iterations"]
             tot_s += r["seconds"]
             x = r["x"]
@@ -157,7 +177,60 @@ def run_starts(layout: Layout, label: str, servo0=None, x_starts=None, pareto=No
                 break
             nodes *= 2
         attempts.append(Attempt(i, r["status"], r["success"], tot_it, r["objective"], tot_s, nodes,
-                                bool(ok and r["success"]), worst, x))
+                                bool(ok and r["success"]), worst, x, label))
     good = [a for a in attempts if a.feasible]
     best = min(good, key=lambda a: a.objective) if good else None
     return best, attempts, cache
+
+
+# ---- starts in parallel processes ----------------------------------------
+# The layouts are registered before the pool forks, so a worker reaches them (and the CasADi Functions
+# they hold) by key; a task is (layout key, label, x0, pareto, objective) and returns its Attempt.
+_LAYOUTS: dict = {}
+
+
+def register(key: str, layout: Layout) -> str:
+    _LAYOUTS[key] = layout
+    return key
+
+
+def _one(task):
+    key, label, x0, pareto, objective, max_refine, start = task
+    t0, c0 = time.perf_counter(), time.process_time()
+    _, att, _ = run_starts(_LAYOUTS[key], label, x_starts=[x0], pareto=pareto, objective=objective, stream=None,
+                           max_refine=max_refine)
+    a = att[0]
+    a.start = start
+    a.key = key
+    a.cpu = time.process_time() - c0
+    a.wall = time.perf_counter() - t0
+    return a
+
+
+def solve_all(tasks, workers: int, stream=sys.stderr):
+    """Run ``tasks`` (see :func:`_one`) in ``workers`` forked processes (1: in this one); Attempts in order."""
+    out = [None] * len(tasks)
+    if workers <= 1 or len(tasks) <= 1:
+        for i, t in enumerate(tasks):
+            out[i] = _one(t)
+            _report(out[i], t, stream)
+        return out
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(min(workers, len(tasks))) as pool:
+        for i, a in enumerate(pool.imap(_one, tasks)):
+            out[i] = a
+            _report(a, tasks[i], stream)
+    return out
+
+
+def _report(a, task, stream):
+    if stream is not None:
+        print(f"{task[1]}: {a.status} after {a.iterations} iterations, objective {a.objective:.5g}, "
+              f"{'feasible' if a.feasible else 'NOT feasible (' + a.worst['name'] + ')'}, {a.wall:.1f} s",
+              file=stream, flush=True)
+
+
+def cpu_children() -> float:
+    """CPU seconds of this process and its finished children."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system

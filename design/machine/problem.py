@@ -36,7 +36,6 @@ import numpy as np
 
 from .variables import Layout
 
-EPS_POWER = 1e-3  # W, smoothing of |P| in the energy objective
 
 
 def smoothstep(u):
@@ -92,6 +91,8 @@ class Problem:
     signals: ca.Function         # x -> named per-node signals (numbers)
     signal_names: list
     objectives: dict = field(default_factory=dict)  # name -> MX
+    slack: ca.MX | None = None   # the energy's positive-power slack (N), appended to x for the solver
+    power: ca.Function | None = None  # x -> the motor's power at the nodes
 
     @property
     def lbg(self):
@@ -158,7 +159,11 @@ def build(layout: Layout, nodes: int, pareto: tuple | None = None, objective: st
     h = 2 * math.pi / N / spec.rate       # s per node
     peak = layout.get(x, "peak")
     rms2 = ca.sumsqr(um) / N
-    energy = ca.sum1(ca.sqrt((um * dqm) ** 2 + EPS_POWER ** 2)) * h
+    # int |P| dt, exactly and smoothly: P = P+ - P- with a slack s >= max(P, 0) per node, |P| <= 2 s - P
+    # (equal at the optimum of any problem that bounds or minimises it); the signals use s = max(P, 0)
+    power = um * dqm
+    slack = ca.MX.sym("power_pos", N)
+    energy = ca.sum1(2 * slack - power) * h
     objs = {"peak": peak, "rms": ca.sqrt(rms2 + 1e-12), "energy": energy}
     kind = objective or spec.objective
     if kind == "peak":
@@ -228,6 +233,7 @@ def build(layout: Layout, nodes: int, pareto: tuple | None = None, objective: st
         add(f"ratio {r.num}/{r.den} <= {r.hi:g}", r.hi * b - a, 0.0, inf)
     add("motor torque limit", um, -spec.torque_limit, spec.torque_limit, theta)
     add("motor speed limit", dqm, -spec.speed_limit, spec.speed_limit, theta)
+    add("energy slack (s - P >= 0)", slack - power, 0.0, inf, theta)
     add("peak epigraph (peak - tau)", peak - um, 0.0, inf, theta)
     add("peak epigraph (peak + tau)", peak + um, 0.0, inf, theta)
     th_r = ramp_angles(spec)
@@ -258,18 +264,24 @@ def build(layout: Layout, nodes: int, pareto: tuple | None = None, objective: st
         name, bound = pareto
         add(f"pareto: {name} <= {bound:.6g}", objs[name], -inf, bound)
     g = ca.vertcat(*gs)
+    # the signals are functions of x alone: the slack at its least value max(P, 0)
+    at_slack = ca.Function("at_slack", [x, slack], [g, energy])
+    g_x, energy_x = at_slack(x, ca.fmax(power, 0))
+    objs_x = dict(objs, energy=energy_x)
     sig = {"y": y, "u0": u[0, :].T, "u1": u[1, :].T, "q0": qn[0, :].T, "q1": qn[1, :].T, "dq0": dqn[0, :].T,
            "dq1": dqn[1, :].T, "ddq0": ddqn[0, :].T, "ddq1": ddqn[1, :].T, "d_cv": d_cv,
            "singularity": guard[nmg, :].T}
-    for k, v in objs.items():
+    for k, v in objs_x.items():
         sig["obj_" + k] = v
     sig["y_top"] = y_top
     sig["work"] = aux_work if layout.drive == "hm" else ca.DM.zeros(N, 1)
     sig["p"] = p
-    sig["g"] = g
+    sig["g"] = g_x
+    sig["power"] = power
     names_ = list(sig)
     fun = ca.Function("signals", [x], [sig[k] for k in names_], ["x"], names_)
-    return Problem(layout, N, theta, x, f, g, rows, fun, names_, objs)
+    return Problem(layout, N, theta, x, f, g, rows, fun, names_, objs, slack=slack,
+                   power=ca.Function("power", [x], [power]))
 
 
 class _Progress(ca.Callback):
@@ -310,23 +322,31 @@ class _Progress(ca.Callback):
         return [0]
 
 
-def solve(prob: Problem, x0, max_iter: int, label: str = "", stream=sys.stderr) -> dict:
+def solve(prob: Problem, x0, max_iter: int, label: str = "", stream=sys.stderr, history: int = 30) -> dict:
     """IPOPT from ``x0``; returns x, status, iterations, objective, seconds."""
     lo, hi = prob.layout.bounds()
+    nx = prob.layout.nx
     x0 = np.clip(np.asarray(x0, float), lo, hi)
-    cb = _Progress(prob.layout.nx, prob.g.shape[0], label, stream)
+    s0 = np.maximum(np.array(prob.power(x0)).ravel(), 0.0)
+    if not np.all(np.isfinite(s0)):
+        s0 = np.zeros(prob.slack.shape[0])
+    ns = prob.slack.shape[0]
+    lo, hi = np.r_[lo, np.zeros(ns)], np.r_[hi, np.full(ns, np.inf)]
+    x0 = np.r_[x0, s0]
+    cb = _Progress(nx + ns, prob.g.shape[0], label, stream)
     opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": max_iter,
-            "ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-7,
+            "ipopt.hessian_approximation": "limited-memory", "ipopt.limited_memory_max_history": history,
+            "ipopt.tol": 1e-7,
             "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 10, "ipopt.constr_viol_tol": 1e-7,
             "ipopt.mu_strategy": "adaptive", "iteration_callback": cb}
-    solver = ca.nlpsol("codesign", "ipopt", {"x": prob.x, "f": prob.f, "g": prob.g}, opts)
+    solver = ca.nlpsol("codesign", "ipopt", {"x": ca.vertcat(prob.x, prob.slack), "f": prob.f, "g": prob.g}, opts)
     t0 = time.perf_counter()
     r = solver(x0=x0, lbx=lo, ubx=hi, lbg=prob.lbg, ubg=prob.ubg)
     st = solver.stats()
     if stream is not None:
         print(f"\r{label}: {st['return_status']} after {st['iter_count']} iterations, objective "
               f"{float(r['f']):.5g}   ", file=stream, flush=True)
-    return {"x": np.array(r["x"]).ravel(), "status": st["return_status"], "success": bool(st["success"]),
+    return {"x": np.array(r["x"]).ravel()[:nx], "status": st["return_status"], "success": bool(st["success"]),
             "iterations": int(st["iter_count"]), "objective": float(r["f"]),
             "seconds": time.perf_counter() - t0}
 

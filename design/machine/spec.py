@@ -86,13 +86,17 @@ class Spec:
     ratios: tuple
     objective: str
     weights: dict
+    energy_bound: float           # servo energy <= this x the optimised direct drive's (0: no bound)
     pareto_points: int
+    pareto_fractions: tuple       # the front's energy bounds, fractions of the direct drive's energy
     nodes: int
     check_factor: int
     starts: int
     seed: int
     max_iter: int
     spread: float
+    history: int                  # L-BFGS memory (IPOPT limited_memory_max_history)
+    workers: int                  # processes the starts run in
     direct_crank: str             # "rotate" or "swing"
     direct_harmonics: int
     direct_servo: tuple           # (lo, hi) rad: the locked servo crank's angle
@@ -150,6 +154,14 @@ def _unknown(tab, known, where):
     for k in tab:
         if k not in known:
             raise SpecError(f"{where} {k}: unknown key (expected one of {', '.join(known)})")
+
+
+def _fractions(tab, where):
+    v = tab.get("energy_fractions", [])
+    if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0
+                                        for x in v)):
+        raise SpecError(f"{where} energy_fractions must be a list of numbers > 0, got {v!r}")
+    return tuple(sorted(float(x) for x in v))
 
 
 def load_spec(path) -> Spec:
@@ -274,11 +286,14 @@ def load_spec(path) -> Spec:
         cv_ripple=_num(con, "cv_ripple", cw_, 0.05, positive=True),
         ripple_safety=_num(con, "ripple_safety", cw_, 0.8, positive=True),
         margin=_num(con, "margin", cw_, 0.0, nonneg=True), ratios=ratios,
-        objective=kind, weights=weights,
+        objective=kind, weights=weights, energy_bound=_num(obj, "energy_bound", f"{where} [objective]", 0.0,
+                                                           nonneg=True),
         pareto_points=_int(doc.get("pareto", {}), "points", f"{where} [pareto]", 0, lo=0),
+        pareto_fractions=_fractions(doc.get("pareto", {}), f"{where} [pareto]"),
         nodes=_int(sol, "nodes", sw, 64, lo=8), check_factor=_int(sol, "check_factor", sw, 4, lo=4),
         starts=_int(sol, "starts", sw, 4, lo=1), seed=_int(sol, "seed", sw, 1),
         max_iter=_int(sol, "max_iter", sw, 400, lo=1), spread=_num(sol, "spread", sw, 0.1, nonneg=True),
+        history=_int(sol, "lbfgs_history", sw, 30, lo=1), workers=_int(sol, "workers", sw, 2, lo=1),
         direct_crank=crank, direct_harmonics=_int(direct, "harmonics", dw, 8, lo=0),
         direct_servo=_bounds(direct.get("servo_angle", [-math.pi, math.pi]), f"{dw} servo_angle"),
         direct_servo_start=_num(direct, "servo_angle_start", dw, 0.0),

@@ -30,14 +30,17 @@ def test_jacobians_match_central_differences(drive, objective):
     if drive == "hm":
         x0[lay.block("motion.b").offset] = 0.1
     x0 = refresh_aux(prob, x0)
-    fg = ca.Function("fg", [prob.x], [prob.f, prob.g])
-    jac = ca.Function("jacobian_fg", [prob.x], [ca.jacobian(ca.vertcat(prob.f, prob.g), prob.x)])
+    # the solver's vector: the design variables, then the energy's positive-power slack
+    xs = ca.vertcat(prob.x, prob.slack)
+    x0 = np.r_[x0, np.maximum(np.array(prob.power(x0)).ravel(), 0.0) + 0.01]
+    fg = ca.Function("fg", [xs], [prob.f, prob.g])
+    jac = ca.Function("jacobian_fg", [xs], [ca.jacobian(ca.vertcat(prob.f, prob.g), xs)])
     J = np.array(jac(x0))
     assert np.all(np.isfinite(J))
     rng = np.random.default_rng(3)
     scale = np.maximum(np.abs(x0), 0.05)
     for _ in range(4):
-        d = rng.standard_normal(lay.nx) * scale
+        d = rng.standard_normal(len(x0)) * scale
         h = 1e-6
         fp = np.concatenate([np.ravel(v) for v in fg(x0 + h * d)])
         fm = np.concatenate([np.ravel(v) for v in fg(x0 - h * d)])
