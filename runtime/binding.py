@@ -69,6 +69,26 @@ def _prefix(meta: dict) -> str:
     return meta["functions"][0]["name"].split("_", 1)[0]
 
 
+def mode_value(v, allowed, function: str, status: int = -4, message: str = "invalid assembly mode") -> int:
+    """``v`` as the C int of an assembly mode, or :class:`errors.ModeArgumentError`.
+
+    Only an exact int (Python or numpy integer, not bool) in ``allowed`` (the
+    meta's ``modes`` -> ``values``) is taken: ``int()`` would truncate 1.9 and
+    parse '1', and ctypes would wrap 2**32 + 1 to +1.  ``status`` and
+    ``message`` are the library's ERR_INVALID_MODE code and text.
+    """
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or int(v) not in allowed:
+        raise errors.ModeArgumentError(status, function, message, v, allowed)
+    return int(v)
+
+
+def mode_values(meta: dict) -> tuple[int, ...]:
+    """The assembly modes a mechanism accepts (meta ``modes`` -> ``values``;
+    +1 and -1 for a meta from before that record)."""
+    modes = meta.get("modes") or {}
+    return tuple(int(v) for v in modes.get("values", (1, -1)))
+
+
 def _as_vector(x, n: int, name: str) -> np.ndarray:
     a = np.ascontiguousarray(x, dtype=np.float64)
     if a.shape == () and n == 1:
@@ -197,6 +217,9 @@ class Library:
         ins = [a for a in args if a["role"] != "out"]
         outs = [(a["name"], self.output_shape(a)) for a in args if a["role"] == "out"]
         fname = spec["name"]
+        allowed = mode_values(self.meta)
+        code = self.status_codes.get("ERR_INVALID_MODE", -4)
+        mode_status = (code, self.status_message(code))
 
         def call(*values):
             if len(values) != len(ins):
@@ -206,7 +229,7 @@ class Library:
             for a, v in zip(ins, values):
                 role = a["role"]
                 if role == "mode":
-                    v = int(v)
+                    v = mode_value(v, allowed, fname, *mode_status)
                     cargs.append(v)
                 elif role == "phi":
                     v = float(v)

@@ -64,6 +64,33 @@ class InvalidModeError(LibraryStatusError, ValueError):
     pass
 
 
+class ModeArgumentError(InvalidModeError, TypeError):
+    """A Python call passed an assembly mode that is not an exact int from
+    the mechanism's set (meta.json ``modes`` -> ``values``): a float, a
+    string, a bool, or an int outside the set.  Raised before the C is
+    called (``int()`` would take 1.9 and '1' as 1, ctypes 2**32 + 1 as 1),
+    with the status the C gives an out-of-set mode, so a caller that
+    catches :class:`InvalidModeError` catches it too.
+
+    Attributes
+    ----------
+    value : object
+        What was passed.
+    allowed : tuple of int
+        The mechanism's modes.
+    """
+
+    def __init__(self, status: int, function: str, message: str, value, allowed):
+        self.value = value
+        self.allowed = tuple(int(a) for a in allowed)
+        signed = min(self.allowed) < 0
+        listed = ", ".join(f"{a:+d}" if signed else str(a) for a in self.allowed)
+        super().__init__(status, function, message, {"mode": value})
+        # the C was not called: say so rather than "<function> returned <status>"
+        self.args = (f"{function}: mode={value!r} ({type(value).__name__}) is not one of {listed} (an exact int); "
+                     f"{message} (status {status}, refused before the call)",)
+
+
 class NotAssembledError(LibraryStatusError):
     """The loop cannot close at this configuration (|P1P2| outside
     [|L3 - L4|, L3 + L4])."""
