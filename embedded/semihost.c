@@ -42,3 +42,9 @@ void example_write_line(const char *line)
     semihost_write0(line);
     semihost_write0("\n");
 }
+
+void example_write_warning(const char *line)
+{
+    semihost_write0("warning: ");
+    example_write_line(line);
+}

@@ -15,6 +15,9 @@
 
 /* Write one NUL-terminated line; the platform adds the newline. */
 void example_write_line(const char *line);
+/* The same for a warning: on a host to stderr, prefixed "warning: " (the
+ * target has one channel and writes it there, with the same prefix). */
+void example_write_warning(const char *line);
 
 /* Appenders into a line buffer; each returns the new end (NUL-terminated).
  * The caller sizes the buffer: hex64 writes 16 characters, u32/i32 up to 11,

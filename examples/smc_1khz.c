@@ -10,7 +10,10 @@
  * on different machines compare bit for bit), then
  *     DONE <ticks> <rms e1 [urad]> <rms e2 [urad]>
  * and returns 0; on a library error it prints ERROR <tick> <status> <text>
- * and returns 1.
+ * and returns 1.  At start-up it checks the sampled boundary layer's
+ * condition dt Ks_i (D^-1)_ii / phi < 2 (fivebar.h, fivebar_sliding_mode)
+ * along the path it is about to follow and, where it fails, writes a
+ * warning (stderr on a host) and runs on: the layer then chatters like sgn.
  *
  * Only the public API of fivebar.h (and fivebar_f32.h for a float
  * controller, see controller_real.h) is used.  Nothing allocates; the whole
@@ -52,7 +55,10 @@ static const ctrl_real P_MODEL[FIVEBAR_NP] = {
  * with this plant at 1 kHz. */
 static const ctrl_real GAIN_P[NQ] = {CTRL_C(100.0), CTRL_C(200.0)}; /* [1/s] */
 static const ctrl_real GAIN_KS[NQ] = {CTRL_C(2.0), CTRL_C(8.0)};    /* [N m] */
-static const ctrl_real PHI = CTRL_C(2.0);                    /* [rad/s] */
+#ifndef SMC_PHI
+#define SMC_PHI 2.0 /* [rad/s]; -DSMC_PHI=... builds the example with another layer */
+#endif
+static const ctrl_real PHI = (ctrl_real)SMC_PHI; /* [rad/s] */
 #define MODE 1
 
 typedef struct {
@@ -129,6 +135,60 @@ static int plant_period(double x[2 * NQ], const double tau[NQ])
     return FIVEBAR_OK;
 }
 
+/* x >= 0 as <integer>.<3 digits>, rounded down. */
+static char *put_fixed3(char *e, double x)
+{
+    const uint32_t whole = (uint32_t)x, frac = (uint32_t)((x - (double)whole) * 1000.0);
+    e = example_put_u32(e, whole);
+    e = example_put_str(e, ".");
+    if (frac < 100) e = example_put_str(e, "0");
+    if (frac < 10) e = example_put_str(e, "0");
+    return example_put_u32(e, frac);
+}
+
+/* The sampled boundary layer: inside it the law is a gain Ks/phi on s, and
+ * the plant makes that ds/dt = -D^-1 Ks s / phi; held for a period dt it is
+ * the discrete loop s <- (1 - dt Ks_i (D^-1)_ii / phi) s, stable only while
+ * dt Ks_i (D^-1)_ii / phi < 2.  (D^-1)_ii is the plant's, its maximum over
+ * the start state and the desired path of the run: column i of D^-1 is
+ * ddq(tau = e_i) - ddq(tau = 0) (forward dynamics is affine in tau).
+ * Returns the number of joints that break it (a warning each), or a
+ * negative status if the library refused a state. */
+static int check_boundary_layer(const double x0[2 * NQ])
+{
+    double dmax[NQ] = {0.0}, q[NQ], dq[NQ], ddq[NQ], zero[NQ] = {0.0}, tau[NQ], a0[NQ], a1[NQ];
+    char line[200], *e;
+    long k;
+    int i, j, st, bad = 0;
+    for (k = -1; k < RUN_TICKS; ++k) {
+        if (k < 0) {
+            for (i = 0; i < NQ; ++i) q[i] = x0[i];
+        } else {
+            desired((double)k * CONTROL_PERIOD, q, dq, ddq);
+        }
+        if ((st = fivebar_forward_dynamics(P_PLANT, MODE, q, zero, zero, a0)) != FIVEBAR_OK) return st;
+        for (i = 0; i < NQ; ++i) {
+            for (j = 0; j < NQ; ++j) tau[j] = (i == j) ? 1.0 : 0.0;
+            if ((st = fivebar_forward_dynamics(P_PLANT, MODE, q, zero, tau, a1)) != FIVEBAR_OK) return st;
+            if (a1[i] - a0[i] > dmax[i]) dmax[i] = a1[i] - a0[i];
+        }
+    }
+    for (i = 0; i < NQ; ++i) {
+        const double r = CONTROL_PERIOD * (double)GAIN_KS[i] * dmax[i] / (double)PHI;
+        if (r < 2.0) continue;
+        ++bad;
+        e = example_put_str(line, "smc_1khz: the boundary layer is unstable when sampled: joint ");
+        e = example_put_u32(e, (uint32_t)(i + 1));
+        e = example_put_str(e, " has dt Ks (D^-1)_ii / phi = ");
+        e = put_fixed3(e, r);
+        e = example_put_str(e, " >= 2; phi above ");
+        e = put_fixed3(e, (double)PHI * r / 2.0);
+        example_put_str(e, " rad/s settles (SMC_PHI)");
+        example_write_warning(line);
+    }
+    return bad;
+}
+
 static int report_error(long tick, int status)
 {
     char line[160], *e = line;
@@ -160,6 +220,7 @@ int main(void)
         s.x[NQ + i] = dqd[i];
         s.sum_e2[i] = 0.0;
     }
+    if ((st = check_boundary_layer(s.x)) < 0) return report_error(-1, st);
     for (k = 0; k < RUN_TICKS; ++k) {
         /* Time from the tick count, not by accumulation, so it does not drift. */
         const double t = (double)k * CONTROL_PERIOD;

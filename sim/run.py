@@ -373,6 +373,57 @@ def desired_path(fb: Library, scenario: Scenario, n: int = 2001) -> DesiredPath:
     return DesiredPath(t, q_des, np.array(dep).reshape(n, scenario.ndep))
 
 
+def boundary_layer_ratios(fb: Library, scenario: Scenario, desired: DesiredPath,
+                          points: int = 201) -> dict[str, np.ndarray]:
+    """``dt Ks_i max (D^-1)_ii / phi`` per coordinate, for each sampled sat(s/phi) case.
+
+    Inside the boundary layer the law is a gain Ks/phi on s, and the plant
+    turns it into ds/dt = -D^-1 Ks s / phi; held over a sample period dt, the
+    discrete loop s_{k+1} = (1 - dt Ks_i (D^-1)_ii / phi) s_k is stable only
+    while that number stays below 2 (generated/<p>/<p>.h, the sliding-mode
+    comment).  (D^-1)_ii is the plant's, from the library, at the case's
+    initial state and at up to ``points`` points of the desired path, its
+    maximum taken.  Returns {case name: ratios (nq,)}; continuous cases (the
+    law re-evaluated at every RK4 stage) and the [study] phi sweep (which
+    crosses the limit on purpose) are not checked.
+    """
+    cases = [c for c in scenario.cases
+             if c.controller == "sliding_mode" and c.boundary_layer and c.control == "sampled"]
+    if not cases:
+        return {}
+    q0 = scenario.initial_state()[: scenario.nq]
+    qs = [q0]
+    if len(desired.q):
+        qs += list(desired.q[np.unique(np.linspace(0, len(desired.q) - 1, points).astype(int))])
+    dinv = None
+    for q in qs:
+        try:
+            d = np.diag(np.linalg.inv(fb.mass_matrix(scenario.p_plant, scenario.mode, q)))
+        except (LibraryStatusError, np.linalg.LinAlgError):
+            continue  # the fault, if the run meets it, is reported as the case's
+        dinv = d if dinv is None else np.maximum(dinv, d)
+    if dinv is None:
+        return {}
+    return {c.name: scenario.dt * np.asarray(c.gains["Ks"], float) * dinv / float(c.gains["phi"]) for c in cases}
+
+
+def boundary_layer_warnings(fb: Library, scenario: Scenario, desired: DesiredPath) -> list[str]:
+    """One line per sampled sat(s/phi) case whose boundary layer is unstable at dt."""
+    out = []
+    for name, r in boundary_layer_ratios(fb, scenario, desired).items():
+        bad = [i for i, x in enumerate(r) if not x < 2.0]
+        if not bad:
+            continue
+        c = scenario.case(name)
+        worst = max(bad, key=lambda i: r[i])
+        need = float(c.gains["phi"]) * r[worst] / 2.0
+        what = ", ".join(f"{scenario.q_names[i]} {r[i]:.3g}" for i in bad)
+        out.append(f"case {name}: at dt = {scenario.dt:g} s its boundary layer phi = {float(c.gains['phi']):g} "
+                   f"rad/s is unstable when sampled (dt Ks_i max (D^-1)_ii / phi = {what}, must be < 2); "
+                   f"it will chatter like sgn(s) unless phi > {need:.3g} rad/s or dt is shorter")
+    return out
+
+
 def write_npz(path: Path, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath):
     every = scenario.output_every
     arrays = {"dt": np.array(scenario.dt), "output_every": np.array(every),
@@ -545,6 +596,8 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
         if desired.stops_at is not None:
             warn(f"the desired trajectory leaves the plant's workspace at t = {desired.stops_at:.4g} s "
                  f"({desired.reason}); every case will stop near there")
+        for text in boundary_layer_warnings(fb, scenario, desired):
+            warn(text)
         log(f"{scenario.source}: {len(scenario.cases)} cases, {scenario.nsteps} steps of {scenario.dt:g} s")
         runs, sweep, timing = simulate(scenario, loop, log)
         doc = metrics_document(scenario, runs, sweep, generated_hash(paths.generated))
