@@ -42,6 +42,7 @@ import numpy as np
 from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.binding import library
 from hmgen.runtime.params import load_params
+from hmgen.runtime.progress import Progress
 from hmgen.sim.scenario import MAX_SINES
 from .servo_motion import ServoMotionError, dwell_profile, fourier_fit, servo_angles
 
@@ -195,8 +196,51 @@ def baseline(spec, lib, p, t, q_cv, target):
     return qs, dqs, rate(dqs)
 
 
-def optimise(spec, t, q_cv, target, p, start=None):
-    """IPOPT on the transcription; returns (qs, dqs, us, stats)."""
+def _iteration_callback(ca, nx: int, ng: int, report):
+    """A CasADi ``iteration_callback`` calling ``report(k, f)`` after each
+    IPOPT iteration (k from 1); it only reads the iterate and returns 0
+    (go on), so the solve is the same with or without it."""
+
+    class Callback(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.k = 0
+            self.construct("design_progress", {})
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "ret"
+
+        def get_sparsity_in(self, i):
+            name = ca.nlpsol_out(i)
+            if name == "f":
+                return ca.Sparsity.scalar()
+            if name in ("x", "lam_x"):
+                return ca.Sparsity.dense(nx)
+            if name in ("g", "lam_g"):
+                return ca.Sparsity.dense(ng)
+            return ca.Sparsity(0, 0)
+
+        def eval(self, arg):
+            self.k += 1
+            report(self.k, float(arg[ca.nlpsol_out().index("f")]))
+            return [0]
+
+    return Callback()
+
+
+def optimise(spec, t, q_cv, target, p, start=None, progress=None):
+    """IPOPT on the transcription; returns (qs, dqs, us, stats).
+
+    ``progress(k, f)``, if given, is called after every IPOPT iteration."""
     import casadi as ca
 
     from hmgen.codegen.casadi_model import casadi_model
@@ -236,9 +280,12 @@ def optimise(spec, t, q_cv, target, p, start=None):
     lbx = np.concatenate([-big * np.ones(n), -spec.speed_limit * np.ones(n), -big * np.ones(n)])
     ubx = -lbx
     x = ca.vertcat(qs, dqs, us)
-    solver = ca.nlpsol("design", "ipopt", {"x": x, "f": f, "g": g},
-                       {"ipopt.print_level": 0, "print_time": 0, "ipopt.max_iter": spec.max_iter,
-                        "ipopt.sb": "yes", "ipopt.tol": 1e-9})
+    opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.max_iter": spec.max_iter,
+            "ipopt.sb": "yes", "ipopt.tol": 1e-9}
+    if progress is not None:
+        cb = _iteration_callback(ca, x.numel(), g.numel(), progress)  # kept alive until the solve ends
+        opts["iteration_callback"] = cb
+    solver = ca.nlpsol("design", "ipopt", {"x": x, "f": f, "g": g}, opts)
     x0 = np.zeros(3 * n) if start is None else np.concatenate(start)
     r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats = solver.stats()
@@ -297,13 +344,29 @@ def trajectory_toml(spec: Spec, t, q_cv, qs, n_harmonics: int) -> tuple[str, flo
     return text, float(np.max(np.abs(fit - qs)))
 
 
-def run(spec: Spec, out: Path) -> dict:
+# Every objective the report compares, in its order, with its name for people.
+CHANGED = (("rms_torque", "rms torque"), ("peak_torque", "peak torque"), ("energy", "energy per cycle"))
+OBJECTIVE_NAMES = dict(CHANGED)
+
+
+def change_text(change: dict, optimised: str) -> str:
+    """``rms torque -21.3 % (optimised), peak torque -4.0 %, energy per cycle +13.3 %``:
+    each objective's relative change, signed, the optimised one marked."""
+    return ", ".join(f"{name} {100 * change[k]:+.1f} %" + (" (optimised)" if k == optimised else "")
+                     for k, name in CHANGED)
+
+
+def run(spec: Spec, out: Path, progress=None) -> dict:
+    """Design, evaluate and write; ``progress`` (a runtime.progress.Progress)
+    reports the IPOPT iterations."""
     lib = library(spec.mechanism)
     p = load_params(spec.params, spec.mechanism)
     t, q_cv, target = problem_data(spec, lib, p)[:3]
     base = baseline(spec, lib, p, t, q_cv, target)
     ev_b = evaluate(spec, lib, p, t, q_cv, target, *base, zoh=False)
-    qs, dqs, us, stats = optimise(spec, t, q_cv, target, p)
+    qs, dqs, us, stats = optimise(spec, t, q_cv, target, p, progress=progress)
+    if progress is not None:
+        progress.done(f"{stats['status']} after {stats['iterations']} iterations, objective {stats['objective']:.6g}")
     ev_o = evaluate(spec, lib, p, t, q_cv, target, qs, dqs, us)
     figs = _figures(out, spec, t, target, base, (qs, dqs, us), ev_b, ev_o)
     # at most MAX_SINES terms: the C loop's trajectory holds no more, and
@@ -314,7 +377,8 @@ def run(spec: Spec, out: Path) -> dict:
     result = {"solver": stats, "objective": spec.objective,
               "baseline": {k: ev_b[k] for k in ("rms_torque", "peak_torque", "energy", "output_error", "violation")},
               "optimised": {k: ev_o[k] for k in ("rms_torque", "peak_torque", "energy", "output_error", "violation")},
-              "saving": 1 - ev_o[key] / ev_b[key], "figures": figs, "trajectory_fit_error": fit_error}
+              "saving": 1 - ev_o[key] / ev_b[key], "figures": figs, "trajectory_fit_error": fit_error,
+              "change": {k: ev_o[k] / ev_b[k] - 1 for k, _ in CHANGED}}
     cl_md = []
     if spec.closed_loop is not None:
         result["closed_loop"] = closed_loop(spec, lib, p, traj, out)
@@ -333,8 +397,11 @@ def run(spec: Spec, out: Path) -> dict:
           f"{b['output_error']:.2e} | {b['violation']:.2e} |",
           f"| optimised | {o['rms_torque']:.4g} | {o['peak_torque']:.4g} | {o['energy']:.4g} | "
           f"{o['output_error']:.2e} | {o['violation']:.2e} |", "",
-          f"Saving in {key}: {result['saving']:.1%} (tolerance {spec.tolerance:g} m, {spec.nodes} nodes; "
-          "both motions evaluated with the compiled C library).", "", f"Figure: `{figs[0]}`.", "",
+          f"Change against inverse kinematics, optimised for {OBJECTIVE_NAMES[key]}: "
+          f"{change_text(result['change'], key)} (tolerance {spec.tolerance:g} m, {spec.nodes} nodes; "
+          "both motions evaluated with the compiled C library)."
+          + (f" Rising: {', '.join(n for k, n in CHANGED if result['change'][k] > 0)}, the price of the "
+             f"{OBJECTIVE_NAMES[key]} optimum." if any(result["change"][k] > 0 for k, _ in CHANGED) else ""), "", f"Figure: `{figs[0]}`.", "",
           f"`trajectory.toml`: the optimised motion as a scenario's [trajectory] tables (Fourier fit, worst "
           f"error {fit_error:.2g} rad), for a closed-loop run with `python -m hmgen.sim run`.", "", *cl_md]
     (out / "design.md").write_text("\n".join(md), encoding="utf-8")
@@ -346,13 +413,14 @@ def main(argv=None) -> int:
     ap.add_argument("spec", type=arg_type("spec"),
                     help="design spec: a TOML file or a packaged name (`hmgen scenarios` lists them)")
     ap.add_argument("--out", required=True, help="output directory")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     args = ap.parse_args(argv)
     try:
         spec = load_spec(args.spec)
         library(spec.mechanism)  # refuse an unverified library before --out is touched
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        result = run(spec, out)
+        result = run(spec, out, Progress("design", enabled=not args.quiet))
     except (SpecError, ServoMotionError, HmgenError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -360,7 +428,8 @@ def main(argv=None) -> int:
     cl = result.get("closed_loop")
     tail = "" if cl is None else (f"; closed loop: output error {cl['output_error_max']:.3g} m "
                                   f"({'within' if cl['within_tolerance'] else 'OUTSIDE'} {spec.tolerance:g} m)")
-    print(f"{s['status']} in {s['iterations']} iterations; saving {result['saving']:.1%}; "
+    key = "rms_torque" if spec.objective == "rms_torque" else "energy"
+    print(f"{s['status']} in {s['iterations']} iterations; {change_text(result['change'], key)}; "
           f"violation {result['optimised']['violation']:.2e}{tail}; wrote {Path(args.out) / 'design.md'}")
     return 0 if s["success"] else 1
 

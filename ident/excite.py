@@ -37,6 +37,7 @@ import numpy as np
 from scipy import optimize
 
 from hmgen.runtime.packaged import arg_type
+from hmgen.runtime.progress import Progress
 from hmgen.runtime.errors import HmgenError
 from hmgen.runtime.geometry import Geometry
 from .identification import estimate
@@ -110,19 +111,35 @@ class Problem:
 
 
 def design(lib, p, mode=1, period=4.0, harmonics=4, offset=None, rate=None, vmax=8.0, amax=80.0, margin=0.3,
-           maxiter=4000, seed=0, restarts=3) -> Design:
+           maxiter=4000, seed=0, restarts=3, progress=None) -> Design:
+    """Powell from ``restarts`` random starts; ``progress(k, best, extra)``
+    (a runtime.progress.Progress), if given, sees every cost evaluation."""
     nq = lib.nq
     offset = np.zeros(nq) if offset is None else np.asarray(offset, float)
     rate = np.zeros(nq) if rate is None else np.asarray(rate, float)
     prob = Problem(lib, p, mode, period, harmonics, offset, rate, vmax, amax, margin)
     rng = np.random.default_rng(seed)
     best, best_cost = None, math.inf
-    for _ in range(max(1, restarts)):
+    cost = prob.cost
+    for r in range(max(1, restarts)):
+        if progress is not None:
+            count, low = [0], [math.inf]
+
+            def cost(x, r=r, count=count, low=low):
+                # observes only: the optimiser sees the same values
+                f = prob.cost(x)
+                count[0] += 1
+                low[0] = min(low[0], f)
+                progress(count[0], min(low[0], best_cost),
+                         f"start {r + 1}/{max(1, restarts)} (best so far: log10 condition number + penalty)")
+                return f
         x0 = prob.start(rng)
-        res = optimize.minimize(prob.cost, x0, method="Powell", options={"maxfev": maxiter, "xtol": 1e-6})
+        res = optimize.minimize(cost, x0, method="Powell", options={"maxfev": maxiter, "xtol": 1e-6})
         if res.fun < best_cost:
             best, best_cost = res.x, float(res.fun)
     d = prob.evaluate(best)
+    if progress is not None:
+        progress.done(f"best objective {best_cost:.6g} after {max(1, restarts)} starts")
     if d is None or not d.feasible:
         raise ExcitationError("no design met the constraints (loop closure, singularity margin "
                               f"{margin}, vmax {vmax} rad/s, amax {amax} rad/s^2); relax them or change --offset")
@@ -180,6 +197,7 @@ def main(argv=None) -> int:
     ap.add_argument("--maxiter", type=int, default=4000)
     ap.add_argument("--restarts", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     try:
         args = ap.parse_args(argv)
         for name in ("period", "vmax", "amax"):
@@ -202,7 +220,8 @@ def main(argv=None) -> int:
         offset = _vec(args.offset, lib.nq, "offset") if args.offset else None
         rate = _vec(args.rate, lib.nq, "rate") if args.rate else None
         d = design(lib, p, args.mode, args.period, args.harmonics, offset, rate, args.vmax, args.amax, args.margin,
-                   args.maxiter, args.seed, args.restarts)
+                   args.maxiter, args.seed, args.restarts,
+                   Progress("excite", enabled=not args.quiet, unit="evaluation"))
         text = fragment(d, lib.q_names, " ".join(argv if argv is not None else sys.argv[1:]))
     except (HmgenError, ValueError, FileNotFoundError) as exc:
         print(f"hmgen excite: {exc}", file=sys.stderr)
