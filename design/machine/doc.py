@@ -26,7 +26,11 @@ def _task(name, d, spec) -> list[str]:
     b = d["baselines"]
     L = [f"## {name}: `{spec.path.name}`", "",
          f"Servo peak torque minimised subject to servo energy <= {spec.energy_bound:g} x the optimised direct "
-         f"drive's ({_f(r['energy_bound'], '.4g')} J); {spec.starts} seeded starts per optimisation, "
+         f"drive's ({_f(r['energy_bound'], '.4g')} J), the bound swept for the Pareto front; "
+         + (f"the design is the front's point that meets every target in the C loop with the largest least "
+            f"relative margin (energy bound {r['chosen_energy_fraction']:g} x direct, least margin "
+            f"{_f(r['chosen_margin'])})" if r.get("select") == "c_loop" else "the design is that bound's optimum")
+         + f"; {spec.starts} seeded starts per optimisation, "
          f"{spec.nodes} nodes, constraints re-checked on {spec.check_factor} x {spec.nodes} points.", "",
          "| | HM servo, model | HM servo, C loop | optimised direct drive | ratio, model | ratio, C loop | target |",
          "|---|---:|---:|---:|---:|---:|---:|",

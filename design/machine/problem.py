@@ -220,7 +220,7 @@ def build(layout: Layout, nodes: int, pareto: tuple | None = None, objective: st
     add("singularity margin", guard[nmg, :].T ** 2, spec.singularity ** 2, inf, theta)
     names = [*meta["q_ind"], *meta["q_dep"]]
     qall = ca.vertcat(qn, qdep)
-    s2 = math.sin(spec.transmission) ** 2
+    s2 = math.sin(spec.transmission + (0.0 if task_only else spec.transmission_node_margin)) ** 2
     for kind_, a, b in _transmission_pairs(meta):
         qa = qall[names.index(a), :].T
         if kind_ == "RRR":

@@ -38,7 +38,11 @@ def report(spec, d) -> str:
          f"{spec.process_work:g} J per cycle, {len(spec.key_points)} key point(s). Motor torque = inverse dynamics "
          "- J^T F of the load.", "",
          f"Objective: servo peak torque minimised subject to servo energy <= {spec.energy_bound:g} x the optimised "
-         f"direct drive's ({_f(r['energy_bound'])} J). The direct drive is optimised twice from the same starts "
+         f"direct drive's ({_f(r['energy_bound'])} J), the bound swept for the Pareto front; the design "
+         + ("is the front's point that meets every target in the C loop with the largest least relative margin: "
+            f"energy bound {r['chosen_energy_fraction']:g} x direct, margin {_f(r['chosen_margin'], '.3f')}"
+            if r.get("select") == "c_loop" else "is that bound's optimum")
+         + ". The direct drive is optimised twice from the same starts "
          "(peak, energy); each ratio's denominator is the direct drive's own optimum of that quantity "
          f"(peak {_f(r['direct_peak_torque'])} N m, energy {_f(r['direct_energy'])} J).", "",
          "## Targets", "", "| target | measured | bound | met |", "|---|---:|---:|---|"]

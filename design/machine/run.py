@@ -79,6 +79,16 @@ def _fixed_tasks(spec, model, p0, fixed, what, key):
     return tasks, lays
 
 
+def _margin(c, dd_peak, dd_energy, spec):
+    """The least relative margin of a C-loop run to the targets (peak 25 %, energy 15 %, ripple, tolerance);
+    < 0: a target missed; None: no run."""
+    if not c or "servo" not in c:
+        return None
+    m = min(1 - c["servo"]["peak"] / dd_peak / 0.25, 1 - c["servo"]["energy"] / dd_energy / 0.15,
+            1 - c["cv_ripple"] / spec.cv_ripple)
+    return m if c["within_tolerance"] else min(m, -1.0)
+
+
 def _best(attempts, key=lambda a: a.objective):
     ok = [a for a in attempts if a.feasible]
     return min(ok, key=key) if ok else None
@@ -198,17 +208,27 @@ def design_machine(spec, out, progress=None) -> dict:
     design_seconds = time.perf_counter() - t0
     design_cpu = cpu_children() - c0
 
-    # the proof: the chosen design (gate and C loop), then every other feasible point of the front in the C loop
+    # the proof: every feasible point of the front in the C loop; with [objective] select = "c_loop" the design
+    # is the point that meets every target in the C loop with the largest least relative margin (else the
+    # energy_bound point); its folder gets the gate and the C loop again
     tp = time.perf_counter()
-    cl, gate = prove(spec, model, hm, ev_hm, out)
     for k, pt in enumerate(front):
-        if pt["chosen"]:
-            pt["c_loop"] = cl
-        elif pt["feasible"]:
+        if pt["feasible"]:
             try:
                 pt["c_loop"], _ = prove(spec, model, hm, pt["ev"], out / f"pareto_{k}", gate=False)
             except ProofFault as exc:
                 pt["c_loop"] = {"fault": str(exc)}
+            pt["c_loop_margin"] = _margin(pt.get("c_loop"), dd_peak, dd_energy, spec)
+    pick = next(pt for pt in front if pt["chosen"])
+    if spec.select == "c_loop":
+        ok = [pt for pt in front if pt.get("c_loop_margin") is not None and pt["c_loop_margin"] >= 0]
+        if ok:
+            pick["chosen"] = False
+            pick = max(ok, key=lambda pt: pt["c_loop_margin"])
+            pick["chosen"] = True
+    ev_hm = pick["ev"]
+    cl, gate = prove(spec, model, hm, ev_hm, out)
+    pick["c_loop"] = cl
     phases["proof (gate, C loops)"] = time.perf_counter() - tp
     total_seconds = time.perf_counter() - t0
     total_cpu = cpu_children() - c0
@@ -234,7 +254,8 @@ def design_machine(spec, out, progress=None) -> dict:
                "direct_peak_torque": dd_peak, "direct_energy": dd_energy,
                "direct_peak_optimum": {"peak": ev_dd["peak"], "energy": ev_dd["energy"]},
                "direct_energy_optimum": {"peak": ev_dde["peak"], "energy": ev_dde["energy"]},
-               "energy_bound": e_bound,
+               "energy_bound": e_bound, "select": spec.select, "chosen_energy_fraction": pick["energy_fraction"],
+               "chosen_energy_bound": pick["energy_bound"], "chosen_margin": pick.get("c_loop_margin"),
                "ratio_peak": ev_hm["peak"] / dd_peak, "ratio_energy": ev_hm["energy"] / dd_energy,
                "ratio_energy_vs_peak_optimum": ev_hm["energy"] / ev_dd["energy"],
                "c_loop_ratio_peak": cl["servo"]["peak"] / dd_peak,

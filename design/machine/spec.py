@@ -78,6 +78,7 @@ class Spec:
     scale_bars: bool
     singularity: float
     transmission: float           # rad, minimum transmission angle of every dyad
+    transmission_node_margin: float  # rad added at the optimiser's nodes (the dense check asks the bound itself)
     torque_limit: float           # N m, each motor
     speed_limit: float            # rad/s
     cv_ripple: float
@@ -87,6 +88,7 @@ class Spec:
     objective: str
     weights: dict
     energy_bound: float           # servo energy <= this x the optimised direct drive's (0: no bound)
+    select: str                   # "bound": the energy_bound optimum; "c_loop": the front's point with most C-loop margin
     pareto_points: int
     pareto_fractions: tuple       # the front's energy bounds, fractions of the direct drive's energy
     nodes: int
@@ -154,6 +156,13 @@ def _unknown(tab, known, where):
     for k in tab:
         if k not in known:
             raise SpecError(f"{where} {k}: unknown key (expected one of {', '.join(known)})")
+
+
+def _choice(tab, key, options, default, where):
+    v = tab.get(key, default)
+    if v not in options:
+        raise SpecError(f"{where} {key} must be one of {', '.join(options)}, got {v!r}")
+    return v
 
 
 def _fractions(tab, where):
@@ -242,7 +251,7 @@ def load_spec(path) -> Spec:
     con = _table(doc, "constraints", where)
     cw_ = f"{where} [constraints]"
     _unknown(con, ("singularity", "transmission_deg", "servo_torque", "servo_speed", "cv_ripple", "ripple_safety",
-                   "margin", "ratio"), cw_)
+                   "margin", "ratio", "transmission_node_margin_deg"), cw_)
     ratios = tuple(Ratio(r["num"], r["den"], *_bounds([r.get("min"), r.get("max")], f"{cw_} ratio[{i}]"))
                    for i, r in enumerate(con.get("ratio", [])))
     for r in ratios:
@@ -281,6 +290,7 @@ def load_spec(path) -> Spec:
         cv_phase=cv_phase, scale_bars=bool(var.get("scale_bars", True)),
         singularity=_num(con, "singularity", cw_, 0.1, nonneg=True),
         transmission=math.radians(_num(con, "transmission_deg", cw_, 30.0, nonneg=True)),
+        transmission_node_margin=math.radians(_num(con, "transmission_node_margin_deg", cw_, 0.0, nonneg=True)),
         torque_limit=_num(con, "servo_torque", cw_, positive=True),
         speed_limit=_num(con, "servo_speed", cw_, positive=True),
         cv_ripple=_num(con, "cv_ripple", cw_, 0.05, positive=True),
@@ -288,6 +298,7 @@ def load_spec(path) -> Spec:
         margin=_num(con, "margin", cw_, 0.0, nonneg=True), ratios=ratios,
         objective=kind, weights=weights, energy_bound=_num(obj, "energy_bound", f"{where} [objective]", 0.0,
                                                            nonneg=True),
+        select=_choice(obj, "select", ("bound", "c_loop"), "bound", f"{where} [objective]"),
         pareto_points=_int(doc.get("pareto", {}), "points", f"{where} [pareto]", 0, lo=0),
         pareto_fractions=_fractions(doc.get("pareto", {}), f"{where} [pareto]"),
         nodes=_int(sol, "nodes", sw, 64, lo=8), check_factor=_int(sol, "check_factor", sw, 4, lo=4),
