@@ -420,7 +420,7 @@ def main(argv=None) -> int:
         library(spec.mechanism)  # refuse an unverified library before --out is touched
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        result = run(spec, out, Progress("design", enabled=not args.quiet))
+        result = run(spec, out, progress=Progress("design", enabled=not args.quiet))
     except (SpecError, ServoMotionError, HmgenError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -47,7 +47,7 @@ def test_design_takes_a_packaged_spec_by_name_from_another_folder(tmp_path, monk
     monkeypatch.chdir(tmp_path)
     seen = {}
 
-    def stop(spec, out):
+    def stop(spec, out, **_):  # run also takes progress=
         seen["spec"] = spec
         raise HmgenError("stopped before the optimisation")
 
