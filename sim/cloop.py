@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,6 +47,40 @@ SOURCES = {0: "none", 1: "controller", 2: "plant (forward dynamics)", 3: "kinema
 
 _D = ctypes.c_double
 _DP = ctypes.POINTER(ctypes.c_double)
+
+
+def _interruptible(fn, *args):
+    """``fn(*args)`` - one whole case in C - such that Ctrl-C stops the caller
+    within a poll period (50 ms) instead of after the case.
+
+    A ctypes call releases the GIL but Python runs signal handlers only
+    between bytecodes of the main thread, so a KeyboardInterrupt (or any
+    exception a handler raises, e.g. for SIGTERM) would wait for the call to
+    return.  On the main thread the call runs in a daemon worker thread and
+    the main thread waits in short joins, which a signal interrupts; the
+    worker's arguments stay referenced by it, so an abandoned case keeps
+    writing into live arrays until the process exits.  The call and its
+    arguments are the same as in the main thread, so results are
+    bit-identical.  Off the main thread (no signals arrive there) it is a
+    plain call.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return fn(*args)
+    box = {}
+
+    def work():
+        try:
+            box["value"] = fn(*args)
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the caller
+            box["error"] = exc
+
+    worker = threading.Thread(target=work, name="hmsim-case", daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(0.05)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
 
 
 @dataclass(frozen=True)
@@ -426,7 +461,7 @@ class Loop:
         cv = cv_struct(getattr(scenario, "cv_motor", None))
         # One entry point: hmsim_run, _loaded, _actuated and _adaptive are
         # hmsim_run_cv with the parts they lack passed as NULL.
-        st = self.lib.hmsim_run_cv(ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
+        st = _interruptible(self.lib.hmsim_run_cv, ptr(p_plant), ptr(p_model), ctypes.byref(traj), ctypes.byref(ctrl),
                                    ctypes.byref(timing), ctypes.byref(load) if load is not None else None,
                                    ctypes.byref(act) if act is not None else None,
                                    ctypes.byref(cv) if cv is not None else None, ptr(x0), ptr(t), ptr(x),

@@ -19,7 +19,9 @@ import hashlib
 import io
 import json
 import os
+import signal
 import sys
+import threading
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -650,7 +652,35 @@ def _warning_line(message, category, filename, lineno, file=None, line=None):
     print(f"warning: {message}", file=sys.stderr)
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that the staged output is removed
+    on the way out (the default action would kill the process and leave the
+    ``.OUT.partial-*`` folder behind)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main_run(args) -> int:
+    """``hmgen sim run``; Ctrl-C exits 130 and SIGTERM 143, one line each, with
+    --out as it was (the staged run is dropped)."""
+    on_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if on_main else None
+    try:
+        return _main_run(args)
+    except KeyboardInterrupt:
+        _error(f"interrupted (SIGINT): nothing written, --out {args.out} keeps what it held")
+        return 130
+    except Terminated:
+        _error(f"terminated (SIGTERM): nothing written, --out {args.out} keeps what it held")
+        return 128 + signal.SIGTERM
+    finally:
+        if on_main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main_run(args) -> int:
     from hmgen.runtime.errors import InvalidParametersError, InvalidScenarioError, UnverifiedLibraryError
 
     paths = Paths(args.lib, args.hmsim, args.generated, args.stamp)
