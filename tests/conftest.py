@@ -159,6 +159,10 @@ def sim_env(verified, tmp_path_factory):
             if not made or library_is_stale(hmsim, v.generated):  # sim.cloop's own rule for its library
                 out = tmp_path_factory.mktemp(f"hmsim-{name}") / hmsim.name if made else hmsim  # never into build/
                 hmsim = build_library(out, v.generated, name=name)
+                # the loop refuses sources without a stamp beside it: the gate's
+                # stamp of these same sources (copied, never written here)
+                if hmsim.parent != v.stamp.parent:
+                    shutil.copy2(v.stamp, hmsim.parent / v.stamp.name)
             cache[name] = SimEnv(Paths(v.lib, hmsim, v.generated, v.stamp), v)
         return cache[name]
 

@@ -51,7 +51,7 @@ def _pytest_on_copy(tmp_path, patch):
 
 
 @pytest.mark.parametrize("patch", [
-    ("return np.sqrt(np.mean(a**2, axis=0))", "return np.mean(np.abs(a), axis=0)"),
+    ("return scale * np.sqrt(np.mean((a / scale) ** 2, axis=0))", "return scale * np.mean(np.abs(a / scale), axis=0)"),
     ("return np.mean(np.abs(np.diff(tau, axis=0)), axis=0)", "return 2 * np.mean(np.abs(np.diff(tau, axis=0)), axis=0)"),
 ], ids=["rms_as_mean_abs", "chattering_doubled"])
 def test_metrics_tests_fail_on_the_mutations_of_issue_18(tmp_path, patch):
