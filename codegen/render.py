@@ -47,7 +47,7 @@ STATUS = (
 # five-bar) below this is refused.  Near a
 # singularity the problem itself is ill-conditioned: the closed-form angles
 # and D lose about 6 eps / s^2 relative accuracy (s the measure; measured
-# against 40-digit mpmath by tests/test_roundoff.py).  At s = 1e-4 that is
+# against 40-digit mpmath by tests/c/test_roundoff.py).  At s = 1e-4 that is
 # ~1e-7, the worst the library will return; closer than that it refuses
 # rather than return numbers it cannot vouch for.  (s = 1e-4 is a
 # transmission angle of 0.006 deg; no machine should run there.)

@@ -14,7 +14,7 @@ more values than before.  The compiler makes the final frame: on the M4
 GCC re-orders more itself, they moved by -32 % to +36 %
 (``embedded/stack_compare.py``).  Only the order changes: every operation,
 operand order and literal stays CasADi's, so the results are bit-identical
-(``tests/test_emit_schedule.py``).
+(``tests/codegen/test_emit_schedule.py``).
 
 The order cannot go below the graph's own width: values shared by many
 terms (the velocity map, the sines and cosines) stay live across most of a

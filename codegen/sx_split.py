@@ -22,7 +22,7 @@ chosen greedily over the schedule: a part is closed when its own live
 values (its computed ones, its recomputed ones and the passed ones it has
 read) would exceed ``budget``.  Every operation keeps CasADi's text and
 operand order, and a recomputation repeats the same operations on the same
-operands, so the results stay bit-identical (``tests/test_emit_split.py``).
+operands, so the results stay bit-identical (``tests/codegen/test_emit_split.py``).
 
 Splitting trades operations for stack, and only pays where the anchors at
 a cut are few against the whole body's width: the five-bar's Jacobians

@@ -8,7 +8,7 @@ Every entry of :data:`EQUATIONS` cites the equation it transcribes.  Nothing
 here is corrected: a wrong index, sign or factor in the paper is a wrong
 index, sign or factor here, because finding them is the point
 (:mod:`crosscheck.compare` does the comparing).  Do not "fix" an entry to
-make the report agree - ``tests/test_crosscheck.py`` recomputes every
+make the report agree - ``tests/crosscheck/test_crosscheck.py`` recomputes every
 status from this module and fails if it drifts from the committed report.
 
 Quantities an equation *uses* but that another equation defines (the

@@ -62,7 +62,7 @@ embedded-toolchain:
 
 embedded-build: $(EMB_ELFS)
 
-# The example firmwares only (what tests/test_embedded.py runs).
+# The example firmwares only (what tests/c/test_embedded.py runs).
 embedded-examples: $(EMB_EXAMPLES:%=$(EMB_DIR)/smc_1khz_%.elf)
 
 # Cross build, QEMU runs, and the report.  Everything in the report is

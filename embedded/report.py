@@ -363,7 +363,7 @@ def render(args) -> tuple[str, str]:
     for k, line in done.items():
         L.append(f"    {k}: {line}")
     L.append("")
-    L.append("`tests/test_embedded.py` compares every torque it prints with the same example built for the "
+    L.append("`tests/c/test_embedded.py` compares every torque it prints with the same example built for the "
              "host.")
     L.append("")
     return "\n".join(L), "\n".join(summary) + "\n", over

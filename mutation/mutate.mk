@@ -2,7 +2,7 @@
 #
 #   make mutate                               every module of mutation/modules.toml
 #   make mutate MODULE=sim/metrics.py         one module
-#   make mutate MODULE=sim/report.py MUTATE_ARGS='--tests "tests/test_report.py -k ratio"'
+#   make mutate MODULE=sim/report.py MUTATE_ARGS='--tests "tests/sim/test_report.py -k ratio"'
 #
 # Report: out/mutation/report.md (and results.json).  Exit 1 if a module breaks
 # its policy (zero survivors, or no more than mutation/baseline.json).

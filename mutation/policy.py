@@ -1,7 +1,7 @@
 """What the mutation results mean: configuration, equivalent mutants, verdicts, the report.
 
 Pure functions of data (no processes, no cosmic-ray import), so the CI policy
-itself is testable (tests/test_metrics_mutation_policy.py).
+itself is testable (tests/sim/test_metrics_mutation_policy.py).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ configuration error.
 
     python mutation/run.py                      # every module
     python mutation/run.py --module sim/metrics.py
-    python mutation/run.py --module sim/report.py --tests "tests/test_report.py -k ratio"
+    python mutation/run.py --module sim/report.py --tests "tests/sim/test_report.py -k ratio"
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ parameter change ``I_c -> I_c + J`` of that link.  This needs a link whose
 ``coordinate`` is the CV joint and whose ``proximal`` point is a ground
 point, with a bare parameter name as its ``inertia`` (the meta's
 ``mechanism.bodies``); for the five-bar with q1 as CV joint that is ``I1``.
-``tests/test_cv_motor.py`` checks the claim with the library's mass matrix.
+``tests/sim/test_cv_motor.py`` checks the claim with the library's mass matrix.
 """
 
 from __future__ import annotations

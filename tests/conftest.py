@@ -41,7 +41,7 @@ PARAMS = REPO / "params"
 EPS = np.finfo(float).eps
 MECHANISMS = tuple(cbuild.mechanisms())
 DEFAULT = cbuild.default_mechanism()
-# The library a benchmark or an outside build points the suite at (tests/test_bench.py).
+# The library a benchmark or an outside build points the suite at (tests/bench/test_bench.py).
 LIB = Path(os.environ.get("HMGEN_LIB", cbuild.paths().lib))
 
 

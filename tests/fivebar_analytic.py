@@ -7,7 +7,7 @@ test_roundoff.py needs a 40-digit evaluation of the five-bar's D, C, G and
 the dynamics; the closed-form first- and second-order kinematics below are
 written over a pluggable scalar backend (double or mpmath) for exactly that.
 It transcribes five-bar formulas on purpose, so it is a test helper and the
-gate never uses it; tests/test_reference_numeric.py checks it against the
+gate never uses it; tests/gate/test_reference_numeric.py checks it against the
 generic reference, which makes the two independent routes check each other.
 
 Conventions (SI units), as in ``generated/fivebar/fivebar.h``:

@@ -86,7 +86,7 @@ def generate(folder: Path, names, seed: str = HASH_SEED, tree: Path = TREE) -> N
 def under_test(name: str) -> Path:
     """The generated folder a test of the generator's *output* compiles:
     the committed one (`make check-generated` in CI, and the slow test
-    tests/test_generation_is_deterministic.py, prove it equals a fresh
+    tests/codegen/test_generation_is_deterministic.py, prove it equals a fresh
     generation), or a fresh one with ``HMGEN_TEST_FRESH=1`` or
     ``HMGEN_CODEGEN_TREE`` set, to test generator changes not yet derived."""
     if os.environ.get("HMGEN_TEST_FRESH") or "HMGEN_CODEGEN_TREE" in os.environ:

@@ -31,11 +31,11 @@ verify-asan: $(foreach m,$(ASAN_MECHS),build/asan_driver_$(m))
 
 # Strict build, no-allocation and sanitizer checks as pytest tests.
 verify-c-hygiene: $(VENV_STAMP)
-	$(PY) -m pytest -q tests/test_c_hygiene.py tests/test_every_description_under_asan.py
+	$(PY) -m pytest -q tests/c/test_c_hygiene.py tests/c/test_every_description_under_asan.py
 
 # Mutants of generated/ (in a temp dir) must be rejected by the gate.
 verify-gate-fails: $(VENV_STAMP)
-	$(PY) -m pytest -q tests/test_gate_rejects_broken_library.py
+	$(PY) -m pytest -q tests/gate/test_gate_rejects_broken_library.py
 
 # The suite uses the gated libraries and the C loops in build/ when they are
 # current (tests/conftest.py), instead of compiling its own copies.

@@ -25,7 +25,7 @@ import numpy as np
 # in the batch unit is the scalar body's IEEE arithmetic in the same order.
 # A few ulp in sin q become, through the closed-form loop solution, a
 # relative change of about eps / s^2 at singularity measure s (the scalar
-# library's own round-off, tests/test_roundoff.py): the tolerance is
+# library's own round-off, tests/c/test_roundoff.py): the tolerance is
 # TOLERANCE_REL at s >= WELL_CONDITIONED and grows as 1/s^2 below.  The
 # body takes sin and cos of q only, so the difference is that of a
 # perturbation of q by a few ulp: it is measured relative to the larger of

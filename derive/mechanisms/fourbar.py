@@ -1,6 +1,6 @@
 """A four-bar linkage: crank (link1, actuated), rocker (link2) and coupler
 (link3).  Not a hybrid machine; it is here to show that the derivation is
-general code fed a description (tests/test_mechanism_description_is_general.py)."""
+general code fed a description (tests/derive/test_mechanism_description_is_general.py)."""
 
 from __future__ import annotations
 

@@ -8,7 +8,7 @@
  *                          states of every parameter set of the table, every
  *                          assembly mode, plus the documented error paths; prints
  *                          "asan driver: N calls OK" and returns 0 on success.
- *   asan_driver --calls    executor for tests/test_every_description_under_asan.py:
+ *   asan_driver --calls    executor for tests/c/test_every_description_under_asan.py:
  *                          reads call records from stdin and prints, per call,
  *                          "status inputs_unchanged guards_intact" and the
  *                          output's bit patterns, so the checks live in Python.

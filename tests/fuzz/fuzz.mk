@@ -7,7 +7,7 @@
 #
 #   make fuzz          >= 1e6 checked calls under ASan + UBSan, plus the
 #                      pthread program under ThreadSanitizer
-#   make fuzz-short    1e5 calls (what tests/test_fuzz.py runs)
+#   make fuzz-short    1e5 calls (what tests/c/test_fuzz.py runs)
 #   MECH=name          fuzz that mechanism (default: the registry's first)
 #   FUZZ_SEED=n        choose the PRNG seed (default 1); runs are reproducible
 
