@@ -20,11 +20,11 @@ re-check), ``proof`` (parameter file, scenario, gate, C loop), ``figures``,
 from __future__ import annotations
 
 
-def design_machine(spec, out, progress=None):
+def design_machine(spec, out, progress=None, libs=None):
     """Run the whole co-design of ``spec`` (a path or a loaded Spec) into folder ``out``; returns design.json's dict."""
     from .run import design_machine as _run
 
-    return _run(spec, out, progress=progress)
+    return _run(spec, out, progress=progress, libs=libs)
 
 
 __all__ = ["design_machine"]

@@ -46,7 +46,7 @@ def _task(name, d, spec) -> list[str]:
             how = "met" + (f", margin {100 * (bnd - v) / bnd:.0f} % of the bound" if v is not None else "")
         else:
             how = f"**missed** by {v - bnd:.4g} ({100 * (v - bnd) / bnd:.1f} % over)" if v is not None else "**missed**"
-        L.append(f"- {tname}: {_f(v, '.4f') if v is not None else ''} -> {how}")
+        L.append(f"- {tname}: {(_f(v, '.0f' if 'time' in tname else '.4f') + ' ') if v is not None else ''}-> {how}")
     dpo, deo = r["direct_peak_optimum"], r["direct_energy_optimum"]
     L += ["", f"The direct drive is optimised from the same starts, nodes and constraints as the HM, twice: for "
           f"peak ({_f(dpo['peak'], '.4g')} N m, {_f(dpo['energy'], '.4g')} J) and for energy "
@@ -73,6 +73,19 @@ def _task(name, d, spec) -> list[str]:
           "correction torque against its model error (masses and inertias "
           f"{spec.closed_loop['model_error']:+.0%}) and the tracking error; int abs(P) dt counts every "
           "such correction, motoring or braking.", ""]
+    pk = [f for f in d["pareto"] if f.get("c_loop_servo_peak_angle") is not None and f.get("peak")]
+    if pk:
+        L += [f"The C-loop servo peak against the model's, per point of the front (bound: where the C loop's peak "
+              f"occurs, cycle angle / time into the load's period; the load acts from {spec.load['start']:g} to "
+              f"{spec.load['stop']:g} s with {spec.load['ramp']:g} s ramps, the dwell from {spec.dwell[0]:g} rad): "
+              + "; ".join(f"{f['energy_fraction']:g}: {f['peak']:.4g} -> {f['c_loop_servo_peak']:.4g} N m "
+                          f"({100 * (f['c_loop_servo_peak'] / f['peak'] - 1):+.0f} %, at "
+                          f"{_f(f.get('c_loop_servo_peak_angle'))} rad / {_f(f.get('c_loop_servo_peak_load_time'))} s)"
+                          for f in pk)
+              + ". The load is applied in time and the servo law in CV angle: with the slip motor's speed ripple and "
+              "its mean speed below nominal, the load's ramps arrive at other CV angles than the model's, and a "
+              "design whose servo torque has a sharp feature at a ramp pays for it in the feedback correction "
+              "there.", ""] if spec.load else []
     L += ["Pareto front (servo peak minimised with its energy bounded; every feasible point run in the C loop):", "",
           "| energy bound / direct | peak ratio, model | energy ratio, model | peak ratio, C loop | "
           "energy ratio, C loop | CV ripple, C loop | within tolerance | meets both (C loop) |",
@@ -93,8 +106,8 @@ def _task(name, d, spec) -> list[str]:
         ok = [a for a in atts if a["feasible_on_dense_grid"]]
         objs = [a["objective"] for a in ok]
         sts = sorted({a["status"] for a in atts})
-        bad = [f"start {a['start'] + 1}: {a['status']}, {a['worst_dense_violation']['name']}" for a in atts
-               if not a["feasible_on_dense_grid"]]
+        bad = [f"{a.get('label') or 'start ' + str(a['start'] + 1)}: {a['status']}, worst on the dense grid "
+               f"{a['worst_dense_violation']['name']}" for a in atts if not a["feasible_on_dense_grid"]]
         L.append(f"| {run} | {len(ok)} / {len(atts)} | "
                  f"{(format(min(objs), '.5g') + ' .. ' + format(max(objs), '.5g')) if objs else 'n/a'} | "
                  f"{', '.join(str(a['iterations']) for a in atts)} | {', '.join(sts)}"

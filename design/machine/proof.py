@@ -146,16 +146,19 @@ def periodic_speed(tau_cv, J_total, k, period) -> float:
     return float(2 * np.sum(dw[1:]).real)
 
 
-def run_gate(spec, params_file: Path, out: Path) -> dict:
-    """The gate on ``params_file`` (its stamp in ``out``, never build/'s)."""
+def run_gate(spec, params_file: Path, out: Path, libs: dict | None = None) -> dict:
+    """The gate on ``params_file`` (its stamp in ``out``, never build/'s); ``libs`` (lib, hmsim, generated,
+    stamp) names a gated build other than build/'s (the tests' own)."""
     cmd = [sys.executable, "-m", "hmgen.verify", "--mechanism", spec.mechanism, "--params", str(params_file),
            "--stamp", str(out / "gate.verified.json"), "--states", "10"]
+    if libs:
+        cmd += ["--lib", str(libs["lib"]), "--generated", str(libs["generated"])]
     r = subprocess.run(cmd, capture_output=True, text=True)
     (out / "gate.log").write_text(r.stdout + r.stderr, encoding="utf-8")
     return {"command": " ".join(["python", *cmd[1:]]), "exit": r.returncode, "passed": r.returncode == 0}
 
 
-def c_loop(spec, scenario_file: Path, design_law, loop=None, plant_override=None) -> dict:
+def c_loop(spec, scenario_file: Path, design_law, loop=None, plant_override=None, libs: dict | None = None) -> dict:
     """Run the scenario in the C loop and measure it (see the module docstring).
 
     ``design_law(theta) -> y`` is the optimiser's output law (for the tracking error);
@@ -169,11 +172,15 @@ def c_loop(spec, scenario_file: Path, design_law, loop=None, plant_override=None
     sc = hmgen.load_scenario(scenario_file)
     if plant_override is not None:
         sc = dataclasses.replace(sc, p_plant=np.asarray(plant_override, float))
+    if loop is None and libs:
+        from hmgen.sim.cloop import Loop
+
+        loop = Loop(libs["hmsim"], libs["generated"], name=spec.mechanism)
     loop = loop or default_loop(spec.mechanism)
     run = loop.run_case(sc, sc.cases[0], raise_on_fault=False)
     if not run.complete:
         raise ProofFault(f"the C loop faulted: {run.fault}")
-    lib = hmgen.library(spec.mechanism)
+    lib = hmgen.library(spec.mechanism, lib_path=libs["lib"] if libs else None)
     cv, sv = spec.cv_joint, 1 - spec.cv_joint
     T = spec.period
     last = run.t >= run.t[-1] - T - 1e-12
@@ -191,6 +198,11 @@ def c_loop(spec, scenario_file: Path, design_law, loop=None, plant_override=None
         return {"peak": float(np.max(np.abs(tau))), "rms": float(np.sqrt(np.mean(tau ** 2))),
                 "energy": float(np.sum(np.abs(tau * dq)) * dt), "net": float(np.sum(tau * dq) * dt)}
 
+    k_pk = int(np.argmax(np.abs(run.tau[idx, sv])))
+    t_pk = float(run.t[idx][k_pk])
+    ld = spec.load
+    peak_at = {"servo_peak_angle": float(theta[k_pk]), "servo_peak_time": t_pk,
+               "servo_peak_load_time": (float(np.mod(t_pk, ld["period"])) if ld and ld["period"] > 0 else None)}
     dw = (theta >= spec.dwell[0]) & (theta <= spec.dwell[1])
     task = {"top": float(np.max(y)), "bottom": float(np.min(y)),
             "top_error": float(abs(np.max(y) - spec.top)), "bottom_error": float(abs(np.min(y) - spec.bottom)),
@@ -205,4 +217,4 @@ def c_loop(spec, scenario_file: Path, design_law, loop=None, plant_override=None
             "cv_ripple": float(np.ptp(dq_cv) / np.mean(dq_cv)), "cv_mean_speed": float(np.mean(dq_cv)),
             "servo": motor(sv), "cv": motor(cv), "tracking_error_max": float(np.max(np.abs(track))),
             "task": task, "within_tolerance": bool(within), "servo_error_max": float(np.max(np.abs(run.error[idx, sv]))),
-            "t": run.t[idx], "theta": theta, "y": y, "tau": run.tau[idx], "wall_time": run.wall_time}
+            **peak_at, "t": run.t[idx], "theta": theta, "y": y, "tau": run.tau[idx], "wall_time": run.wall_time}

@@ -47,7 +47,8 @@ def report(spec, d) -> str:
          f"(peak {_f(r['direct_peak_torque'])} N m, energy {_f(r['direct_energy'])} J).", "",
          "## Targets", "", "| target | measured | bound | met |", "|---|---:|---:|---|"]
     for name, v, bnd, ok in targets(d):
-        L.append(f"| {name} | {_f(v, '.4f') if v is not None else ('yes' if ok else 'no')} | "
+        fmt = ".0f" if "time" in name else ".4f"
+        L.append(f"| {name} | {_f(v, fmt) if v is not None else ('yes' if ok else 'no')} | "
                  f"{_f(bnd, 'g') if bnd is not None else 'task'} | {'yes' if ok else '**no**'} |")
     L += ["", "## Result (optimiser's model on 2048 samples; C loop)", "",
           "| drive | motor peak [N m] | rms [N m] | energy int abs(P) dt [J] |", "|---|---:|---:|---:|",

@@ -94,7 +94,8 @@ def _best(attempts, key=lambda a: a.objective):
     return min(ok, key=key) if ok else None
 
 
-def prove(spec, model, lay: Layout, ev: dict, out: Path, gate: bool = True) -> tuple[dict, dict | None]:
+def prove(spec, model, lay: Layout, ev: dict, out: Path, gate: bool = True, libs: dict | None = None
+          ) -> tuple[dict, dict | None]:
     """params.toml, model.toml, scenario.toml of design ``ev`` in ``out``; the gate (optional); the C loop."""
     from .proof import c_loop, model_values, params_text, periodic_speed, run_gate, scenario_text
 
@@ -113,16 +114,18 @@ def prove(spec, model, lay: Layout, ev: dict, out: Path, gate: bool = True) -> t
     omega_sync = spec.rate + float(ucv.mean()) / k
     dw0 = periodic_speed(ucv, ev["j_total"], k, spec.period)
     (out / "scenario.toml").write_text(scenario_text(spec, vals, fly, omega_sync, dw0), encoding="utf-8")
-    g = run_gate(spec, out / "params.toml", out) if gate else None
+    g = run_gate(spec, out / "params.toml", out, libs) if gate else None
     theta_d, y_d = ev["theta"], ev["signals"]["y"]
 
     def law(th):
         return np.interp(th, theta_d, y_d, period=2 * math.pi)
 
-    return c_loop(spec, out / "scenario.toml", law), g
+    return c_loop(spec, out / "scenario.toml", law, libs=libs), g
 
 
-def design_machine(spec, out, progress=None) -> dict:
+def design_machine(spec, out, progress=None, libs: dict | None = None) -> dict:
+    """The whole co-design of ``spec`` into ``out``; ``libs`` (lib, hmsim, generated, stamp): a gated build to
+    prove on instead of build/'s."""
     spec = spec if isinstance(spec, Spec) else load_spec(spec)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -215,7 +218,7 @@ def design_machine(spec, out, progress=None) -> dict:
     for k, pt in enumerate(front):
         if pt["feasible"]:
             try:
-                pt["c_loop"], _ = prove(spec, model, hm, pt["ev"], out / f"pareto_{k}", gate=False)
+                pt["c_loop"], _ = prove(spec, model, hm, pt["ev"], out / f"pareto_{k}", gate=False, libs=libs)
             except ProofFault as exc:
                 pt["c_loop"] = {"fault": str(exc)}
             pt["c_loop_margin"] = _margin(pt.get("c_loop"), dd_peak, dd_energy, spec)
@@ -227,7 +230,7 @@ def design_machine(spec, out, progress=None) -> dict:
             pick = max(ok, key=lambda pt: pt["c_loop_margin"])
             pick["chosen"] = True
     ev_hm = pick["ev"]
-    cl, gate = prove(spec, model, hm, ev_hm, out)
+    cl, gate = prove(spec, model, hm, ev_hm, out, libs=libs)
     pick["c_loop"] = cl
     phases["proof (gate, C loops)"] = time.perf_counter() - tp
     total_seconds = time.perf_counter() - t0
@@ -249,6 +252,8 @@ def design_machine(spec, out, progress=None) -> dict:
             pt["c_loop_within_tolerance"] = c["within_tolerance"]
             pt["c_loop_servo_energy"] = c["servo"]["energy"]
             pt["c_loop_servo_peak"] = c["servo"]["peak"]
+            pt["c_loop_servo_peak_angle"] = c.get("servo_peak_angle")
+            pt["c_loop_servo_peak_load_time"] = c.get("servo_peak_load_time")
     results = {"servo_peak_torque": ev_hm["peak"], "servo_rms_torque": ev_hm["rms"], "servo_energy": ev_hm["energy"],
                "cv_peak_torque": ev_hm["cv_peak"], "cv_ripple": cl["cv_ripple"],
                "direct_peak_torque": dd_peak, "direct_energy": dd_energy,
