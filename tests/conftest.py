@@ -281,9 +281,21 @@ _SEVENBAR_FAST = {"test_sevenbar.py", "test_sim_load.py", "test_every_descriptio
 
 
 @pytest.hookimpl(tryfirst=True)  # before pytest's own -m deselection reads the marks
+# Layers whose every test compiles or loads C: marked needs_cc, and skipped
+# with one reason where the machine has no C compiler.
+_NEEDS_CC_LAYERS = ("c", "gate", "fmi")
+
+
 def pytest_collection_modifyitems(config, items):
     slow = pytest.mark.slow
+    no_cc = shutil.which(cbuild.cc()) is None
     for item in items:
+        here = Path(__file__).resolve().parent
+        path = Path(str(item.fspath)).resolve()
+        if path.is_relative_to(here) and path.relative_to(here).parts[0] in _NEEDS_CC_LAYERS:
+            item.add_marker(pytest.mark.needs_cc)
+        if no_cc and item.get_closest_marker("needs_cc"):
+            item.add_marker(pytest.mark.skip(reason=f"needs a C compiler ({cbuild.cc()} not found)"))
         callspec = getattr(item, "callspec", None)
         if callspec is None or Path(str(item.fspath)).name in _SEVENBAR_FAST:
             continue
