@@ -280,12 +280,12 @@ def approx():
 _SEVENBAR_FAST = {"test_sevenbar.py", "test_sim_load.py", "test_every_description_under_asan.py"}
 
 
-@pytest.hookimpl(tryfirst=True)  # before pytest's own -m deselection reads the marks
 # Layers whose every test compiles or loads C: marked needs_cc, and skipped
 # with one reason where the machine has no C compiler.
 _NEEDS_CC_LAYERS = ("c", "gate", "fmi")
 
 
+@pytest.hookimpl(tryfirst=True)  # before pytest's own -m deselection reads the marks
 def pytest_collection_modifyitems(config, items):
     slow = pytest.mark.slow
     no_cc = shutil.which(cbuild.cc()) is None
