@@ -2,9 +2,13 @@
 
 Every figure is built from the scenario's cases, not from their names:
 cases are grouped by controller (one tracking-error figure each) and,
-within a figure, ordered by model; each case gets its own panel row, scaled
-to itself, so a case a thousand times more accurate than its neighbour is
-not a flat line.  Wherever a signal has more samples than a panel has
+within a figure, ordered by model; each case gets its own panel row, and
+the rows of a column share one scale so that cases compare at a glance; a
+case far smaller than the column's largest (below 1/ZOOM_BELOW of it) also
+gets an inset zoom panel on its own scale, so it is not a flat line.
+Legends sit outside the panels, in space reserved for them.  Errors are in
+mrad for an angle and mm for a displacement (the meta's coordinate kinds).
+Wherever a signal has more samples than a panel has
 pixels it is drawn as the min/max envelope of each bin (a torque switching
 sign every sample would otherwise alias into quiet stretches), and the
 x label says how many samples a bin holds.  A case that stopped early gets
@@ -36,6 +40,15 @@ TITLES = {"computed_torque": "Computed torque", "sliding_mode": "Computed torque
           "adaptive": "Adaptive (Slotine-Li)"}
 #: The adaptive cases' estimates against the plant's base parameters.
 THETA_FIGURE = "fig7_theta_hat.png"
+#: A row whose peak is below 1/ZOOM_BELOW of its column's gets a zoom inset.
+ZOOM_BELOW = 20.0
+#: Display unit of an error in a coordinate of each kind (meta "coordinates"): (factor from SI, unit).
+ERROR_UNITS = {"angle": (1e3, "mrad"), "displacement": (1e3, "mm")}
+
+
+def error_units(kinds) -> list[tuple[float, str]]:
+    """(factor, unit) per coordinate kind; an unknown kind stays in SI with no unit name."""
+    return [ERROR_UNITS.get(k, (1.0, "SI")) for k in kinds]
 
 
 def _save(fig, path: Path, tight: bool = False) -> None:
@@ -114,6 +127,47 @@ def _colors(n: int):
     return [cmap(i % 10) for i in range(n)]
 
 
+def _shared_scale(col_axes, series, colors, t_series, step: bool = False) -> None:
+    """One y range for a column of panels; a row far below it gets an inset on its own scale."""
+    peaks = [float(np.nanmax(np.abs(y))) if len(y) and np.isfinite(y).any() else 0.0 for y in series]
+    top = max(peaks, default=0.0)
+    if not top > 0 or not math.isfinite(top):
+        return
+    for ax in col_axes:
+        ax.set_ylim(-1.08 * top, 1.08 * top)
+    for ax, y, t, peak, color in zip(col_axes, series, t_series, peaks, colors):
+        if 0 < peak < top / ZOOM_BELOW:
+            ins = ax.inset_axes([0.64, 0.56, 0.34, 0.4])
+            if step:
+                ins.step(t, y, where="post", color=color, lw=0.8)
+            else:
+                _trace(ins, t, y, color)
+            ins.set_xlim(ax.get_xlim())
+            ins.tick_params(labelsize=5, length=2, pad=1)
+            ins.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+            ins.yaxis.get_offset_text().set_fontsize(5)
+            ins.set_xticklabels([])
+            ins.set_title(f"zoom x{top / peak:.3g}", fontsize=5, pad=1)
+            ins.grid(True, alpha=0.3)
+
+
+def _suptitle(fig, text: str, fontsize: float = 10) -> float:
+    """The figure title wrapped to the figure's width; returns the inches it needs beyond one line."""
+    chars = max(20, int(fig.get_size_inches()[0] * 72 / (0.55 * fontsize)) - 4)
+    lines = textwrap.wrap(text, chars)
+    fig.suptitle("\n".join(lines), fontsize=fontsize)
+    return (len(lines) - 1) * fontsize / 72 * 1.3
+
+
+def _legend_below(fig, handles, labels, ncol: int, fontsize: float = 7) -> float:
+    """A figure legend under the panels; returns the inches it needs (add it to the bottom margin)."""
+    rows = math.ceil(len(labels) / ncol)
+    lines = max((lab.count("\n") + 1 for lab in labels), default=1)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=fontsize, frameon=False,
+               bbox_to_anchor=(0.5, 0.0))
+    return 0.1 + rows * lines * fontsize / 72 * 1.45
+
+
 # ------------------------------------------------------------------ figures
 def desired_joints(path: Path, desired, scenario) -> None:
     """Fig. 3 analogue: the independent and (loop-closure) dependent desired coordinates."""
@@ -139,9 +193,11 @@ def desired_joints(path: Path, desired, scenario) -> None:
     _save(fig, path)
 
 
-def tracking_errors(path: Path, pairs, controller: str) -> None:
-    """One row per case, one column per independent coordinate: ``e = q - q_des`` [mrad]."""
+def tracking_errors(path: Path, pairs, controller: str, kinds=None) -> None:
+    """One row per case, one column per independent coordinate: ``e = q - q_des``
+    [mrad for an angle, mm for a displacement; ``kinds`` from the meta, default angles]."""
     nq = pairs[0][1].q.shape[1]
+    units = error_units(kinds or ["angle"] * nq)
     fig, axs = plt.subplots(len(pairs), nq, figsize=(5.2 * nq, 1.9 * len(pairs) + 1.2), sharex=True,
                             squeeze=False)
     colors = _colors(len(pairs))
@@ -149,17 +205,19 @@ def tracking_errors(path: Path, pairs, controller: str) -> None:
     for row, ((case, r), color) in enumerate(zip(pairs, colors)):
         for j in range(nq):
             ax = axs[row, j]
-            k = max(k, _trace(ax, r.t, r.error[:, j] * 1e3, color))
+            k = max(k, _trace(ax, r.t, r.error[:, j] * units[j][0], color))
             ax.grid(True, alpha=0.3)
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
             _mark_stop(ax, r, note=(j == 0))
             if row == 0:
-                ax.set_title(f"$e_{{{j + 1}}}$ [mrad]", fontsize=9)
+                ax.set_title(f"$e_{{{j + 1}}}$ [{units[j][1]}]", fontsize=9)
         axs[row, 0].set_ylabel(_row_label(case), fontsize=7)
     for j in range(nq):
+        _shared_scale(axs[:, j], [r.error[:, j] * units[j][0] for _, r in pairs], colors, [r.t for _, r in pairs])
         axs[-1, j].set_xlabel(f"time [s] ({_bins_note(k)})")
-    fig.suptitle(f"{TITLES.get(controller, controller)}: tracking errors, each case on its own scale", fontsize=10)
-    _margins(fig)
+    extra = _suptitle(fig, f"{TITLES.get(controller, controller)}: tracking errors, one scale per coordinate "
+                           f"(insets: cases below 1/{ZOOM_BELOW:g} of it, zoomed)")
+    _margins(fig, top=0.8 + extra)
     _save(fig, path)
 
 
@@ -193,10 +251,15 @@ def torques(path: Path, pairs, zoom: tuple[float, float] | None = None) -> None:
                 axz.set_title(f"$\\tau_{{{j + 1}}}$, {zoom[0]:g}-{zoom[1]:g} s", fontsize=9)
         axs[row, 0].set_ylabel(_row_label(case), fontsize=7)
     for j in range(nq):
+        _shared_scale(axs[:, j], [r.tau[:, j] for _, r in pairs], colors, [r.t for _, r in pairs])
+        zs = [(r.t >= zoom[0]) & (r.t <= zoom[1]) for _, r in pairs]
+        _shared_scale(axs[:, nq + j], [r.tau[z, j] for (_, r), z in zip(pairs, zs)], colors,
+                      [r.t[z] for (_, r), z in zip(pairs, zs)], step=True)
         axs[-1, j].set_xlabel(f"time [s] ({_bins_note(k)})")
         axs[-1, nq + j].set_xlabel("time [s] (every sample, ZOH)")
-    fig.suptitle("Joint torques, each case on its own scale", fontsize=10)
-    _margins(fig, wspace=0.4)
+    extra = _suptitle(fig, f"Joint torques, one scale per column (insets: cases below 1/{ZOOM_BELOW:g} of it, "
+                           "zoomed)")
+    _margins(fig, wspace=0.4, top=0.8 + extra)
     _save(fig, path)
 
 
@@ -234,10 +297,13 @@ def theta_hat(path: Path, pairs, theta_true, names) -> None:
         a.set_visible(False)
     for a in axs[-1]:
         a.set_xlabel(f"time [s] ({_bins_note(k)})")
-    flat[0].legend(fontsize=7, loc="best")
+    # The legend below the panels, not over the first one (J1's).
+    handles, labels = flat[0].get_legend_handles_labels()
+    below = _legend_below(fig, handles, labels, ncol=2)
+    fig.set_size_inches(fig.get_size_inches()[0], fig.get_size_inches()[1] + below)
     fig.suptitle("Adaptive law: estimated base parameters (units of each) against the plant's (dashed)",
                  fontsize=10)
-    _margins(fig, left=0.9, wspace=0.3, hspace=0.5)
+    _margins(fig, left=0.9, wspace=0.3, hspace=0.5, bottom=0.55 + below)
     _save(fig, path)
 
 
@@ -397,33 +463,56 @@ def mechanism(path: Path, scenario, run, instants, meta: dict | None = None) -> 
 
 # ------------------------------------------------------------------ output point
 def output_motion(path: Path, point: str, traces, desired=None, load_window=None) -> None:
-    """The output point's position and velocity components over time.
+    """The output point's position and velocity components over time, all cases on one scale.
 
     ``traces``: [(case, t, x (n, 2), v (n, 2))]; ``desired``: (t, x) along
     the desired joint path, dashed; ``load_window``: [(t0, t1)] shaded where
-    the process load acts."""
-    fig, axs = plt.subplots(2, 2, figsize=(10.5, 5.6), squeeze=False, sharex=True)
+    the process load acts.  A component that stays constant (within 1 um in
+    every trace, e.g. a ram's x) gets no column: the title gives its value.
+    The legend is below the panels, one entry per case."""
+    every = [x for _, _, x, _ in traces] + ([desired[1]] if desired is not None else [])
+    comps, constant = [], []
+    for j, c in enumerate("xy"):
+        vals = np.concatenate([x[:, j] for x in every if len(x)]) if every else np.zeros(0)
+        if len(vals) and np.isfinite(vals).all() and np.ptp(vals) < 1e-6:
+            constant.append(f"{c} = {float(np.mean(vals)) * 1e3:.4g} mm throughout")
+        else:
+            comps.append((j, c))
+    if not comps:
+        comps = [(1, "y")]
+    ncol = len(comps)
+    labels = ["\n".join(textwrap.wrap(f"{case.label} ({case.model}, {case.control})", 44)) for case, *_ in traces]
+    legend_cols = 3 if ncol == 2 else 2
+    width = 10.5 if ncol == 2 else 7.5
+    fig, axs = plt.subplots(2, ncol, figsize=(width, 5.6), squeeze=False, sharex=True)
     colors = _colors(len(traces))
-    for (case, t, x, v), color in zip(traces, colors):
-        for j in range(2):
-            axs[0, j].plot(t, x[:, j] * 1e3, color=color, lw=0.9, label=_row_label(case))
-            axs[1, j].plot(t, v[:, j], color=color, lw=0.9)
+    if desired is not None:
+        labels.append("desired joint path")
+    for (case, t, x, v), color, label in zip(traces, colors, labels):
+        for col, (j, _) in enumerate(comps):
+            # labelled in the first column only: the figure legend below takes them from there
+            axs[0, col].plot(t, x[:, j] * 1e3, color=color, lw=0.9, label=label if col == 0 else None)
+            axs[1, col].plot(t, v[:, j], color=color, lw=0.9)
     if desired is not None:
         td, xd = desired
-        for j in range(2):
-            axs[0, j].plot(td, xd[:, j] * 1e3, "k--", lw=0.8, label="desired joint path")
+        for col, (j, _) in enumerate(comps):
+            axs[0, col].plot(td, xd[:, j] * 1e3, "k--", lw=0.8, label=labels[-1] if col == 0 else None)
+    handles, labels = axs[0, 0].get_legend_handles_labels()
     for ax in axs.ravel():
         for t0, t1 in load_window or ():
             ax.axvspan(t0, t1, color="orange", alpha=0.15, lw=0)
         ax.grid(True, alpha=0.3)
-    for j, c in enumerate("xy"):
-        axs[0, j].set_ylabel(f"{point} {c} [mm]")
-        axs[1, j].set_ylabel(f"{point} v{c} [m/s]")
-        axs[1, j].set_xlabel("time [s]")
-    axs[0, 0].legend(fontsize=7, loc="best")
+    for col, (j, c) in enumerate(comps):
+        axs[0, col].set_ylabel(f"{point} {c} [mm]")
+        axs[1, col].set_ylabel(f"{point} v{c} [m/s]")
+        axs[1, col].set_xlabel("time [s]")
+    below = _legend_below(fig, handles, labels, ncol=legend_cols)
+    fig.set_size_inches(width, 5.6 + below)
     title = f"Output point {point}: position and velocity"
+    if constant:
+        title += f" ({'; '.join(constant)})"
     if load_window:
         title += " (shaded: process load acting)"
-    fig.suptitle(title, fontsize=10)
-    _margins(fig, wspace=0.3)
+    extra = _suptitle(fig, title)
+    _margins(fig, wspace=0.3, left=0.9, bottom=0.55 + below, top=0.8 + extra)
     _save(fig, path)

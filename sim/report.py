@@ -21,6 +21,19 @@ def _mrad(x):
     return f"{x * 1e3:.4g}"
 
 
+#: Error display unit per coordinate kind (both scaled by 1e3 from SI, see _mrad).
+_ERROR_UNIT = {"angle": "mrad", "displacement": "mm"}
+
+
+def _eunit(doc: dict) -> str:
+    """The error unit of the document's independent coordinates: "mrad" for
+    angles, "mm" for displacements, per coordinate ("mrad / mm") when they
+    differ (``mechanism.q_kinds``, from the meta; absent = angles)."""
+    kinds = doc.get("mechanism", {}).get("q_kinds") or ["angle"]
+    units = [_ERROR_UNIT.get(k, "1e-3 SI") for k in kinds]
+    return units[0] if len(set(units)) == 1 else " / ".join(units)
+
+
 def _nm(x):
     return f"{x:.4g}"
 
@@ -144,7 +157,7 @@ def _three_way(doc: dict, names) -> list[str]:
         "ds + P s and dq = v + s, its torque is D^ dv + C^ v + G^ - (D^ P + C^) s, against - Ks sgn(s) or "
         "- Ks sat(s/phi). The rows differ only in how s is driven to zero.",
         "",
-        "| case | gains | rms e [mrad] | max e [mrad] | rms tau [N m] | max tau [N m] | chattering [N m/step] |",
+        f"| case | gains | rms e [{_eunit(doc)}] | max e [{_eunit(doc)}] | rms tau [N m] | max tau [N m] | chattering [N m/step] |",
         "|---|---|---|---|---|---|---|",
     ]
     for n, m in rows:
@@ -182,7 +195,7 @@ def _three_way(doc: dict, names) -> list[str]:
             f"**Where the headline factor comes from.** {who} sliding mode with computed torque at Kp = "
             f"{_vec(ref['gains']['Kp'])}, Kv = {_vec(ref['gains']['Kv'])} ({ref['label']}, `{ref_n}`), whose "
             f"slowest error pole decays at {_vec(poles, _g)} 1/s against the surface's {_vec(P)} 1/s. Its rms "
-            f"errors are {_pair(e_ref, _mrad)} mrad, {_pair([a / b for a, b in zip(e_ref, e_smc)], _g)} times "
+            f"errors are {_pair(e_ref, _mrad)} {_eunit(doc)}, {_pair([a / b for a, b in zip(e_ref, e_smc)], _g)} times "
             f"those of sgn(s) sliding mode. Of these factors, {_pair([a / b for a, b in zip(e_ref, e_mt)], _g)} "
             f"come from the faster error dynamics alone (matched computed torque) and "
             f"{_pair([a / b for a, b in zip(e_mt, e_smc)], _g)} from the sliding-mode term (a factor below 1 "
@@ -288,7 +301,7 @@ def _sweep(doc: dict) -> list[str]:
         "< 2, so below a phi of that order the saturated law still jumps between +-Ks every sample just as sgn "
         "does, and above it the chattering vanishes while the error grows roughly in proportion to phi.",
         "",
-        "| phi [rad/s] | rms e [mrad] | max e [mrad] | rms tau [N m] | chattering [N m/step] | complete |",
+        f"| phi [rad/s] | rms e [{_eunit(doc)}] | max e [{_eunit(doc)}] | rms tau [N m] | chattering [N m/step] | complete |",
         "|---|---|---|---|---|---|",
     ]
     for s in sweep:
@@ -359,7 +372,7 @@ def _adaptive(doc: dict, names) -> list[str]:
         "update is clipped to it, and in continuous time a rate pushing a component out through its bound is "
         "zeroed, which keeps dV/dt <= -s^T KD s while the plant's theta is inside the box.",
         "",
-        "| case | gains | rms e [mrad] | rms e, first / last tenth of the horizon [mrad] | rms tau [N m] | "
+        f"| case | gains | rms e [{_eunit(doc)}] | rms e, first / last tenth of the horizon [{_eunit(doc)}] | rms tau [N m] | "
         "max tau [N m] | chattering [N m/step] |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -507,7 +520,7 @@ def render(doc: dict) -> str:
         f"({d['nsteps']} periods). Metrics are over every sample of the whole horizon; chattering is the "
         f"mean |tau[k+1] - tau[k]| per sample. Pairs are per coordinate ({joints}).",
         "",
-        "| case | name | controller | model | control | switching | rms e [mrad] | max e [mrad] "
+        f"| case | name | controller | model | control | switching | rms e [{_eunit(doc)}] | max e [{_eunit(doc)}] "
         "| rms tau [N m] | max tau [N m] | chattering [N m/step] | complete |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]

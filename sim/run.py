@@ -461,13 +461,20 @@ def trajectory_csv(scenario: Scenario, run: Run) -> str:
     return buf.getvalue()
 
 
+def coordinate_kinds(meta: dict | None, scenario: Scenario) -> list[str]:
+    """The kind ("angle", "displacement") of each independent coordinate, from the meta's
+    ``coordinates`` records (angles where a meta has none)."""
+    kinds = {c["name"]: c.get("kind", "angle") for c in (meta or {}).get("coordinates", [])}
+    return [kinds.get(n, "angle") for n in scenario.q_names]
+
+
 def make_figures(out: Path, scenario: Scenario, runs: dict[str, Run], desired: DesiredPath, meta: dict | None,
                  fb=None, doc: dict | None = None):
     figures.desired_joints(out / "fig3_desired_joints.png", desired, scenario)
     for controller, fname in figures.ERROR_FIGURES.items():
         group = [(c, runs[c.name]) for c in scenario.cases if c.controller == controller]
         if group:
-            figures.tracking_errors(out / fname, figures.grouped(group), controller)
+            figures.tracking_errors(out / fname, figures.grouped(group), controller, coordinate_kinds(meta, scenario))
     figures.torques(out / "fig_torques.png", figures.grouped([(c, runs[c.name]) for c in scenario.cases]))
     base = next((r for r in runs.values() if r.complete), next(iter(runs.values())))
     rate = scenario.trajectory.rate[0]
@@ -603,6 +610,9 @@ def run(scenario_path: str | Path, out_dir: str | Path, paths: Paths | None = No
         log(f"{scenario.source}: {len(scenario.cases)} cases, {scenario.nsteps} steps of {scenario.dt:g} s")
         runs, sweep, timing = simulate(scenario, loop, log)
         doc = metrics_document(scenario, runs, sweep, generated_hash(paths.generated))
+        kinds = coordinate_kinds(getattr(fb, "meta", None), scenario)
+        if any(k != "angle" for k in kinds):  # an all-angle document keeps its keys (errors in mrad)
+            doc["mechanism"]["q_kinds"] = kinds
         bound = model_error_bound(fb, scenario)
         if bound is not None:
             doc["condition_31"] = rounded(bound)
