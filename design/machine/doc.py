@@ -72,11 +72,12 @@ def _task(name, d, spec) -> list[str]:
           "those of the law times the CV speed and its derivative), and the sliding-mode controller adds a "
           "correction torque against its model error (masses and inertias "
           f"{spec.closed_loop['model_error']:+.0%}) and the tracking error; int abs(P) dt counts every "
-          "such correction, motoring or braking.", ""]
+          "such correction, motoring or braking. (These are the mechanisms; their shares are not separated by a "
+          "measurement here.)", ""]
     pk = [f for f in d["pareto"] if f.get("c_loop_servo_peak_angle") is not None and f.get("peak")]
     if pk:
-        L += [f"The C-loop servo peak against the model's, per point of the front (bound: where the C loop's peak "
-              f"occurs, cycle angle / time into the load's period; the load acts from {spec.load['start']:g} to "
+        L += [f"The C-loop servo peak against the model's, per point of the front (energy bound: model -> C loop, "
+              f"and where the C loop's peak occurs, cycle angle / time into the load's period; the load acts from {spec.load['start']:g} to "
               f"{spec.load['stop']:g} s with {spec.load['ramp']:g} s ramps, the dwell from {spec.dwell[0]:g} rad): "
               + "; ".join(f"{f['energy_fraction']:g}: {f['peak']:.4g} -> {f['c_loop_servo_peak']:.4g} N m "
                           f"({100 * (f['c_loop_servo_peak'] / f['peak'] - 1):+.0f} %, at "
@@ -85,7 +86,8 @@ def _task(name, d, spec) -> list[str]:
               + ". The load is applied in time and the servo law in CV angle: with the slip motor's speed ripple and "
               "its mean speed below nominal, the load's ramps arrive at other CV angles than the model's, and a "
               "design whose servo torque has a sharp feature at a ramp pays for it in the feedback correction "
-              "there.", ""] if spec.load else []
+              "there (the shift is the mechanism read from where the peak occurs, not a separate measurement).", ""] \
+            if spec.load else []
     L += ["Pareto front (servo peak minimised with its energy bounded; every feasible point run in the C loop):", "",
           "| energy bound / direct | peak ratio, model | energy ratio, model | peak ratio, C loop | "
           "energy ratio, C loop | CV ripple, C loop | within tolerance | meets both (C loop) |",

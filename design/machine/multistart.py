@@ -10,7 +10,9 @@ grid ``check_factor`` times denser than the nodes; if a constraint is
 violated there, the nodes are doubled and IPOPT restarts from it (at most
 twice).  The auxiliary variables (top angle, peak bound, energy swing) are
 set from the signals before every solve and check, so they never decide
-feasibility on their own.
+feasibility on their own.  :func:`solve_all` runs independent solves (every
+start of every optimisation of a phase) in ``[solver] workers`` forked
+processes, which reach the CasADi Functions through :func:`register`.
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ and singularity measure, the CV joint's inertia and the load's J^T F.  The
 motor torque is inverse dynamics minus J^T F of the load (the C loop adds
 J^T F to the motor torque).  CasADi differentiates all of it exactly (every
 decision variable, geometry and inertia included); IPOPT solves it with
-those gradients and Jacobians and a limited-memory Hessian (``[solver]
+those gradients and Jacobians and a limited-memory Hessian (memory
+``[solver] lbfgs_history``, 30 by default) (``[solver]
 hessian = "exact"`` is not offered: the second derivatives of the seven-bar
 over all nodes cost more than they save).
 
