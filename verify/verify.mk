@@ -7,7 +7,8 @@ VERIFY_MECHANISMS := $(shell python3 -m codegen.cbuild mechanisms)
 
 .PHONY: verify $(addprefix verify-,$(VERIFY_MECHANISMS))
 
-verify: $(addprefix verify-,$(VERIFY_MECHANISMS))
+# lib first: it compiles every library on every core, then each gate runs.
+verify: lib $(addprefix verify-,$(VERIFY_MECHANISMS))
 
 define VERIFY_RULE
 # The library path comes from codegen/cbuild.py, made relative to match the
