@@ -27,6 +27,7 @@ class Trace:
     tau: np.ndarray     # (n + 1, nq) the controller's torque at t_k
     complete: bool
     message: str = ""   # why it stopped early
+    theta_hat: np.ndarray | None = None  # (n + 1, ntheta) an adaptive controller's estimate used at t_k
 
 
 class _Slave:
@@ -82,11 +83,15 @@ def closed_loop(plant_fmu, controller_fmu, q_names, desired, h: float, n: int,
         ctrl_in = ctrl.refs(list(q_names) + [f"{q}_dot" for q in q_names] + [f"{q}_des" for q in q_names]
                             + [f"{q}_dot_des" for q in q_names] + [f"{q}_ddot_des" for q in q_names])
         torque_out, torque_in = ctrl.refs([f"tau_{q}" for q in q_names]), plant.refs([f"tau_{q}" for q in q_names])
+        est = [v.valueReference for v in ctrl.md.modelVariables if v.name.startswith("theta_hat_")]
+        theta = np.full((n + 1, len(est)), np.nan) if est else None
         for k in range(n + 1):
             try:
                 x[k] = plant.fmu.getReal(state)
                 ctrl.fmu.setReal(ctrl_in, list(x[k]) + list(xdes[k]))
                 tau[k] = ctrl.fmu.getReal(torque_out)
+                if est:
+                    theta[k] = ctrl.fmu.getReal(est)
                 if k == n:
                     break
                 plant.fmu.setReal(torque_in, list(tau[k]))
@@ -94,8 +99,9 @@ def closed_loop(plant_fmu, controller_fmu, q_names, desired, h: float, n: int,
                 ctrl.fmu.doStep(t[k], h)
             except FMICallException as e:
                 keep = k if np.isnan(tau[k]).any() else k + 1
-                return Trace(t[:keep], x[:keep], xdes[:keep], tau[:keep], False, f"step {k}, t = {t[k]:g} s: {e}")
-        return Trace(t, x, xdes, tau, True)
+                return Trace(t[:keep], x[:keep], xdes[:keep], tau[:keep], False, f"step {k}, t = {t[k]:g} s: {e}",
+                             None if theta is None else theta[:keep])
+        return Trace(t, x, xdes, tau, True, theta_hat=theta)
     finally:
         plant.close()
         ctrl.close()

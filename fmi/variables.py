@@ -262,11 +262,51 @@ def controller_layout(meta: dict, law: str, p, mode: int, gains: dict, theta_hat
         b.real(a["name"], "parameter", "fixed", "exact", v, None,
                "boundary layer of the switching term: 0 gives sgn(s), > 0 sat(s / phi)", "PARAMETER")
     end = len(b.reals)
+    project = 0
     if law == "adaptive":
         if theta_hat0 is None or len(theta_hat0) != len(theta):
             raise FmuError(f"the adaptive law needs a start estimate of {len(theta)} base parameters")
         b.block("THETA0")
         for t, v in zip(theta, theta_hat0):
             b.real(f"theta_hat0_{t}", "parameter", "fixed", "exact", v, None, f"start estimate of {t}", "PARAMETER")
+        box = projection_box(theta, gains, theta_hat0)
+        if box is not None:
+            project = 1
+            for key, values, what in (("THETA_MIN", box[0], "lower"), ("THETA_MAX", box[1], "upper")):
+                b.block(key)
+                for t, v in zip(theta, values):
+                    b.real(f"{key.lower()}_{t}", "parameter", "fixed", "exact", v, None,
+                           f"{what} bound of the estimate of {t} (projection box)", "PARAMETER")
+    elif any(k in gains for k in BOUND_KEYS):
+        raise FmuError(f"theta_min / theta_max bound the adaptive law's estimate; the {law} law has none")
     return b.layout("controller", law=law, macros={"VR_GAINS_BEGIN": begin, "VR_GAINS_END": end,
-                                                    "LAW": LAWS.index(law)})
+                                                    "LAW": LAWS.index(law), "PROJECT": project})
+
+
+BOUND_KEYS = ("theta_min", "theta_max")
+
+
+def projection_box(theta: list[str], gains: dict, theta_hat0) -> tuple[list[float], list[float]] | None:
+    """The adaptive estimate's box (theta_min, theta_max) from ``gains``, or
+    None: both bounds or neither, one value per base parameter, finite,
+    theta_min <= theta_max, and the start estimate inside (the rules of
+    hmgen's C loop, sim/csrc/hmsim.c)."""
+    given = [k for k in BOUND_KEYS if gains.get(k) is not None]
+    if not given:
+        return None
+    if len(given) == 1:
+        raise FmuError(f"{given[0]} given without {'theta_max' if given[0] == 'theta_min' else 'theta_min'}: "
+                       f"the projection box needs both bounds or neither")
+    lo, hi = ([float(v) for v in gains[k]] for k in BOUND_KEYS)
+    for k, values in zip(BOUND_KEYS, (lo, hi)):
+        if len(values) != len(theta):
+            raise FmuError(f"{k}: {len(values)} values for {len(theta)} base parameters ({', '.join(theta)})")
+        for t, v in zip(theta, values):
+            if not math.isfinite(v):
+                raise FmuError(f"{k}_{t} = {v!r} must be finite")
+    for t, a, c, v in zip(theta, lo, hi, theta_hat0):
+        if not a <= c:
+            raise FmuError(f"theta_max_{t} = {c!r} is below theta_min_{t} = {a!r}")
+        if not a <= float(v) <= c:
+            raise FmuError(f"theta_hat0_{t} = {float(v)!r} lies outside the projection box [{a!r}, {c!r}]")
+    return lo, hi

@@ -8,7 +8,10 @@
  * of hmgen's C loop with its sample period equal to the FMU's step.  The
  * adaptive law's estimate is the controller's state: doStep(t_k, h) applies
  * theta_hat_{k+1} = theta_hat_k + h theta_hat_dot_k with the rate of the
- * sample at t_k (explicit Euler, as the C loop and firmware do).
+ * sample at t_k (explicit Euler, as the C loop and firmware do); with a
+ * projection box (HMFMU_PROJECT: parameters theta_min_*, theta_max_*) the
+ * rate is zeroed where the estimate sits on a bound and points out, and the
+ * update is clipped onto the box, as hmsim.c does.
  *
  * HMFMU_LAW (hmfmu_config.h) picks the law at compile time.
  */
@@ -102,6 +105,26 @@ int hmfmu_core_initialise(hmfmu *c)
         }
     }
 #if HMFMU_LAW == HMFMU_ADAPTIVE
+#if HMFMU_PROJECT
+    {
+        /* The projection box: the rules of hmgen's C loop (adaptive_ok). */
+        int i;
+        for (i = 0; i < NTH; ++i) {
+            const unsigned lo = HMFMU_VR_THETA_MIN + i, hi = HMFMU_VR_THETA_MAX + i, v0 = HMFMU_VR_THETA0 + i;
+            if (!(c->r[lo] <= c->r[hi])) {
+                hmfmu_log(c, 1, "parameter %s = %.17g refused: it is below %s = %.17g (the projection box is empty)",
+                          hmfmu_real_names[hi], c->r[hi], hmfmu_real_names[lo], c->r[lo]);
+                return -1;
+            }
+            if (!(c->r[lo] <= c->r[v0] && c->r[v0] <= c->r[hi])) {
+                hmfmu_log(c, 1, "parameter %s = %.17g refused: it lies outside the projection box [%s, %s] = "
+                          "[%.17g, %.17g]", hmfmu_real_names[v0], c->r[v0], hmfmu_real_names[lo],
+                          hmfmu_real_names[hi], c->r[lo], c->r[hi]);
+                return -1;
+            }
+        }
+    }
+#endif
     memcpy(c->r + HMFMU_VR_THETA, c->r + HMFMU_VR_THETA0, sizeof(double) * NTH);
 #endif
     c->outputs_current = 0;
@@ -123,11 +146,25 @@ int hmfmu_core_step(hmfmu *c, double h)
         double next[NTH];
         int i;
         for (i = 0; i < NTH; ++i) {
-            next[i] = c->r[HMFMU_VR_THETA + i] + h * rate[i];
+            const double th = c->r[HMFMU_VR_THETA + i];
+            double r = rate[i];
+#if HMFMU_PROJECT
+            /* Projection (hmsim.c): no rate out of the box where the
+             * estimate sits on a bound ... */
+            if ((th >= c->r[HMFMU_VR_THETA_MAX + i] && r > 0.0) || (th <= c->r[HMFMU_VR_THETA_MIN + i] && r < 0.0)) {
+                r = 0.0;
+            }
+#endif
+            next[i] = th + h * r;
             if (!isfinite(next[i])) {
                 hmfmu_log(c, 1, "the estimate's update at t = %.17g s is not finite", c->time);
                 return -1;
             }
+#if HMFMU_PROJECT
+            /* ... and the update clipped onto it (hmsim.c's clip_estimate). */
+            if (next[i] > c->r[HMFMU_VR_THETA_MAX + i]) next[i] = c->r[HMFMU_VR_THETA_MAX + i];
+            if (next[i] < c->r[HMFMU_VR_THETA_MIN + i]) next[i] = c->r[HMFMU_VR_THETA_MIN + i];
+#endif
         }
         memcpy(c->r + HMFMU_VR_THETA, next, sizeof next);
         c->outputs_current = 0;

@@ -182,3 +182,56 @@ def test_invalid_mode_and_a_state_that_turns_singular_give_errors_not_nan(fmu, m
     assert np.isfinite(measure) and measure >= 0.0
     print(inst.log.errors()[-1], f"(measure before it: {measure:.3g})")
     inst.close()
+
+
+PROJECTED = "adaptive_estimated_projected"
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_projection_box_is_refused_at_initialisation_by_name(fmu, version):
+    """The projected adaptive controller: an empty box, or a start estimate
+    outside it, is refused at ExitInitializationMode naming the parameter."""
+    path = fmu("fivebar", scenario="paper", controller="adaptive", case=PROJECTED, fmi_version=version)
+    md = fmpy.read_model_description(str(path))
+    theta = [t["name"] for t in hmgen.library("fivebar").meta["theta"]]
+    start = S.start_values(md)
+    t0, t1 = theta[0], theta[-1]
+    trials = [
+        # theta_max below theta_min
+        ({f"theta_max_{t0}": start[f"theta_min_{t0}"] - 1e-3}, f"parameter theta_max_{t0} ="),
+        # the start estimate outside the (valid) box, above and below
+        ({f"theta_hat0_{t1}": start[f"theta_max_{t1}"] + 1e-3}, f"parameter theta_hat0_{t1} ="),
+        ({f"theta_min_{t0}": start[f"theta_hat0_{t0}"] + 1e-6, f"theta_max_{t0}": start[f"theta_hat0_{t0}"] + 1.0},
+         f"parameter theta_hat0_{t0} ="),
+    ]
+    for values, expected in trials:
+        inst = Instance(path, version)
+        for n, v in values.items():
+            inst.set(n, v)
+        with pytest.raises(FMICallException):
+            inst.fmu.exitInitializationMode()
+        assert any(expected in m and "refused" in m for m in inst.log.errors()), inst.log.lines
+        inst.close()
+    # the start values themselves are accepted
+    inst = Instance(path, version)
+    inst.fmu.exitInitializationMode()
+    inst.close()
+
+
+def test_projection_box_is_refused_when_built(tmp_path):
+    from hmgen.fmi import FmuError, build_fmu
+    theta = [t["name"] for t in hmgen.library("fivebar").meta["theta"]]
+    case = hmgen.load_scenario(hmgen.scenario_path("paper")).case(PROJECTED)
+    lo, hi = list(case.gains["theta_min"]), list(case.gains["theta_max"])
+    out = tmp_path / "x.fmu"
+    common = dict(scenario="paper", controller="adaptive", case=PROJECTED)
+    with pytest.raises(FmuError, match="theta_min given without theta_max"):
+        build_fmu("fivebar", out, gains={"theta_max": None}, **common)
+    with pytest.raises(FmuError, match=f"theta_max_{theta[0]} = .* is below theta_min_{theta[0]}"):
+        build_fmu("fivebar", out, gains={"theta_max": [lo[0] - 1.0] + hi[1:]}, **common)
+    with pytest.raises(FmuError, match=f"theta_hat0_{theta[1]} = .* outside the projection box"):
+        build_fmu("fivebar", out, gains={"theta_min": lo[:1] + [hi[1] * 2] + lo[2:], "theta_max": [abs(h) * 3 for h in hi]},
+                  **common)
+    with pytest.raises(FmuError, match="the sliding_mode law has none"):
+        build_fmu("fivebar", out, scenario="paper", controller="sliding_mode", gains={"theta_min": lo, "theta_max": hi})
+    assert not out.exists()

@@ -1,7 +1,8 @@
 """Plant FMU + controller FMU in FMPy's low-level API against hmgen's C loop.
 
-The paper scenario's sampled cases (the projected adaptive case aside: the
-FMU has no estimate bounds) through two FMUs and hmgen.fmi.master, against
+The paper scenario's sampled cases (the projected adaptive case included:
+its controller FMU carries the estimate's box) through two FMUs and
+hmgen.fmi.master, against
 ``hmsim`` (hmgen's own C loop, sim/csrc/hmsim.c) and against the metrics
 ``hmgen sim run paper`` writes.
 """
@@ -25,7 +26,7 @@ from hmgen.sim.metrics import run_statistics  # noqa: E402
 from tests.approx import assert_approx  # noqa: E402
 
 SCENARIO = hmgen.load_scenario(hmgen.scenario_path("paper"))
-CASES = [c for c in SCENARIO.cases if c.control == "sampled" and not c.name.endswith("projected")]
+CASES = [c for c in SCENARIO.cases if c.control == "sampled"]
 METRICS = ("rms_error", "rms_torque", "chattering", "max_error")
 
 
@@ -45,6 +46,14 @@ def test_fmu_loop_reproduces_the_c_loop_sample_by_sample(fmu, case):
     run = hmgen.open_loop(mechanism="fivebar").run_case(short, case)
     assert_approx(trace.x, run.x, rtol=0.0, atol=1e-12, what=f"{case.name}: q, dq")
     assert_approx(trace.tau, run.tau, rtol=0.0, atol=1e-9, scale=1.0, what=f"{case.name}: tau [N m]")
+    if case.controller == "adaptive":
+        assert_approx(trace.theta_hat, run.theta_hat, rtol=0.0, atol=1e-12, scale=1.0,
+                      what=f"{case.name}: theta_hat")
+    if case.gains.get("theta_min") is not None:
+        # The box is reached within the horizon, so the projection is exercised.
+        lo, hi = np.asarray(case.gains["theta_min"]), np.asarray(case.gains["theta_max"])
+        assert np.all((lo <= trace.theta_hat) & (trace.theta_hat <= hi))
+        assert np.any((trace.theta_hat == lo) | (trace.theta_hat == hi))
 
 
 @pytest.fixture(scope="module")
