@@ -30,25 +30,53 @@ class Plant:
 
 
 def rk4_reference(plant: Plant, x0, tau, force, h: float, n: int) -> np.ndarray:
-    """Classical RK4 in numpy over the library's forward dynamics, torque
-    ``tau`` and output-point force ``force`` held constant; the generalised
-    force J(q)^T F re-evaluated at every stage.  Shape (n + 1, 2 nq)."""
+    """Classical RK4 in numpy over the library's forward dynamics, with the
+    output-point force ``force`` held constant and the generalised force
+    J(q)^T F re-evaluated at every stage.  ``tau`` is one torque held over
+    all steps, shape (nq,), or one per step held over it (zero-order hold),
+    shape (n, nq).  Returns shape (n + 1, 2 nq)."""
     lib, p, m, nq = plant.lib, plant.p, plant.mode, plant.nq
-    tau, force = np.asarray(tau, float), np.asarray(force, float)
+    force = np.asarray(force, float)
+    taus = np.broadcast_to(np.asarray(tau, float), (n, nq))
 
-    def f(x):
-        u = tau + (lib.output_force(p, m, x[:nq], force) if np.any(force) else 0.0)
+    def f(x, u):
+        if np.any(force):
+            u = u + lib.output_force(p, m, x[:nq], force)
         return np.concatenate([x[nq:], lib.forward_dynamics(p, m, x[:nq], x[nq:], u)])
 
     out = np.empty((n + 1, 2 * nq))
     x = out[0] = np.asarray(x0, float)
     for k in range(n):
-        k1 = f(x)
-        k2 = f(x + 0.5 * h * k1)
-        k3 = f(x + 0.5 * h * k2)
-        k4 = f(x + h * k3)
+        u = taus[k]
+        k1 = f(x, u)
+        k2 = f(x + 0.5 * h * k1, u)
+        k3 = f(x + 0.5 * h * k2, u)
+        k4 = f(x + h * k3, u)
         x = out[k + 1] = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return out
+
+
+def library_rk4_reference(plant: Plant, x0, taus, h: float) -> np.ndarray:
+    """hmgen's C loop's integrator: the library's own ``<p>_rk4_step(p, mode,
+    x, tau, h, x_next)`` (through ``hmgen.library(name).rk4_step``), one
+    call per step with that step's torque held (``taus``, shape (n, nq)).
+    Returns shape (n + 1, 2 nq)."""
+    lib, p, m = plant.lib, plant.p, plant.mode
+    taus = np.asarray(taus, float)
+    out = np.empty((len(taus) + 1, 2 * plant.nq))
+    x = out[0] = np.asarray(x0, float)
+    for k, u in enumerate(taus):
+        x = out[k + 1] = lib.rk4_step(p, m, x, u, h)
+    return out
+
+
+def torque_sequence(tau0, h: float, n: int) -> np.ndarray:
+    """An open-loop torque per step, t_k = k h: ``tau0`` modulated by +-50 %
+    with a different period on each joint.  Shape (n, nq)."""
+    tau0 = np.asarray(tau0, float)
+    t = np.arange(n)[:, None] * h
+    period = 0.7 + 0.3 * np.arange(len(tau0))[None, :]
+    return tau0[None, :] * (1.0 + 0.5 * np.sin(2.0 * np.pi * t / period))
 
 
 def shared_result(folder, key: str, compute) -> np.ndarray:

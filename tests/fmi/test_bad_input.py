@@ -230,8 +230,8 @@ def test_projection_box_is_refused_when_built(tmp_path):
     with pytest.raises(FmuError, match=f"theta_max_{theta[0]} = .* is below theta_min_{theta[0]}"):
         build_fmu("fivebar", out, gains={"theta_max": [lo[0] - 1.0] + hi[1:]}, **common)
     with pytest.raises(FmuError, match=f"theta_hat0_{theta[1]} = .* outside the projection box"):
-        build_fmu("fivebar", out, gains={"theta_min": lo[:1] + [hi[1] * 2] + lo[2:], "theta_max": [abs(h) * 3 for h in hi]},
-                  **common)
+        build_fmu("fivebar", out, gains={"theta_min": lo[:1] + [hi[1] * 2] + lo[2:],
+                                         "theta_max": [abs(h) * 3 for h in hi]}, **common)
     with pytest.raises(FmuError, match="the sliding_mode law has none"):
         build_fmu("fivebar", out, scenario="paper", controller="sliding_mode", gains={"theta_min": lo, "theta_max": hi})
     assert not out.exists()

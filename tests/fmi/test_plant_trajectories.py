@@ -1,10 +1,19 @@
-"""The plant FMU, simulated by FMPy, against RK4 over the library's forward dynamics.
+"""The plant FMU, simulated by FMPy, against hmgen's C loop's integrator and
+against RK4 over the library's forward dynamics.
 
-The reference (tests/fmi/support.py) steps the library's forward dynamics in
-numpy; the FMU steps the library's RK4 body in C behind FMI.  Same open-loop
-inputs (constant torques and a force on the output point) from rest near a
-stable equilibrium, so the motion is a bounded swing and round-off is not
-amplified: what differs is the wrapper.
+Two references (tests/fmi/support.py), from rest near a stable equilibrium
+so that the motion is a bounded swing and round-off is not amplified:
+
+- hmgen's C loop's own integrator, the library's ``<p>_rk4_step`` called
+  step by step through ``hmgen.library(name).rk4_step`` with a time-varying
+  open-loop torque held over each step.  The FMU's Co-Simulation step calls
+  ``<p>_model_rk4_step``, which runs the same generated body
+  (``eval_rk4_step``) after the parameters were checked once, so this
+  checks the wrapper (value references, order, the held input, the split
+  step), not a second integrator;
+- classical RK4 in numpy over the library's forward dynamics, which shares
+  no integrator code with the FMU, with constant torques and a force on the
+  output point (the FMU's own RK4 stages over tau + J^T F).
 """
 
 from __future__ import annotations
@@ -67,6 +76,68 @@ def simulate(path, plant, x0, tau, F, **kw):
 
 def versions(mechanism):
     return (2, 3) if mechanism in ("fivebar", "sevenbar") else (2,)
+
+
+def drive(path, version, plant, x0, taus, h):
+    """The FMU in Co-Simulation through FMPy's low-level API: start at x0,
+    rk4_step = h, and before each step t_k -> t_k + h set that step's
+    torque; the states read at every t_k, shape (n + 1, 2 nq)."""
+    md = fmpy.read_model_description(str(path))
+    vr = S.value_references(md)
+    names = list(plant.lib.q_names)
+    states = [vr[n] for n in names] + [vr[f"{n}_dot"] for n in names]
+    torques = [vr[f"tau_{n}"] for n in names]
+    unzipped, ident = fmpy.extract(str(path)), md.coSimulation.modelIdentifier
+    if version == 2:
+        from fmpy.fmi2 import FMU2Slave
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=ident, instanceName="library_rk4")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        get, put = s.getReal, s.setReal
+    else:
+        from fmpy.fmi3 import FMU3Slave
+        s = FMU3Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=ident, instanceName="library_rk4")
+        s.instantiate()
+        s.enterInitializationMode(startTime=0.0)
+        get, put = s.getFloat64, s.setFloat64
+    put(states + [vr["rk4_step"]], [*map(float, x0), float(h)])
+    s.exitInitializationMode()
+    out = np.empty((len(taus) + 1, 2 * plant.nq))
+    out[0] = get(states)
+    for k, u in enumerate(taus):
+        put(torques, list(map(float, u)))
+        s.doStep(k * h, h)
+        out[k + 1] = get(states)
+    s.terminate()
+    s.freeInstance()
+    return out
+
+
+@pytest.mark.parametrize("mechanism", MECHANISMS)
+def test_cosimulation_agrees_with_the_library_s_c_rk4_step(fmu, motion, object_cache, mechanism):
+    # hmgen's C loop integrates with <p>_rk4_step, torque held over the step;
+    # the same open-loop torque sequence and the same step.  The numpy RK4 of
+    # the same sequence is the independent second reference.
+    plant, x0, tau, _, _ = motion(mechanism)
+    n = int(round(HORIZON / H))
+    taus = S.torque_sequence(tau, H, n)
+    ref = S.library_rk4_reference(plant, x0, taus, H)
+    numpy_ref = S.shared_result(object_cache.parent / "hmgen-fmi-references",
+                                f"{mechanism}-{H}-{HORIZON}-sequence",
+                                lambda: S.rk4_reference(plant, x0, taus, np.zeros(2), H, n))
+    assert_approx(ref[:, :plant.nq], numpy_ref[:, :plant.nq], rtol=0.0, atol=1e-8,
+                  what=f"{mechanism}: library rk4_step against numpy RK4, q [rad]")
+    for version in versions(mechanism):
+        x = drive(fmu(mechanism, fmi_version=version), version, plant, x0, taus, H)
+        dq = np.max(np.abs(x[:, :plant.nq] - ref[:, :plant.nq]))
+        dq_numpy = np.max(np.abs(x[:, :plant.nq] - numpy_ref[:, :plant.nq]))
+        print(f"{mechanism} FMI {version} CS: max |q_FMU - q_rk4_step| = {dq:.3g} rad, "
+              f"max |q_FMU - q_numpy| = {dq_numpy:.3g} rad")
+        assert_approx(x[:, :plant.nq], ref[:, :plant.nq], rtol=0.0, atol=1e-8,
+                      what=f"{mechanism} FMI {version} CS against <p>_rk4_step, q [rad]")
+        assert_approx(x[:, :plant.nq], numpy_ref[:, :plant.nq], rtol=0.0, atol=1e-8,
+                      what=f"{mechanism} FMI {version} CS against numpy RK4, q [rad]")
 
 
 @pytest.mark.parametrize("mechanism", MECHANISMS)
