@@ -91,3 +91,26 @@ def test_same_inputs_give_the_same_fmu_bytes(tmp_path, object_cache):
     a = build_fmu("slidercrank", tmp_path / "a.fmu", cache_dir=object_cache)
     b = build_fmu("slidercrank", tmp_path / "b.fmu", cache_dir=object_cache)
     assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_projected_adaptive_controller_has_both_bounds_per_base_parameter(fmu, version):
+    """The paper's projected case: theta_min_<theta>, theta_max_<theta> in
+    the meta's base-parameter order, with the case's values; FMPy validates
+    it.  The unprojected adaptive FMU has neither."""
+    m = meta("fivebar")
+    theta = [t["name"] for t in m["theta"]]
+    case = hmgen.load_scenario(hmgen.scenario_path("paper")).case("adaptive_estimated_projected")
+    path = fmu("fivebar", scenario="paper", controller="adaptive", case=case.name, fmi_version=version)
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    var = {v.name: v for v in md.modelVariables}
+    names = [v.name for v in md.modelVariables]
+    for key in ("theta_min", "theta_max"):
+        assert [n for n in names if n.startswith(f"{key}_")] == [f"{key}_{t}" for t in theta]
+        for t, value in zip(theta, case.gains[key]):
+            v = var[f"{key}_{t}"]
+            assert (v.causality, v.variability) == ("parameter", "fixed")
+            assert float(v.start) == value
+    plain = fmpy.read_model_description(str(fmu("fivebar", controller="adaptive", fmi_version=version)))
+    assert not any(v.name.startswith(("theta_min_", "theta_max_")) for v in plain.modelVariables)
