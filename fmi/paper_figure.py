@@ -23,7 +23,7 @@ import hmgen
 from .fmu import build_fmu
 from .master import closed_loop
 
-SHOWN = ("ct_estimated_matched", "smc_estimated_boundary_layer")
+SHOWN = ("ct_estimated_matched", "smc_estimated_boundary_layer", "adaptive_estimated_projected")
 METRICS = ("rms_error", "rms_torque", "chattering")
 
 
@@ -36,7 +36,7 @@ def runs(cache_dir=None):
     with tempfile.TemporaryDirectory() as d:
         plant = build_fmu("fivebar", Path(d) / "plant.fmu", scenario="paper", cache_dir=cache_dir)
         for case in sc.cases:
-            if case.control != "sampled" or case.name.endswith("projected"):
+            if case.control != "sampled":
                 continue
             ctrl = build_fmu("fivebar", Path(d) / f"{case.name}.fmu", scenario="paper", controller=case.controller,
                              case=case.name, cache_dir=cache_dir)
