@@ -24,7 +24,7 @@ EMB_DOC          ?= docs/embedded.md
 EMB_ARCH    := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 EMB_OPT     ?= -O2
 EMB_CFLAGS  := $(EMB_ARCH) $(EMB_OPT) -std=c99 -Wall -Wextra -Werror -pedantic -ffunction-sections -fdata-sections
-EMB_INC     := -Igenerated -Iexamples -Iembedded -I$(EMB_DIR)
+EMB_INC     := -Igenerated/fivebar -Iexamples -Iembedded -I$(EMB_DIR)
 # nosys.specs: newlib with stub system calls; nothing here allocates or does
 # file I/O (output goes through semihost.c).
 EMB_LDFLAGS := $(EMB_ARCH) -nostartfiles --specs=nosys.specs -Wl,--gc-sections -Tembedded/m4.ld

@@ -2,7 +2,7 @@
  * and the functions they build on, in one process (ratios are what a shared
  * machine measures reliably).  Five-bar, Table 1, the paper's start state.
  *
- *   cc -std=c99 -O2 -Igenerated -o build/step_cost bench/csrc/step_cost.c -Lbuild -lfivebar \
+ *   cc -std=c99 -O2 -Igenerated/fivebar -o build/step_cost bench/csrc/step_cost.c -Lbuild -lfivebar \
  *      -Wl,-rpath,build -lm && build/step_cost
  */
 #define _POSIX_C_SOURCE 199309L

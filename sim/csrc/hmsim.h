@@ -5,7 +5,7 @@
  * maps the generic HMPLANT_* names to the library's <p>_* functions and sizes
  * (docs/contract.md):
  *
- *     cc -DHM_PLANT_HEADER='"fivebar_plant.h"' -Igenerated -c sim/csrc/hmsim.c
+ *     cc -DHM_PLANT_HEADER='"fivebar_plant.h"' -Igenerated/fivebar -c sim/csrc/hmsim.c
  *
  * One call of hmsim_run simulates one case (one controller, one model) over
  * the whole horizon, calling only the public functions of the verified
