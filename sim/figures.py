@@ -17,10 +17,8 @@ a red dashed line and a note at the time it stopped.
 
 from __future__ import annotations
 
-import ast
 import math
 import textwrap
-import operator
 from pathlib import Path
 
 import matplotlib
@@ -30,6 +28,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .output import atomic_path  # noqa: E402
+
+from hmgen.runtime.geometry import evaluate
 
 DPI = 120
 #: Bins per trace: about the width of a panel in pixels at DPI.
@@ -308,29 +308,9 @@ def theta_hat(path: Path, pairs, theta_true, names) -> None:
 
 
 # ------------------------------------------------------------------ mechanism
-_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
-
-
-def evaluate_expression(text: str, values: dict) -> float:
-    """Value of a meta geometry expression: numbers, parameter names, ``+ - * /``, parentheses."""
-    def ev(node):
-        if isinstance(node, ast.Expression):
-            return ev(node.body)
-        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value,
-                                                                                                      bool):
-            return float(node.value)
-        if isinstance(node, ast.Name):
-            if node.id not in values:
-                raise ValueError(f"geometry expression {text!r}: unknown name {node.id!r}")
-            return float(values[node.id])
-        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
-            return _OPS[type(node.op)](ev(node.left), ev(node.right))
-        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
-            v = ev(node.operand)
-            return -v if isinstance(node.op, ast.USub) else v
-        raise ValueError(f"geometry expression {text!r}: {type(node).__name__} is not allowed")
-
-    return ev(ast.parse(str(text), mode="eval"))
+# The meta's expression evaluator is the runtime's (one copy outside the
+# gate, whose independent one in verify/expressions.py stays on purpose).
+evaluate_expression = evaluate
 
 
 def geometry_points(mech: dict, values: dict, coords: dict):
