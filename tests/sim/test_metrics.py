@@ -109,6 +109,30 @@ def test_rms_is_not_the_mean_absolute_value():
     _assert_list(M.rms(a).tolist(), [A[0] / math.sqrt(2), A[1] / math.sqrt(2)])
 
 
+def test_rms_of_an_all_zero_column_is_zero_not_nan():
+    # the peak scaling must not divide a zero signal by its zero peak
+    r = M.rms(np.array([[0.0, 3.0], [0.0, -4.0]]))
+    assert r[0] == 0.0 and r[1] == pytest.approx(math.sqrt(12.5), rel=1e-15)
+
+
+def test_rms_of_a_signal_that_reached_infinity_is_infinity():
+    r = M.rms(np.array([[1.0, 2.0], [np.inf, 2.0], [1.0, 2.0]]))
+    assert r[0] == np.inf and r[1] == pytest.approx(2.0, rel=1e-15)
+
+
+def test_rms_of_a_run_near_the_overflow_is_finite_and_right():
+    # a**2 overflows for |a| > 1.3e154; sqrt(mean(a^2)) itself is 1e200 * sqrt(5/2)
+    a = np.array([[1e200, 0.5], [-2e200, 0.5]])
+    r = M.rms(a)
+    assert r[0] == pytest.approx(1e200 * math.sqrt(2.5), rel=1e-14) and r[1] == pytest.approx(0.5, rel=1e-15)
+
+
+def test_rms_of_no_samples_has_one_value_per_column():
+    with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning):
+        r = M.rms(np.zeros((0, 3)))
+    assert r.shape == (3,)
+
+
 def test_rms_accepts_integer_samples():
     _assert_list(M.rms([[3, 4], [-3, 4]]).tolist(), [3.0, 4.0])
 
