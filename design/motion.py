@@ -196,47 +196,6 @@ def baseline(spec, lib, p, t, q_cv, target):
     return qs, dqs, rate(dqs)
 
 
-def _iteration_callback(ca, nx: int, ng: int, report):
-    """A CasADi ``iteration_callback`` calling ``report(k, f)`` after each
-    IPOPT iteration (k from 1); it only reads the iterate and returns 0
-    (go on), so the solve is the same with or without it."""
-
-    class Callback(ca.Callback):
-        def __init__(self):
-            ca.Callback.__init__(self)
-            self.k = 0
-            self.construct("design_progress", {})
-
-        def get_n_in(self):
-            return ca.nlpsol_n_out()
-
-        def get_n_out(self):
-            return 1
-
-        def get_name_in(self, i):
-            return ca.nlpsol_out(i)
-
-        def get_name_out(self, i):
-            return "ret"
-
-        def get_sparsity_in(self, i):
-            name = ca.nlpsol_out(i)
-            if name == "f":
-                return ca.Sparsity.scalar()
-            if name in ("x", "lam_x"):
-                return ca.Sparsity.dense(nx)
-            if name in ("g", "lam_g"):
-                return ca.Sparsity.dense(ng)
-            return ca.Sparsity(0, 0)
-
-        def eval(self, arg):
-            self.k += 1
-            report(self.k, float(arg[ca.nlpsol_out().index("f")]))
-            return [0]
-
-    return Callback()
-
-
 def optimise(spec, t, q_cv, target, p, start=None, progress=None):
     """IPOPT on the transcription; returns (qs, dqs, us, stats).
 
@@ -244,6 +203,8 @@ def optimise(spec, t, q_cv, target, p, start=None, progress=None):
     import casadi as ca
 
     from hmgen.codegen.casadi_model import casadi_model
+
+    from .iteration import IterationCallback
 
     m = casadi_model(spec.mechanism)
     sigma = m.sigma(spec.mode)
@@ -283,7 +244,7 @@ def optimise(spec, t, q_cv, target, p, start=None, progress=None):
     opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.max_iter": spec.max_iter,
             "ipopt.sb": "yes", "ipopt.tol": 1e-9}
     if progress is not None:
-        cb = _iteration_callback(ca, x.numel(), g.numel(), progress)  # kept alive until the solve ends
+        cb = IterationCallback(x.numel(), g.numel(), progress)  # kept alive until the solve ends
         opts["iteration_callback"] = cb
     solver = ca.nlpsol("design", "ipopt", {"x": x, "f": f, "g": g}, opts)
     x0 = np.zeros(3 * n) if start is None else np.concatenate(start)

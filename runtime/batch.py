@@ -136,10 +136,11 @@ class Batch:
             self.path = Path(lib_path)
         if not self.path.exists():
             raise FileNotFoundError(f"{self.path} does not exist; build it with runtime.batch.build_library")
-        self.lib = ctypes.CDLL(str(self.path))
-        # The same lib<p>.so the batch library resolved (rpath $ORIGIN).
+        # The same lib<p>.so the batch library resolves (rpath $ORIGIN),
+        # loaded first: its stamp check decides whether any of this C runs.
         self.library = binding.Library(self.path.parent / f"lib{paths.name}.so",
                                        meta_path if meta_path is not None else paths.meta)
+        self.lib = ctypes.CDLL(str(self.path))
         self.nq, self.np = self.library.nq, self.library.np
         self.ntheta = int(self.library.meta["dimensions"]["ntheta"])
         got = (ctypes.c_int * 3)()

@@ -18,7 +18,6 @@ mass behind the pivot - so only finiteness is asked of it.
 from __future__ import annotations
 
 import math
-import tomllib
 import warnings
 from pathlib import Path
 

@@ -65,7 +65,6 @@ import json
 import math
 import re
 import sys
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -174,10 +173,10 @@ class Actuation:
 class Sensors:
     """[sensors]: the measurement channel that ``measured_signals`` applies to a run."""
 
-    counts_per_rev: int               # 0 = exact angles
-    torque_sigma: tuple[float, ...]   # N m
-    delay_samples: int                # torque samples behind the angles
-    seed: int
+    counts_per_rev: int = 0                       # 0 = exact angles
+    torque_sigma: tuple[float, ...] | float = 0.0  # N m (one per joint, or one for all)
+    delay_samples: int = 0                        # torque samples behind the angles
+    seed: int = 0
 
 
 @dataclass(frozen=True, eq=False)

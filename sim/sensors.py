@@ -32,7 +32,13 @@ def measured_signals(run, scenario, seed: int | None = None):
     tau = np.array(run.tau, dtype=float)
     if sensors is None:
         return t, q, tau
-    rng = np.random.default_rng(sensors.seed if seed is None else seed)
+    q, tau = apply_sensors(q, tau, sensors, np.random.default_rng(sensors.seed if seed is None else seed))
+    return t, q, tau
+
+
+def apply_sensors(q, tau, sensors, rng):
+    """(q, tau) as the channel logs them: q quantised to the encoder's counts,
+    Gaussian noise on tau, the torque channel ``delay_samples`` behind."""
     if sensors.counts_per_rev:
         step = 2 * np.pi / sensors.counts_per_rev
         q = np.round(q / step) * step
@@ -40,7 +46,7 @@ def measured_signals(run, scenario, seed: int | None = None):
     d = int(sensors.delay_samples)
     if d > 0:
         tau = np.vstack([np.repeat(tau[:1], d, axis=0), tau[:-d]])
-    return t, q, tau
+    return q, tau
 
 
 def write_measured_csv(run, scenario, path: str | Path, seed: int | None = None) -> Path:

@@ -37,6 +37,8 @@ import numpy as np
 
 from .variables import Layout
 
+from hmgen.design.iteration import IterationCallback
+
 
 
 def smoothstep(u):
@@ -285,42 +287,12 @@ def build(layout: Layout, nodes: int, pareto: tuple | None = None, objective: st
                    power=ca.Function("power", [x], [power]))
 
 
-class _Progress(ca.Callback):
-    """IPOPT's iteration callback: one progress line on stderr."""
-
-    def __init__(self, nx, ng, label, stream):
-        ca.Callback.__init__(self)
-        self.nx, self.ng, self.label, self.stream, self.it = nx, ng, label, stream, 0
-        self.construct("progress", {})
-
-    def get_n_in(self):
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i):
-        return "ret"
-
-    def get_sparsity_in(self, i):
-        n = ca.nlpsol_out(i)
-        if n == "f":
-            return ca.Sparsity.scalar()
-        if n in ("x", "lam_x"):
-            return ca.Sparsity.dense(self.nx)
-        if n in ("g", "lam_g"):
-            return ca.Sparsity.dense(self.ng)
-        return ca.Sparsity(0, 0)
-
-    def eval(self, arg):
-        self.it += 1
-        if self.stream is not None and self.it % 5 == 1:
-            print(f"\r{self.label}: iteration {self.it}, objective {float(arg[1]):.5g}   ", end="", file=self.stream,
-                  flush=True)
-        return [0]
+def _progress_line(label: str, stream):
+    """One overwritten progress line every 5 IPOPT iterations (none without a stream)."""
+    def report(k, f):
+        if stream is not None and k % 5 == 1:
+            print(f"\r{label}: iteration {k}, objective {f:.5g}   ", end="", file=stream, flush=True)
+    return report
 
 
 def solve(prob: Problem, x0, max_iter: int, label: str = "", stream=sys.stderr, history: int = 30) -> dict:
@@ -334,7 +306,7 @@ def solve(prob: Problem, x0, max_iter: int, label: str = "", stream=sys.stderr, 
     ns = prob.slack.shape[0]
     lo, hi = np.r_[lo, np.zeros(ns)], np.r_[hi, np.full(ns, np.inf)]
     x0 = np.r_[x0, s0]
-    cb = _Progress(nx + ns, prob.g.shape[0], label, stream)
+    cb = IterationCallback(nx + ns, prob.g.shape[0], _progress_line(label, stream))
     opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": max_iter,
             "ipopt.hessian_approximation": "limited-memory", "ipopt.limited_memory_max_history": history,
             "ipopt.tol": 1e-7,

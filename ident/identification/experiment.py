@@ -17,6 +17,9 @@ import numpy as np
 
 from .estimate import COULOMB_EPS
 
+from hmgen.sim.scenario import Sensors  # noqa: F401  (the one measurement-channel record)
+from hmgen.sim.sensors import apply_sensors
+
 
 @dataclass(frozen=True)
 class Fourier:
@@ -38,13 +41,6 @@ class Fourier:
         dq = self.rate + (c * wk) @ self.a.T - (s * wk) @ self.b.T
         ddq = -(s * wk ** 2) @ self.a.T - (c * wk ** 2) @ self.b.T
         return q, dq, ddq
-
-
-@dataclass(frozen=True)
-class Sensors:
-    counts_per_rev: int | None = None
-    torque_sigma: np.ndarray | float = 0.0
-    delay_samples: int = 0
 
 
 @dataclass(frozen=True)
@@ -76,13 +72,5 @@ def simulate(batch, p, mode, trajectory: Fourier, duration: float, dt: float, fr
     tau = batch.inverse_dynamics(p, mode, q, dq, ddq)
     if friction is not None:
         tau = tau + friction.torque(dq)
-    sensors = sensors or Sensors()
-    qm = q.copy()
-    if sensors.counts_per_rev:
-        step = 2 * np.pi / sensors.counts_per_rev
-        qm = np.round(q / step) * step
-    taum = tau + rng.standard_normal(tau.shape) * np.asarray(sensors.torque_sigma, dtype=float)
-    d = int(sensors.delay_samples)
-    if d > 0:
-        taum = np.vstack([np.repeat(taum[:1], d, axis=0), taum[:-d]])
+    qm, taum = apply_sensors(q.copy(), tau, sensors or Sensors(), rng)
     return t, qm, taum, q, tau
