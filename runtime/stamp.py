@@ -24,6 +24,9 @@ from .errors import UnverifiedLibraryError
 _SUFFIXES = (".c", ".h", ".inc", ".json")
 
 
+_HASHES: dict = {}
+
+
 def generated_hash(generated_dir: Path | str | None = None) -> str:
     """sha256 over the names and bytes of every source directly in
     ``generated_dir`` (default: the default mechanism's folder; the folders
@@ -32,12 +35,17 @@ def generated_hash(generated_dir: Path | str | None = None) -> str:
     files = sorted(f for f in d.iterdir() if f.is_file() and f.suffix in _SUFFIXES)
     if not files:
         raise UnverifiedLibraryError(f"{d} holds no generated sources")
-    h = hashlib.sha256()
-    for f in files:
-        h.update(f.name.encode() + b"\0")
-        h.update(f.read_bytes())
-        h.update(b"\0")
-    return h.hexdigest()
+    # Every library load checks the stamp; the sources (megabytes) are read
+    # again only when a file's name, size or modification time changed.
+    key = (str(d.resolve()), tuple((f.name, st.st_size, st.st_mtime_ns) for f in files for st in [f.stat()]))
+    if key not in _HASHES:
+        h = hashlib.sha256()
+        for f in files:
+            h.update(f.name.encode() + b"\0")
+            h.update(f.read_bytes())
+            h.update(b"\0")
+        _HASHES[key] = h.hexdigest()
+    return _HASHES[key]
 
 
 def stamp_beside(lib_path: Path | str, name: str) -> Path:

@@ -289,8 +289,8 @@ _NEEDS_CC_LAYERS = ("c", "gate", "fmi")
 def pytest_collection_modifyitems(config, items):
     slow = pytest.mark.slow
     no_cc = shutil.which(cbuild.cc()) is None
+    here = Path(__file__).resolve().parent
     for item in items:
-        here = Path(__file__).resolve().parent
         path = Path(str(item.fspath)).resolve()
         if path.is_relative_to(here) and path.relative_to(here).parts[0] in _NEEDS_CC_LAYERS:
             item.add_marker(pytest.mark.needs_cc)
