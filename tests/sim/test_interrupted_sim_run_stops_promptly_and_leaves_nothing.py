@@ -42,7 +42,10 @@ def _start(env, scenario, out):
     p = env.paths
     cmd = [sys.executable, "-u", "-m", "hmgen.sim", "run", str(scenario), "--out", str(out), "--no-figures",
            "--lib", str(p.lib), "--hmsim", str(p.hmsim), "--generated", str(p.generated), "--stamp", str(p.stamp)]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    # A pytest-xdist worker runs with SIGINT ignored, and an ignored signal is
+    # inherited: give the child the default disposition a terminal gives it.
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_the_case(proc):
