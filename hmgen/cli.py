@@ -12,6 +12,7 @@ pass (``verify``: the gate failed).
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 # name -> (module with main(argv) -> int, prefix argv, one line of help).
@@ -65,6 +66,17 @@ def _packaged_scenario(argv: list[str]) -> list[str]:
 
 
 def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # The reader went away (`hmgen scenarios | head`): that ends the
+        # listing, as it ends `ls`, without a traceback. Python flushes
+        # stdout again at exit, so point it at /dev/null first.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+
+def _main(argv) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(_usage())

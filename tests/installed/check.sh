@@ -49,5 +49,6 @@ set +e; "$work/venv/bin/hmgen" sim run no_such_scenario --out "$work/x" 2> "$wor
 test -s "$work/derived/slidercrank.h" || { echo "FAIL: hmgen derive wrote no header"; exit 1; }
 cmp -s "$work/derived/slidercrank.h" "$repo/generated/slidercrank/slidercrank.h" \
     || { echo "FAIL: the installed derive differs from the committed generated/slidercrank"; exit 1; }
-"$work/venv/bin/hmgen" scenarios | grep -q "^paper" || { echo "FAIL: hmgen scenarios lists no paper"; exit 1; }
+"$work/venv/bin/hmgen" scenarios > "$work/scenarios"
+grep -q "^paper" "$work/scenarios" || { echo "FAIL: hmgen scenarios lists no paper"; exit 1; }
 echo "package check passed: $(basename "$wheel") installs, imports and simulates outside the checkout"
