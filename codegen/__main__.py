@@ -1,4 +1,4 @@
-"""``python -m hmgen.codegen --mechanism NAME``: regenerate the C library sources."""
+"""``hmgen derive --mechanism NAME`` (also ``python -m hmgen.codegen``): regenerate the C library sources."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def _mechanism(spec: str):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen.codegen", description=__doc__)
+    ap = argparse.ArgumentParser(prog="hmgen derive", description=__doc__)
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: generated/<mechanism>/)")
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--timings-json", type=Path, help="also write the stage timings and op counts here")

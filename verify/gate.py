@@ -1,6 +1,7 @@
 """The verification gate: a compiled library against the independent reference.
 
-    python -m hmgen.verify --mechanism NAME [--lib F] [--generated DIR] [--stamp F] [--params F ...]
+    hmgen verify --mechanism NAME [--lib F] [--generated DIR] [--stamp F] [--params F ...]
+    (also python -m hmgen.verify, python -m hmgen.verify.gate)
 
 Paths default to ``codegen.cbuild.paths(NAME)``; parameter files to the
 ``params/*.toml`` that declare ``mechanism = "NAME"``.  The gate compares
@@ -699,7 +700,7 @@ def run(lib, given, seed=SEED, n_per_mode=25, status=True, out=print, n_random=4
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hmgen.verify", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="hmgen verify", description=__doc__.splitlines()[0])
     ap.add_argument("--mechanism", help="registered mechanism name (default: the registry's first)")
     ap.add_argument("--lib", help="shared library (default: codegen.cbuild.paths(NAME).lib)")
     ap.add_argument("--generated", help="folder with the generated sources and meta.json")
@@ -761,3 +762,7 @@ def main(argv=None) -> int:
     write_stamp(report, paths.generated, stamp)
     print(f"\ngate passed for {name} in {dt:.1f} s; stamp written to {stamp}")
     return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
