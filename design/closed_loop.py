@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmgen.runtime.textfile import finite_number
 from hmgen.sim.cloop import default_loop
 from hmgen.sim.scenario import parse_scenario
 
@@ -48,14 +49,7 @@ def _spec_error(msg):
 
 
 def _num(tab, key, path, default=None, name="closed_loop"):
-    if key not in tab:
-        if default is None:
-            raise _spec_error(f"{path}: [{name}] {key} is missing")
-        return float(default)
-    v = tab[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise _spec_error(f"{path}: [{name}] {key} = {v!r} is not a finite number")
-    return float(v)
+    return finite_number(tab, key, f"{path}: [{name}] {key}", SpecError, default)
 
 
 def _pair(tab, key, path, default):

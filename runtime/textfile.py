@@ -11,11 +11,13 @@ design TOML, measured CSV): one rule for all of them.
 
 Every failure is raised as the caller's own :class:`~hmgen.runtime.errors.HmgenError`
 subclass (``error``), with ``what`` ("scenario", "parameter file", ...) in
-the message.
+the message.  :func:`finite_number` is the one rule for a number in a parsed
+table: a TOML int or float that is finite, never a bool.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import stat
 import tomllib
@@ -73,3 +75,37 @@ def read_toml(path: str | Path, what: str, error: type[HmgenError], max_bytes: i
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: not valid TOML: {exc}") from None
+
+
+def finite_number(table: dict, key: str, label: str, error: type[HmgenError], default: float | None = None) -> float:
+    """``table[key]`` as a float, or ``default`` when the key is absent.
+
+    Parameters
+    ----------
+    table : dict
+        A parsed TOML table.
+    key : str
+        The key read.
+    label : str
+        How a message names the key, e.g. ``"cv_motor.J"`` or
+        ``"spec.toml: [task] rate"``; every message starts with it.
+    error : type
+        The caller's error class, raised on a missing key (without a
+        ``default``) and on a value that is not a finite number.
+    default : float, optional
+        The value of an absent key (None: the key is required).
+    """
+    if key not in table:
+        if default is None:
+            raise error(f"{label}: missing")
+        return float(default)
+    v = table[key]
+    # bool is an int to Python, but `J = true` is a typo, not 1 kg m^2
+    ok = not isinstance(v, bool) and isinstance(v, (int, float))
+    try:
+        ok = ok and math.isfinite(v)
+    except OverflowError:  # an int beyond a double (from Python; TOML's are 64-bit)
+        ok = False
+    if not ok:
+        raise error(f"{label}: must be a finite number, got {v!r}")
+    return float(v)

@@ -30,11 +30,11 @@ point, with a bare parameter name as its ``inertia`` (the meta's
 from __future__ import annotations
 
 import ctypes
-import math
 import re
 from dataclasses import dataclass
 
 from hmgen.runtime.errors import InvalidScenarioError
+from hmgen.runtime.textfile import finite_number
 
 KEYS = ("joint", "J", "k", "omega_sync", "tau_breakdown", "phase_lock")
 
@@ -95,15 +95,7 @@ def flywheel_parameter(meta: dict, joint: str, key: str = "cv_motor.joint") -> t
 
 
 def _number(tab: dict, key: str, default=None) -> float:
-    name = f"cv_motor.{key}"
-    if key not in tab:
-        if default is None:
-            raise InvalidScenarioError(f"{name}: missing")
-        return float(default)
-    v = tab[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise InvalidScenarioError(f"{name}: must be a finite number, got {v!r}")
-    return float(v)
+    return finite_number(tab, key, f"cv_motor.{key}", InvalidScenarioError, default)
 
 
 def parse_cv_motor(doc: dict, meta: dict, q_names, trajectory) -> CvMotor | None:

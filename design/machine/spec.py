@@ -18,6 +18,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hmgen.runtime.textfile import finite_number
+
 from .errors import SpecError
 
 AXES = {"x": 0, "y": 1}
@@ -113,18 +115,12 @@ class Spec:
 
 
 def _num(tab, key, where, default=None, positive=False, nonneg=False):
-    if key not in tab:
-        if default is None:
-            raise SpecError(f"{where} {key} is missing")
-        return float(default)
-    v = tab[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise SpecError(f"{where} {key} = {v!r} is not a finite number")
+    v = finite_number(tab, key, f"{where} {key}", SpecError, default)
     if positive and not v > 0:
         raise SpecError(f"{where} {key} must be > 0, got {v}")
     if nonneg and not v >= 0:
         raise SpecError(f"{where} {key} must be >= 0, got {v}")
-    return float(v)
+    return v
 
 
 def _int(tab, key, where, default, lo=None):
