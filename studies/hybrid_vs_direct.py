@@ -18,6 +18,13 @@ docs/hybrid_vs_direct.md (written by ``python -m hmgen.studies.hybrid_vs_direct
 --out DIR`` as DIR/hybrid_vs_direct.md, deterministic) states the
 definitions and why, the table, the speed and flywheel sweeps and where
 the claim holds.
+
+Neither drive here is optimised: (iii) is the shipped linkage with its
+servo crank locked.  docs/hm_design.md (the co-design, issue 22) compares
+an optimised HM with a direct drive optimised by the same tool, and so
+supersedes this page for design questions; the page says so at its top,
+with that comparison's ratios read from docs/hm_design.md itself
+(:func:`superseding_note`), so that they are never a second copy.
 """
 
 from __future__ import annotations
@@ -104,6 +111,65 @@ class Law:
 
 class SetupError(ValueError):
     """A scenario the comparison cannot use (names the key)."""
+
+
+#: The co-design's page (design/machine/doc.py writes it), the fair comparison.
+HM_DESIGN = REPO / "docs" / "hm_design.md"
+
+
+def fair_comparison(page: Path = HM_DESIGN) -> dict:
+    """The seven-bar press rows of ``page``'s first table, C-loop columns.
+
+    Returns ``{"peak": (hm, direct, ratio), "energy": (hm, direct, ratio)}``
+    [N m, N m, -] and [J, J, -]: the optimised HM servo in the C loop, the
+    optimised direct drive and their ratio.  Raises SetupError naming the
+    page and what it lacks, so that a reworded page fails the report
+    instead of leaving stale numbers in it.
+    """
+    try:
+        text = page.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SetupError(f"{page}: cannot read the co-design page the report cites: {exc.strerror}") from None
+    section = text.split("\n## sevenbar", 1)
+    if len(section) != 2:
+        raise SetupError(f"{page}: no '## sevenbar' section (the seven-bar press task)")
+    rows = [line.strip().strip("|").split("|") for line in section[1].splitlines() if line.startswith("|")]
+    header = next((r for r in rows if "ratio, C loop" in [c.strip() for c in r]), None)
+    if header is None:
+        raise SetupError(f"{page}: the sevenbar section has no table with a 'ratio, C loop' column")
+    cols = [c.strip() for c in header]
+    want = {"peak": "peak torque", "energy": "energy per cycle"}
+    out = {}
+    for key, start in want.items():
+        row = next((r for r in rows if r[0].strip().startswith(start)), None)
+        if row is None:
+            raise SetupError(f"{page}: the sevenbar table has no '{start}' row")
+        cells = [c.strip() for c in row]
+        try:
+            out[key] = tuple(float(cells[cols.index(c)])
+                             for c in ("HM servo, C loop", "optimised direct drive", "ratio, C loop"))
+        except (ValueError, IndexError):
+            raise SetupError(f"{page}: the sevenbar '{start}' row is not three numbers under 'HM servo, C loop', "
+                             f"'optimised direct drive' and 'ratio, C loop': {row}") from None
+    return out
+
+
+def superseding_note(peak_ratio: float, energy_ratio: float, page: Path = HM_DESIGN) -> str:
+    """The page's opening paragraph: its direct drive is not optimised, and
+    ``page`` (whose numbers it quotes) supersedes it for design questions."""
+    fair = fair_comparison(page)
+    (hp, dp, rp), (he, de, re_) = fair["peak"], fair["energy"]
+    return f"""> **Superseded for design questions by `docs/hm_design.md`.** Neither machine on this page
+> is optimised: the direct drive (iii) is today's shipped seven-bar linkage with its servo
+> crank locked, and the HM is the shipped linkage with the scenario's servo motion. So the
+> HM servo's {peak_ratio:.2f} x peak torque and {energy_ratio:.2f} x energy per cycle below compare
+> two unoptimised machines, not the two concepts. `docs/hm_design.md` optimises both (linkage,
+> counterweights, flywheel, motion) with the same tool for the seven-bar press task, and
+> there, in the C loop, the HM servo needs {rp:.3f} x the optimised direct drive's peak torque
+> ({hp:.4g} against {dp:.4g} N m) and {re_:.3f} x its energy per cycle ({he:.4g} against
+> {de:.4g} J). This page stays as the record of the paper's Fig. 1 claim on the
+> shipped machine.
+"""
 
 
 def scenario_law(path) -> Law:
@@ -461,8 +527,10 @@ def report(setup: Setup, out: Path) -> str:
     def listed(xs):
         return ", ".join(f"{x:g}" for x in xs) + " rad/s" if xs else "none of the swept speeds"
 
+    note = superseding_note(hm_s["peak_torque"] / dd_s["peak_torque"], hm_s["energy"] / dd_s["energy"])
     text = f"""# Hybrid machine vs direct drive: the paper's Fig. 1 as numbers
 
+{note}
 Written by `python -m hmgen.studies.hybrid_vs_direct --out DIR`. It computes every
 number below: the seven-bar press (`{setup.params}`), with the ram motion and
 process load of `{setup.scenario}`, and torques from the generated library's

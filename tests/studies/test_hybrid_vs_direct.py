@@ -121,3 +121,50 @@ def test_report_is_deterministic(tmp_path):
     assert (a / "hybrid_vs_direct.md").read_bytes() == (b / "hybrid_vs_direct.md").read_bytes()
     for f in ("fig1_servo_torque.png", "fig1_servo_power.png", "sweep_speed.png", "sweep_flywheel.png"):
         assert (a / f).read_bytes() == (b / f).read_bytes()
+
+
+# The page compares two unoptimised machines; docs/hm_design.md is the fair
+# comparison, and the page's note quotes it from that page, not from a copy.
+_PAGE = """# Co-design
+
+## sevenbar: `sevenbar_press.toml`
+
+| | HM servo, model | HM servo, C loop | optimised direct drive | ratio, model | ratio, C loop | target |
+|---|---:|---:|---:|---:|---:|---:|
+| peak torque [N m] | 0.07 | 0.25 | 2.5 | 0.03 | 0.1 | <= 0.25 |
+| energy per cycle int abs(P) dt [J] | 0.2 | 0.4 | 4.0 | 0.05 | 0.1 | <= 0.15 |
+
+## fivebar: `fivebar_press.toml`
+"""
+
+
+def test_note_quotes_the_co_design_pages_c_loop_columns(tmp_path):
+    page = tmp_path / "hm_design.md"
+    page.write_text(_PAGE, encoding="utf-8")
+    assert hvd.fair_comparison(page) == {"peak": (0.25, 2.5, 0.1), "energy": (0.4, 4.0, 0.1)}
+    note = hvd.superseding_note(1.59, 0.28, page)
+    assert "Neither machine on this page\n> is optimised" in note and "docs/hm_design.md" in note
+    assert "0.100 x the optimised direct drive's peak torque\n> (0.25 against 2.5 N m)" in note
+    assert "0.100 x its energy per cycle (0.4 against\n> 4 J)" in note and "1.59 x peak torque" in note
+
+
+@pytest.mark.parametrize("cut,what", [("## sevenbar", "no '## sevenbar' section"),
+                                      ("ratio, C loop", "no table with a 'ratio, C loop' column"),
+                                      ("| energy per cycle", "no 'energy per cycle' row"),
+                                      ("| 0.25 | 2.5 |", "not three numbers")])
+def test_a_page_without_the_comparison_is_refused_naming_it(tmp_path, cut, what):
+    page = tmp_path / "hm_design.md"
+    page.write_text(_PAGE.replace(cut, "| x | y |" if cut.startswith("| 0.25") else "other"), encoding="utf-8")
+    with pytest.raises(hvd.SetupError, match=f"hm_design.md: .*{what}"):
+        hvd.fair_comparison(page)
+
+
+def test_committed_page_opens_with_the_note_of_the_committed_co_design():
+    doc = (hvd.REPO / "docs/hybrid_vs_direct.md").read_text(encoding="utf-8")
+    fair = hvd.fair_comparison()
+    head = "\n".join(doc.splitlines()[:14])
+    assert "> **Superseded for design questions by `docs/hm_design.md`.**" in head
+    (hp, dp, rp), (he, de, re_) = fair["peak"], fair["energy"]
+    flat = " ".join(head.replace("> ", "").split())
+    assert f"{rp:.3f} x the optimised direct drive's peak torque ({hp:.4g} against {dp:.4g} N m)" in flat
+    assert f"{re_:.3f} x its energy per cycle ({he:.4g} against {de:.4g} J)" in flat
