@@ -194,15 +194,22 @@ def _first_body(text: str) -> int:
     return m.start() if m else 0
 
 
+def body_of(e) -> ca.Function:
+    """The CasADi body the library compiles for ``e``: its stage body where
+    the C loops over stages (codegen/rk4_stages.py), else its function."""
+    return e.stages.body if e.stages is not None else e.casadi
+
+
 def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
          shared_reciprocals: bool | None = None, split_budget: int | None | str = "default") -> tuple[str, dict]:
     """Generate ``<stem>_bodies.inc`` into ``out_dir``; return its name and
-    the workspace length of each body's workspace form (CasADi name ->
-    values)."""
+    the workspace length of each body's workspace form (CasADi name of
+    :func:`body_of` -> values)."""
     name = f"{stem}_bodies"
     cg = ca.CodeGenerator(f"{name}.c", {**CASADI_OPTIONS, "casadi_real": real})
-    for e in exported:
-        cg.add(e.casadi)
+    bodies = [body_of(e) for e in exported]
+    for b in bodies:
+        cg.add(b)
     with tempfile.TemporaryDirectory() as tmp:
         cg.generate(tmp + "/")
         body = (Path(tmp) / f"{name}.c").read_text(encoding="utf-8")
@@ -210,7 +217,7 @@ def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
         shared_reciprocals = SHARED_RECIPROCALS
     if split_budget == "default":
         split_budget = SPLIT_BUDGET
-    body, workspace = _reschedule(body, {e.casadi.name(): e.casadi for e in exported}, shared_reciprocals,
+    body, workspace = _reschedule(body, {b.name(): b for b in bodies}, shared_reciprocals,
                                   split_budget, real_size=_SIZE[real])
     body = _all_static(body)
     if real == "float":

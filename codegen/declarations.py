@@ -19,6 +19,7 @@ from hmgen.derive.inverse_kinematics import inverse_kinematics
 from hmgen.derive.model import DerivedModel
 
 from .dimensions import dimensions
+from .rk4_stages import Stages, stage_bodies
 from .sympy_to_casadi import Converter
 
 
@@ -57,6 +58,8 @@ class Exported:
     casadi_inputs: tuple
     kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters | inverse_kinematics
     needs_configuration: bool = True
+    # emitted as a loop over a stage body instead of ``casadi`` unrolled (codegen/rk4_stages.py)
+    stages: Stages | None = None
 
     @property
     def outputs(self) -> tuple:
@@ -472,6 +475,7 @@ def _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_g
              "are d/dx (q then dq), the last NQ d/dtau", f"2 * {P}_NQ * 3 * {P}_NQ", (2 * n, 3 * n))
     ins = [p, sigma, x, X["tau"], h]
     names = ["p", "sigma", "x", "tau", "h"]
+    stage, stage_jacobian = stage_bodies(f"{prefix}_cg_rk4", p, sigma, X["tau"], n, fd, STAGE_BOUND, nm)
     return [
         Exported(f"{prefix}_rk4_step",
                  "one RK4 step of x = [q, dq] over h with tau held (zero-order hold); "
@@ -479,13 +483,14 @@ def _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_g
                  (P_, MODE, X_, TAU, H, XN),
                  _function(f"{prefix}_cg_rk4_step", ins, [x_next, step_guard, step_inertia], names,
                            ["o0", "guard", "inertia_guard"]),
-                 tuple(names), kind="forward_dynamics"),
+                 tuple(names), kind="forward_dynamics", stages=stage),
         Exported(f"{prefix}_rk4_step_jacobian",
-                 "the RK4 step and its Jacobian d x_next / d[x, tau] (CasADi AD through the four stages)",
+                 "the RK4 step and its Jacobian d x_next / d[x, tau] (the chain rule through the four stages, "
+                 "each stage's Jacobian by CasADi AD)",
                  (P_, MODE, X_, TAU, H, XN, JA),
                  _function(f"{prefix}_cg_rk4_step_jacobian", ins, [x_next, J, step_guard, step_inertia], names,
                            ["o0", "o1", "guard", "inertia_guard"]),
-                 tuple(names), kind="forward_dynamics"),
+                 tuple(names), kind="forward_dynamics", stages=stage_jacobian),
     ]
 
 

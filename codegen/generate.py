@@ -87,6 +87,14 @@ def banner_lines(mechanism_module: str) -> list[str]:
     ]
 
 
+def _workspace_length(e, ws: dict) -> int:
+    """Values of work vector a body's workspace form needs; a stage loop
+    keeps its own arrays after its stage body's."""
+    if e.stages is None:
+        return ws[e.casadi.name()]
+    return ws[e.stages.name] + e.stages.scratch_length()
+
+
 def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = False) -> dict:
     timings = {}
     # Everything the banner and the meta need is read before a file is
@@ -109,7 +117,7 @@ def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = Fals
     bodies = {sfx: name for sfx, (name, _) in emitted.items()}
     # the same algorithm in both precisions, so one workspace length per body
     ws = emitted[render.PRECISIONS[0].suffix][1]
-    work = {e.name: {**casadi_emit.work_sizes(e.casadi), "ws": ws[e.casadi.name()]} for e in exported}
+    work = {e.name: {**casadi_emit.work_sizes(e.casadi), "ws": _workspace_length(e, ws)} for e in exported}
     casadi_dir = out_dir / render.CASADI_DIR  # casadi.external's TU and the .casadi Functions
     casadi_dir.mkdir(exist_ok=True)
     casadi_emit.emit_external(exported, mechanism.name + "_casadi", c_banner, casadi_dir)

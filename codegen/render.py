@@ -22,6 +22,7 @@ from .cbuild import WORKSPACE_FORM_OPT_OUT
 # bounded-stack forms and nothing else.
 WS_UNIT_MACRO = "HMGEN_WS_UNIT"
 from .declarations import ik_record
+from .rk4_stages import OFFSETS, WEIGHTS
 from .dimensions import dimensions
 from .geometry import geometry
 
@@ -204,6 +205,28 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "statuses": [f"{P}_{s}" for s in _statuses(e, model_form=False)],
         "model_statuses": [f"{P}_{s}" for s in _statuses(e, model_form=True)],
         "plant_macro": f"HMPLANT_{base.upper()}",
+        "stages": _stage_loop(e.stages, work[e.name]["ws"]) if e.stages is not None else None,
+    }
+
+
+def _stage_loop(st, ws_length: int) -> dict:
+    """What the template prints for an RK4 step emitted as a loop over its
+    stage body (codegen/rk4_stages.py): the body's names, sizes, and where
+    each of the loop's arrays sits (the workspace form puts them after the
+    stage body's own values)."""
+    own = st.scratch_length()
+    at, arrays = ws_length - own, []
+    for name, n in st.scratch():
+        arrays.append({"name": name, "length": n, "offset": at, "local": at - (ws_length - own)})
+        at += n
+    # the loop's arrays the stage body writes, in the body's output order
+    results = ["k", "jk", "g", "ig"] if st.jacobian else ["k", "g", "ig"]
+    return {
+        "body": st.name, "ws_body": f"{st.name}_ws", "jacobian": st.jacobian,
+        "nx": st.nx, "nz": st.nx + st.nu, "ng": dict(st.scratch())["g"], "ni": dict(st.scratch())["ig"],
+        "n_arg": int(st.body.sz_arg()), "n_res": int(st.body.sz_res()),
+        "arrays": arrays, "scratch": own, "stage_results": results,
+        "offsets": OFFSETS, "weights": WEIGHTS,
     }
 
 
