@@ -2,13 +2,19 @@
 
     python -m hmgen.ident.identify --data run.csv --geometry params/table1.toml --out out/id \\
         [--validate run2.csv] [--mechanism fivebar] [--mode 1] [--cutoff HZ] [--decimation K]
-        [--coulomb-eps RAD_PER_S]
+        [--coulomb-eps RAD_PER_S] [--accept-misfit]
 
 Writes DIR/identified.json, DIR/identified.toml (one physical realisation),
 DIR/torque_fit.png (and torque_validation.png), DIR/report.md.  See
 :mod:`ident.identification` for the method.  Exit codes: 0 ok, 2 bad input or
 data that cannot be identified, an --out that cannot be written (one line
 on stderr); 4 writing the results failed (nothing is left behind).
+
+Data the fitted model does not explain to the measurement noise (columns
+swapped, the geometry file's lengths not the machine's, another mechanism's
+record) are refused with the likely cause (:mod:`ident.identification.consistency`);
+``--accept-misfit`` writes the results anyway, the cause in a warning and in
+the report.
 """
 
 from __future__ import annotations
@@ -23,9 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from hmgen.runtime.measured_csv import coordinate_units
 from hmgen.runtime.packaged import arg_type
 from hmgen.runtime.errors import HmgenError, InvalidParametersError, OutputDirectoryError, OutputWriteError
 from .identification import data, estimate, outputs, pipeline
+from hmgen.ident.identification.consistency import ModelMismatchError
 from hmgen.ident.identification.filtering import FilterError
 
 
@@ -51,6 +59,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--decimation", type=int, help="keep every K-th sample (default: to about 2x the cut-off)")
     ap.add_argument("--coulomb-eps", type=float, default=estimate.COULOMB_EPS,
                     help=f"smooth-Coulomb velocity scale [rad/s] (default {estimate.COULOMB_EPS})")
+    ap.add_argument("--accept-misfit", action="store_true",
+                    help="write the results even where the model does not explain the data to the noise")
     return ap
 
 
@@ -70,15 +80,21 @@ def run(args) -> dict:
     check_out(args.out)
     lib = library(mechanism)
     p = load_params(args.geometry, lib.prefix, lib=lib, check_geometry=False)
-    meas = data.read_csv(args.data, lib.q_names)
+    q_units = coordinate_units(lib.meta, lib.q_names)
+    meas = data.read_csv(args.data, lib.q_names, q_units=q_units)
     check_torques(meas)
     check_units(meas)
     try:
-        ident = pipeline.identify(lib, meas, p, args.mode, args.cutoff, args.decimation, args.coulomb_eps)
-        val = pipeline.validate(ident, data.read_csv(args.validate, lib.q_names)) if args.validate else None
+        ident = pipeline.identify(lib, meas, p, args.mode, args.cutoff, args.decimation, args.coulomb_eps,
+                                  accept_misfit=args.accept_misfit)
+        val = pipeline.validate(ident, data.read_csv(args.validate, lib.q_names, q_units=q_units)) if args.validate else None
     except np.linalg.LinAlgError as exc:
         raise data.DataError(f"{args.data}: the least-squares problem cannot be solved ({exc}); "
                              "the torques or the motion carry no information on the parameters") from None
+    except ModelMismatchError as exc:
+        raise ModelMismatchError(f"{exc} (--accept-misfit writes the results anyway)", exc.verdict) from None
+    if ident.consistency is not None and not ident.consistency.consistent:
+        print(f"hmgen identify: warning: {ident.consistency.cause}", file=sys.stderr)
     return write_staged(args.out, lambda tmp: outputs.write(tmp, ident, args.geometry, val))
 
 

@@ -33,7 +33,9 @@ def _json(ident, validation) -> dict:
         "parameter_order": est.names,
         "condition_number": est.condition_number,
         "residual_rms": dict(zip(ident.measurements.tau_names, est.residual_rms.tolist())),
-        "noise_sigma": dict(zip(ident.measurements.tau_names, est.noise_sigma.tolist())),
+        # The residual's own spread, which holds model mismatch as well as noise.
+        "residual_sigma": dict(zip(ident.measurements.tau_names, est.noise_sigma.tolist())),
+        "measurement_noise": _noise(ident),
         "samples_used": est.samples_used,
         "samples_read": int(ident.measurements.t.size),
         "filter": ident.filtered.describe(),
@@ -45,6 +47,18 @@ def _json(ident, validation) -> dict:
     if validation is not None:
         doc["validation"] = {k: v for k, v in validation.items() if k not in ("t", "measured", "predicted")}
     return doc
+
+
+def _noise(ident) -> dict | None:
+    v = ident.consistency
+    if v is None:
+        return None
+    names = ident.measurements.tau_names
+    return {"sigma": dict(zip(names, v.noise_sigma.tolist())),
+            "in_filtered_residual": dict(zip(names, v.explained.tolist())),
+            "residual_to_noise": dict(zip(names, v.ratio.tolist())), "limit": v.limit,
+            "consistent": v.consistent, "cause": v.cause,
+            "method": "third differences of the raw torques (median spread), through the identification's filter"}
 
 
 def _toml(ident, geometry_path) -> str:
@@ -93,6 +107,13 @@ def _report(doc, ident) -> str:
                      f"{abs(f['std'] / f['value']) if f['value'] else float('inf'):.2%} | {f['unit']} |")
     lines += ["", f"Friction model: {doc['friction_model']}.", "",
               "Residual RMS per joint (N m): " + ", ".join(f"{k} {v:.4g}" for k, v in doc["residual_rms"].items()), ""]
+    noise = doc.get("measurement_noise")
+    if noise:
+        lines += ["Residual over what the measurement noise explains: "
+                  + ", ".join(f"{k} {v:.3g}" for k, v in noise["residual_to_noise"].items())
+                  + f" (limit {noise['limit']:.3g}).", ""]
+        if not noise["consistent"]:
+            lines += [f"**The model does not explain these data; the estimates are biased.** {noise['cause']}", ""]
     if doc.get("validation"):
         v = doc["validation"]
         lines += [f"Validation on `{v['file']}` ({v['samples_used']} samples): prediction RMS "

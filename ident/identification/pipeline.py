@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import data, estimate, filtering
+from . import consistency, data, estimate, filtering
 from .realise import RealisationError, Realiser
 
 
@@ -22,6 +22,7 @@ class Identification:
     realisation_error: str | None
     coulomb_eps: float
     t_used: np.ndarray
+    consistency: consistency.Verdict | None = None
 
     @property
     def theta(self):
@@ -40,19 +41,27 @@ def stacked(lib, p, mode, meas: data.Measurements, filt: filtering.Filtered, eps
 
 
 def identify(lib, meas: data.Measurements, p_prior: np.ndarray, mode: int = 1, cutoff_hz: float | None = None,
-             decimation: int | None = None, eps: float = estimate.COULOMB_EPS) -> Identification:
+             decimation: int | None = None, eps: float = estimate.COULOMB_EPS,
+             accept_misfit: bool = False) -> Identification:
+    """Raises :class:`consistency.ModelMismatchError` when the fit does not explain the
+    data to the measurement noise, naming the likely cause; ``accept_misfit`` returns
+    the (biased) identification instead, its ``consistency`` saying why."""
     filt = filtering.prepare(meas.q, meas.dt, cutoff_hz, decimation)
     Yf, tauf = stacked(lib, p_prior, mode, meas, filt, eps)
     names = list(lib.theta_names) + estimate.friction_names(lib.q_names)
     est = estimate.solve(Yf, tauf, names, lib.ntheta)
     est.coulomb_eps = eps
+    verdict = consistency.check(lib, meas, p_prior, mode, filt, est, eps)
+    if not verdict.consistent and not accept_misfit:
+        raise consistency.ModelMismatchError(verdict.cause, verdict)
     p_real, why = None, None
     try:
         p_real = Realiser(lib, p_prior).realise(est.value[:lib.ntheta])
     except RealisationError as exc:
         why = str(exc)
     return Identification(lib=lib, mode=mode, measurements=meas, filtered=filt, estimate=est, p_prior=p_prior,
-                          p_realised=p_real, realisation_error=why, coulomb_eps=eps, t_used=meas.t[filt.index])
+                          p_realised=p_real, realisation_error=why, coulomb_eps=eps, t_used=meas.t[filt.index],
+                          consistency=verdict)
 
 
 def validate(ident: Identification, meas: data.Measurements) -> dict:

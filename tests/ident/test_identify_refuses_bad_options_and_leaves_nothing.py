@@ -6,6 +6,7 @@ item 5)."""
 from __future__ import annotations
 
 import os
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -92,7 +93,7 @@ def test_a_failed_write_exits_4_and_leaves_nothing(tmp_path, capsys, monkeypatch
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(outputs, "write", full_disk)
-    monkeypatch.setattr(identify.pipeline, "identify", lambda *a, **k: object())
+    monkeypatch.setattr(identify.pipeline, "identify", lambda *a, **k: SimpleNamespace(consistency=None))
     csv = _csv(tmp_path / "m.csv")
     rc, err = _main(capsys, "--data", csv, "--geometry", GEOMETRY, "--out", tmp_path / "out")
     assert rc == 4 and "No space left" in err and err.count("\n") == 1, err
