@@ -71,6 +71,7 @@ from pathlib import Path
 import numpy as np
 
 from hmgen.runtime.errors import InvalidParametersError, InvalidScenarioError
+from hmgen.runtime.measured_csv import coordinate_units
 from .cv_motor import parse_cv_motor
 from hmgen.runtime.params import load_params
 
@@ -199,6 +200,7 @@ class Scenario:
     nq: int = 2                        # independent coordinates (from the mechanism's meta)
     q_names: tuple[str, ...] = ("q1", "q2")
     q_dep_names: tuple[str, ...] = ("q3", "q4")
+    q_units: tuple[str, ...] = ("rad", "rad")  # of q_names, from the meta's coordinates
     models: dict = field(default_factory=dict)  # key -> ModelFile
     eta: tuple[float, ...] | None = None        # N m, condition (31)'s margin
     paper: str | None = None                    # [report].paper
@@ -655,6 +657,7 @@ def parse_scenario(doc: dict, base_dir: str | Path = ".", source: str = "<scenar
                     output_every=output_every, plant_path=model_paths["plant"], p_plant=model_p["plant"],
                     trajectory=traj, q_offset=q_off, dq_offset=dq_off, cases=tuple(cases), phi_sweep=sweep,
                     mechanism=mech_name, nq=nq, q_names=q_names, q_dep_names=q_dep_names, models=model_files,
+                    q_units=coordinate_units(meta, q_names),
                     eta=eta, paper=paper, model_notes=notes, base_dir=base_dir.resolve(), load=load,
                     mode_encoding=meta.get("modes", {}).get("encoding", "sign"),
                     actuation=_actuation(doc, nq), sensors=_sensors(doc, nq),

@@ -50,6 +50,7 @@ def apply_sensors(q, tau, sensors, rng):
 
 
 def write_measured_csv(run, scenario, path: str | Path, seed: int | None = None) -> Path:
-    """Write :func:`measured_signals` of ``run`` in the ``t,<q_ind>,tau1..`` layout ident.identify reads."""
+    """Write :func:`measured_signals` of ``run`` in the ``t [s],<q_ind> [unit],tau1 [unit]..`` layout
+    ident.identify reads."""
     t, q, tau = measured_signals(run, scenario, seed)
-    return write_csv(path, t, q, tau, scenario.q_names)
+    return write_csv(path, t, q, tau, scenario.q_names, scenario.q_units)

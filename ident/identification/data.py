@@ -2,8 +2,10 @@
 
 Layout: a header row naming ``t``, then the mechanism's independent
 coordinates (meta ``q_ind``), then one torque per coordinate named
-``tau1..tauN`` (SI units: s, rad or m, N m or N).  Extra columns are
-ignored with a note.  Rows are numbered as a spreadsheet shows them: the
+``tau1..tauN``, each name optionally followed by its unit in brackets
+(``q1 [rad]``; :mod:`runtime.measured_csv`).  The values are SI (s, rad or
+m, N m or N); a header unit other than the column's is refused, naming the
+column, rather than converted.  Extra columns are ignored with a note.  Rows are numbered as a spreadsheet shows them: the
 header is row 1, the first sample row 2.
 """
 
@@ -18,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from hmgen.runtime.errors import HmgenError
-from hmgen.runtime.measured_csv import expected_columns, write_csv  # noqa: F401  (the layout read_csv reads)
+from hmgen.runtime.measured_csv import (column_units, expected_columns, same_unit, split_cell,
+                                        write_csv)  # noqa: F401  (the layout read_csv reads)
 
 #: Fewest samples accepted; the estimate needs far more rows than unknowns
 #: after filtering and decimation, and the edges are trimmed.
@@ -62,15 +65,16 @@ class Measurements:
         return self.first_row + int(k)
 
 
-def read_csv(path: str | Path, q_names, min_samples: int = MIN_SAMPLES) -> Measurements:
-    """Load ``path`` and check it (see module docstring).
+def read_csv(path: str | Path, q_names, min_samples: int = MIN_SAMPLES, q_units=None) -> Measurements:
+    """Load ``path`` and check it (see module docstring); ``q_units``: the
+    coordinates' units (default rad each), which fix the torques' too.
 
     Raises
     ------
     DataError
         Unreadable file, missing column, non-numeric or non-finite cell
-        (row and column named), too few samples, ``t`` not increasing or not
-        uniform (row named).
+        (row and column named), a header unit that is not the column's, too
+        few samples, ``t`` not increasing or not uniform (row named).
     """
     path = Path(path)
     qcols, taucols = expected_columns(q_names)
@@ -79,13 +83,24 @@ def read_csv(path: str | Path, q_names, min_samples: int = MIN_SAMPLES) -> Measu
     rows = list(csv.reader(io.StringIO(read_text(path, "measured CSV", DataError), newline="")))
     if not rows:
         raise DataError(f"{path}: empty file (expected a header row t,{','.join(qcols + taucols)})")
-    header = [h.strip() for h in rows[0]]
+    cells = [split_cell(h) for h in rows[0]]
+    header = [name for name, _ in cells]
     wanted = ["t", *qcols, *taucols]
+    units = column_units(q_names, q_units)
     missing = [c for c in wanted if c not in header]
     if missing:
         raise DataError(f"{path}: row 1 (header): missing column(s) {', '.join(missing)} "
-                        f"(expected t,{','.join(qcols + taucols)}; got {','.join(header)})")
+                        f"(expected {','.join(wanted)}, each optionally with its unit: "
+                        f"{','.join(f'{n} [{u}]' for n, u in units.items())}; "
+                        f"got {','.join(rows[0])})")
     notes = []
+    for name, unit in cells:
+        if name in units and unit is not None and not same_unit(unit, units[name]):
+            raise DataError(f"{path}: row 1 (header): column {name} is in [{unit}], identification needs "
+                            f"[{units[name]}]: convert the column to {units[name]} (values are read as SI)")
+    if not any(unit for name, unit in cells if name in units):
+        notes.append("the header gives no units; read as SI (" + ", ".join(f"{n} [{u}]" for n, u in units.items())
+                     + ")")
     extra = [c for c in header if c not in wanted]
     if extra:
         notes.append(f"ignored column(s) {', '.join(extra)}")

@@ -51,6 +51,8 @@ def test_written_angles_are_the_simulated_ones_on_the_encoder_grid(env, tmp_path
     res = run(scn, tmp_path / "out", env.paths, measured_csv=csv, **QUIET)
     r = res.runs["ct_exact"]
     m = read_csv(csv, res.scenario.q_names)
+    # the units come from the meta's coordinate records
+    assert csv.read_text().splitlines()[0] == "t [s],q1 [rad],q2 [rad],tau1 [N m],tau2 [N m]"
     step = 2 * np.pi / 65536
     np.testing.assert_array_equal(m.t, r.t)
     assert m.q_names == ("q1", "q2") and m.tau_names == ("tau1", "tau2")
