@@ -1,6 +1,6 @@
 """10 s of the paper's sliding-mode scenario: our C loop vs a MuJoCo loop.
 
-* ours: ``sim.cloop`` (build/libhmsim.so): controller sampled at dt = 1e-4 s
+* ours: ``runtime.cloop`` (build/libhmsim.so): controller sampled at dt = 1e-4 s
   with zero-order hold, plant integrated by RK4 with the validated-model
   fivebar_model_forward_dynamics (parameters checked once per run), q_dep
   recorded every ``output_every`` samples (the default), the whole horizon in
@@ -18,6 +18,14 @@ The two closed loops simulate the same machine with different loop-closure
 treatments (exact reduced coordinates vs a soft constraint), so their
 trajectories agree closely but not bit for bit; the report gives the
 largest joint-1/2 difference next to the times.
+
+The benchmark sits below sim (it reaches the C through the runtime only),
+so it reads the two cases it times from ``sim/scenarios/paper.toml`` itself
+(:func:`scenario`): only the tables the loop takes, without sim.scenario's
+validation, since the file is the shipped one that sim's tests validate.
+tests/bench/test_closedloop_workload_is_the_scenarios.py checks that this
+reading equals sim.scenario's field by field and that both give the same
+run, bit for bit.
 """
 
 from __future__ import annotations
@@ -27,8 +35,12 @@ import time
 
 import numpy as np
 
-from hmgen.sim.cloop import Loop
-from hmgen.sim.scenario import load_scenario
+from hmgen.codegen import cbuild
+from hmgen.runtime.binding import load_meta
+from hmgen.runtime.cloop import Loop, Trajectory
+from hmgen.runtime.errors import InvalidScenarioError
+from hmgen.runtime.params import load_params
+from hmgen.runtime.textfile import read_toml
 
 from .harness import REPO, stats
 
@@ -37,8 +49,83 @@ CASE = "smc_estimated"
 SMOOTH_CASE = "smc_estimated_boundary_layer"
 
 
-def scenario(horizon: float | None = None):
-    sc = load_scenario(SCENARIO)
+@dataclasses.dataclass(frozen=True, eq=False)
+class Case:
+    """The fields of a sliding-mode case that ``Loop.run_case`` reads."""
+
+    name: str
+    controller: str
+    control: str
+    gains: dict          # P (nq,) 1/s, Ks (nq,) N m, phi rad/s (0: sgn(s))
+    p_model: np.ndarray  # (np,) the controller's parameters
+    theta_hat0: tuple | None = None
+    p_geometry: np.ndarray | None = None
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Workload:
+    """The scenario's timing, plant, desired motion and the timed cases, as the C loop takes them."""
+
+    horizon: float       # s
+    dt: float            # s
+    substeps: int
+    nsteps: int
+    mode: int
+    output_every: int
+    p_plant: np.ndarray  # (np,)
+    trajectory: Trajectory
+    q_offset: tuple      # rad, initial q - q_des(0)
+    dq_offset: tuple     # rad/s
+    cases: dict          # name -> Case
+
+    def initial_state(self) -> np.ndarray:
+        q, dq, _ = self.trajectory.evaluate(0.0)
+        return np.concatenate([q + np.array(self.q_offset), dq + np.array(self.dq_offset)])
+
+    def case(self, name: str) -> Case:
+        return self.cases[name]
+
+
+def read_workload(path=SCENARIO, names=(CASE, SMOOTH_CASE)) -> Workload:
+    """The sliding-mode cases ``names`` of a scenario file, with sim.scenario's
+    defaults (substeps 1, output_every 1, mode the meta's first, phi 0 without
+    a boundary layer).  A case that is missing or not sliding mode is refused
+    naming it, since the benchmark's MuJoCo twin runs that law only."""
+    doc = read_toml(path, "scenario", InvalidScenarioError)
+    mech = doc.get("mechanism") or cbuild.default_mechanism()
+    meta = load_meta(cbuild.paths(mech).generated / f"{mech}_meta.json")
+    q_names = meta.get("q_ind") or [f"q{i + 1}" for i in range(int((meta.get("dimensions") or meta)["nq"]))]
+    simulation = doc["simulation"]
+    dt, horizon = float(simulation["dt"]), float(simulation["horizon"])
+    tr = [doc["trajectory"][q] for q in q_names]
+    traj = Trajectory(tuple(float(t["offset"]) for t in tr), tuple(float(t["rate"]) for t in tr),
+                      tuple(tuple(map(float, t.get("amplitude", ()))) for t in tr),
+                      tuple(tuple(map(float, t.get("omega", ()))) for t in tr),
+                      tuple(tuple(map(float, t.get("phase", [0.0] * len(t.get("amplitude", ()))))) for t in tr))
+    ini = doc.get("initial", {})
+    models = doc["models"]
+    smc = doc.get("controller", {}).get("sliding_mode", {})
+    cases = {}
+    for name in names:
+        c = next((c for c in doc.get("case", ()) if c.get("name") == name), None)
+        if c is None or c.get("controller") != "sliding_mode":
+            raise InvalidScenarioError(f"{path}: case {name!r}: the benchmark times a sliding_mode case of that "
+                                       "name, and the scenario has none")
+        bl = bool(c.get("boundary_layer", False))
+        gains = {"P": tuple(map(float, c.get("P", smc["P"]))), "Ks": tuple(map(float, c.get("Ks", smc["Ks"]))),
+                 "phi": float(c.get("phi", smc.get("phi", 0.0))) if bl else 0.0}
+        cases[name] = Case(name, "sliding_mode", c.get("control", "sampled"), gains,
+                           load_params(path.parent / models[c["model"]], mech))
+    return Workload(horizon=horizon, dt=dt, substeps=int(simulation.get("substeps", 1)), nsteps=int(round(horizon / dt)),
+                    mode=int(simulation.get("mode", meta.get("modes", {"values": [1]})["values"][0])),
+                    output_every=int(simulation.get("output_every", 1)),
+                    p_plant=load_params(path.parent / models["plant"], mech), trajectory=traj,
+                    q_offset=tuple(map(float, ini.get("q_offset", [0.0] * len(q_names)))),
+                    dq_offset=tuple(map(float, ini.get("dq_offset", [0.0] * len(q_names)))), cases=cases)
+
+
+def scenario(horizon: float | None = None) -> Workload:
+    sc = read_workload()
     if horizon is not None and horizon < sc.horizon:
         sc = dataclasses.replace(sc, horizon=horizon, nsteps=int(round(horizon / sc.dt)))
     return sc
@@ -46,7 +133,7 @@ def scenario(horizon: float | None = None):
 
 def _loop() -> Loop:
     """The mechanism's libhmsim_<p>.so, compiled first if missing or older
-    than its sources (sim.cloop.Loop's own check)."""
+    than its sources (runtime.cloop.Loop's own check)."""
     return Loop(build=True)
 
 

@@ -546,7 +546,7 @@ def closed_loop_section(res) -> list[str]:
     L.append("| loop | CPU seconds (median) | wall seconds (median) | spread (wall) | us/step (CPU) | notes |")
     L.append("|---|---:|---:|---|---:|---|")
     qd = "every sample" if o["qdep_every"] == 1 else f"every {o['qdep_every']} samples (the default, output_every)"
-    L.append(f"| ours: `sim.cloop` (C loop, libhmsim), q_dep {qd} | {o['cpu_seconds']['median']:.4f} | "
+    L.append(f"| ours: `runtime.cloop` (C loop, libhmsim), q_dep {qd} | {o['cpu_seconds']['median']:.4f} | "
              f"{o['seconds']['median']:.4f} | {o['seconds']['min']:.4f} - {o['seconds']['max']:.4f} | "
              f"{o['cpu_seconds']['median'] / cl['steps'] * 1e6:.2f} | max tracking error {o['max_abs_error']:.2e} rad |")
     if "mujoco" in cl:
@@ -578,7 +578,7 @@ def closed_loop_section(res) -> list[str]:
                  f"{r2['max_abs_error_rk4']:.1e} rad).")
         L.append("")
     qv = cl["qdep_variants"]
-    L.append("`qdep_every` (sim/cloop.py) records the plant's q3, q4 only every N samples; the states and torques "
+    L.append("`qdep_every` (runtime/cloop.py) records the plant's q3, q4 only every N samples; the states and torques "
              "are identical (checked).  Repeats interleaved in one process:")
     L.append("")
     L.append("| q_dep recorded | CPU time, 10 s | relative to every sample |")

@@ -29,10 +29,10 @@ point, with a bare parameter name as its ``inertia`` (the meta's
 
 from __future__ import annotations
 
-import ctypes
 import re
 from dataclasses import dataclass
 
+from hmgen.runtime.cloop import HmsimCvMotor, cv_struct  # noqa: F401  (the loop's struct, named here too)
 from hmgen.runtime.errors import InvalidScenarioError
 from hmgen.runtime.textfile import finite_number
 
@@ -52,21 +52,6 @@ class CvMotor:
     phase_lock: bool
     inertia_param: str     # the plant parameter the flywheel adds to
     inertia_index: int     # its index in p[]
-
-
-class HmsimCvMotor(ctypes.Structure):
-    """hmsim.h's hmsim_cv_motor."""
-
-    _fields_ = [("joint", ctypes.c_int), ("inertia_index", ctypes.c_int), ("J", ctypes.c_double),
-                ("k", ctypes.c_double), ("omega_sync", ctypes.c_double), ("tau_breakdown", ctypes.c_double),
-                ("phase_lock", ctypes.c_int)]
-
-
-def cv_struct(cv: CvMotor | None) -> HmsimCvMotor | None:
-    if cv is None:
-        return None
-    return HmsimCvMotor(cv.index, cv.inertia_index, cv.J, cv.k, cv.omega_sync, cv.tau_breakdown,
-                        1 if cv.phase_lock else 0)
 
 
 def flywheel_parameter(meta: dict, joint: str, key: str = "cv_motor.joint") -> tuple[str, int]:

@@ -20,7 +20,7 @@ FORBIDDEN = {
     "runtime": {"sim", "ident", "design", "studies", "verify", "crosscheck", "bench", "fmi"},
     "verify": {"sim", "ident", "design", "studies"},
     "crosscheck": {"sim", "ident", "design", "studies"},
-    "bench": {"ident", "design", "studies"},
+    "bench": {"sim", "ident", "design", "studies"},
     "sim": {"ident", "design", "studies"},
     "codegen": {"runtime", "sim", "ident", "design", "studies"},
     "derive": {"codegen", "runtime", "sim", "ident", "design", "studies"},
