@@ -70,6 +70,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmgen.runtime.cloop import MAX_SINES, Trajectory  # noqa: F401  (the C loop's own; named here too)
 from hmgen.runtime.errors import InvalidParametersError, InvalidScenarioError
 from hmgen.runtime.measured_csv import coordinate_units
 from .cv_motor import parse_cv_motor
@@ -84,40 +85,6 @@ CASE_GAIN_KEYS = {**GAIN_KEYS, "adaptive": ("P", "KD", "Gamma")}
 #: The adaptive law's optional projection box (both or neither), per base parameter.
 BOUND_KEYS = ("theta_min", "theta_max")
 PAPERS = ("yu2006",)
-MAX_SINES = 32  # HMSIM_MAX_SINES in sim/csrc/hmsim.h
-
-
-@dataclass(frozen=True)
-class Trajectory:
-    """Desired joints ``q_i(t) = offset_i + rate_i t + sum_k A_ik sin(w_ik t + ph_ik)``."""
-
-    offset: tuple[float, ...]                # rad, per joint
-    rate: tuple[float, ...]                  # rad/s, per joint
-    amplitude: tuple[tuple[float, ...], ...]  # rad, per joint
-    omega: tuple[tuple[float, ...], ...]      # rad/s, per joint
-    phase: tuple[tuple[float, ...], ...]      # rad, per joint
-
-    @property
-    def nq(self) -> int:
-        return len(self.offset)
-
-    def evaluate(self, t):
-        """Return ``(q, dq, ddq)``, each of shape ``t.shape + (nq,)`` [rad, rad/s, rad/s^2]."""
-        t = np.asarray(t, dtype=np.float64)
-        q = np.empty(t.shape + (self.nq,))
-        dq = np.empty_like(q)
-        ddq = np.empty_like(q)
-        for i in range(self.nq):
-            a = self.offset[i] + self.rate[i] * t
-            da = np.full_like(t, self.rate[i])
-            dda = np.zeros_like(t)
-            for A, w, ph in zip(self.amplitude[i], self.omega[i], self.phase[i]):
-                s, c = np.sin(w * t + ph), np.cos(w * t + ph)
-                a = a + A * s
-                da = da + A * w * c
-                dda = dda - A * w * w * s
-            q[..., i], dq[..., i], ddq[..., i] = a, da, dda
-        return q, dq, ddq
 
 
 @dataclass(frozen=True)
