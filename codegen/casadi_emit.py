@@ -195,9 +195,11 @@ def _first_body(text: str) -> int:
 
 
 def body_of(e) -> ca.Function:
-    """The CasADi body the library compiles for ``e``: its stage body where
-    the C loops over stages (codegen/rk4_stages.py), else its function."""
-    return e.stages.body if e.stages is not None else e.casadi
+    """The CasADi body the library compiles for ``e``: an RK4 step's stage
+    body, where the C loops over stages (codegen/rk4_stages.py), else its
+    function (a control step's is the controller with the first stage; its
+    other stages call the RK4 step's stage body).""" 
+    return e.stages.body if e.stages is not None and e.kind != "control_step" else e.casadi
 
 
 def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",

@@ -101,7 +101,7 @@ def casadi_model(mechanism: str = "fivebar") -> CasadiModel:
         raise UnknownFunctionError(f"unknown mechanism {mechanism!r}; choose from {', '.join(REGISTRY)}")
     mod, attr = REGISTRY[mechanism].split(":")
     mech = getattr(importlib.import_module(mod), attr)
-    exported = declarations.build(derive_model(mech), mechanism)
+    exported = declarations.casadi_interop(declarations.build(derive_model(mech), mechanism))
     raws = {e.name.removeprefix(mechanism + "_"): e.casadi for e in exported}
     funcs = functions_of(exported, mechanism)
     return CasadiModel(mechanism, len(mech.q_ind), len(mech.mode_symbols), funcs, raws)

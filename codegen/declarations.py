@@ -56,10 +56,12 @@ class Exported:
     args: tuple
     casadi: ca.Function | None
     casadi_inputs: tuple
-    kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters | inverse_kinematics
+    kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters | inverse_kinematics | control_step
     needs_configuration: bool = True
     # emitted as a loop over a stage body instead of ``casadi`` unrolled (codegen/rk4_stages.py)
     stages: Stages | None = None
+    # control_step: the law whose sampled torque the step holds
+    law: str | None = None
 
     @property
     def outputs(self) -> tuple:
@@ -304,6 +306,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
                                 inertia_guard)
     ex += _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard)
     ex += _adaptive_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard)
+    ex += _control_step_functions(ex, prefix, P, n, P_, p, sigma, X, ddq, guard, inertia_guard)
     if mech.output is not None:
         ex += _output_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, X)
     ik = inverse_kinematics(mech)
@@ -469,8 +472,7 @@ def _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_g
     J = ca.jacobian(x_next, ca.vertcat(x, X["tau"]))
     X_ = Arg("x", "state", 2 * n, f"state [q, dq] at the start of the step {U['pos']}, {U['vel']}", f"2 * {P}_NQ")
     TAU = Arg("tau", "state", n, f"joint {U['generalized']}, held over the step {U['force']}", f"{P}_NQ")
-    H = Arg("h", "phi", 0, "step length [s] (>= 0)")
-    XN = Arg("x_next", "out", 2 * n, "state [q, dq] after the step", f"2 * {P}_NQ")
+    H, XN = _step_args(P, n)
     JA = Arg("J", "out", 6 * n * n, "d x_next / d[x, tau], 2 NQ x 3 NQ column-major: columns 0 .. 2 NQ - 1 "
              "are d/dx (q then dq), the last NQ d/dtau", f"2 * {P}_NQ * 3 * {P}_NQ", (2 * n, 3 * n))
     ins = [p, sigma, x, X["tau"], h]
@@ -492,6 +494,60 @@ def _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_g
                            ["o0", "o1", "guard", "inertia_guard"]),
                  tuple(names), kind="forward_dynamics", stages=stage_jacobian),
     ]
+
+
+def _step_args(P: str, n: int) -> tuple[Arg, Arg]:
+    """The step length and the state after it, as every step function takes them."""
+    return (Arg("h", "phi", 0, "step length [s] (>= 0)"),
+            Arg("x_next", "out", 2 * n, "state [q, dq] after the step", f"2 * {P}_NQ"))
+
+
+def _control_step_functions(ex, prefix, P, n, P_, p, sigma, X, ddq, guard, inertia_guard):
+    """One sampled controller evaluation and one RK4 step of the plant with
+    its torque held, for each control law: what a simulation loop does per
+    control period, for a plant the controller models exactly (one p for
+    both).  The controller and the step's first stage are one body, so
+    CasADi's common-subexpression elimination computes D, C and G at (q, dq)
+    once; that body returns D^-1 and the drift D^-1 (-C dq - G) (ddq is
+    affine in tau), because the sliding-mode switching term is added to tau
+    in C.  The other three stages are the RK4 step's stage body
+    (codegen/rk4_stages.py)."""
+    by = {e.name[len(prefix) + 1:]: e for e in ex}
+    stage = by["rk4_step"].stages
+    nm = guard.numel() - 1
+    q = X["q"]
+    # the guard of the first stage, in the stage body's layout
+    g1 = ca.vertcat(guard[:nm], STAGE_BOUND - ca.mmax(ca.fabs(q)), ca.fabs(guard[nm]))
+    dinv = ca.jacobian(ddq, X["tau"])
+    drift = ca.substitute(ddq, X["tau"], ca.DM.zeros(n))
+    H, XN = _step_args(P, n)
+    symbols = {"p": p, "sigma": sigma, **X}
+    out = []
+    for law in ("computed_torque", "sliding_mode", "adaptive"):
+        if law not in by:
+            continue
+        e = by[law]
+        f = e.casadi
+        law_out = f.call([symbols[name] for name in e.casadi_inputs])
+        names = [f.name_out(i) for i in range(f.n_out())]
+        keep = [o for i, o in enumerate(law_out) if names[i] != "guard"]
+        kept = [nm_ for nm_ in names if nm_ != "guard"]
+        # the body's outputs: the law's (its guard replaced by the first
+        # stage's), the inertia guard, then the law's extras, D^-1 and the drift
+        outs = keep[:len(e.outputs)] + [g1, inertia_guard] + keep[len(e.outputs):] + [dinv, drift]
+        onames = kept[:len(e.outputs)] + ["guard", "inertia_guard"] + kept[len(e.outputs):] + ["dinv", "drift"]
+        body = _function(f"{prefix}_cg_control_step_{law}", [symbols[name] for name in e.casadi_inputs], outs,
+                         list(e.casadi_inputs), onames)
+        args = [P_ if a.role == "params" else a for a in e.args if a.role != "out"]
+        out.append(Exported(
+            f"{prefix}_control_step_{law}",
+            f"one control period: the {law.replace('_', ' ')} law sampled at (q, dq), then one RK4 step of "
+            f"x = [q, dq] over h with that torque held; p is both the plant and the controller's model "
+            f"(the law and the step's first stage share D, C and G); the same as {prefix}_{law} followed by "
+            f"{prefix}_rk4_step to round-off",
+            (*args, H, *e.outputs, XN), body, e.casadi_inputs, kind="control_step",
+            stages=stage, law=law))
+    return out
 
 
 def _adaptive_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard):
@@ -575,6 +631,13 @@ def _output_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, DDQ, 
                  fn("output_force", ("p", "sigma", "q", "F"), [Jc.T @ X["F"]]),
                  ("p", "sigma", "q", "F")),
     ]
+
+
+def casadi_interop(exported) -> list:
+    """The functions CasADi users get as Functions and as casadi.external:
+    all but the control steps, whose RK4 tail is C (their CasADi body is the
+    controller and the first stage only)."""
+    return [e for e in exported if e.kind != "control_step"]
 
 
 def operation_counts(exported) -> dict:

@@ -92,6 +92,9 @@ def _workspace_length(e, ws: dict) -> int:
     keeps its own arrays after its stage body's."""
     if e.stages is None:
         return ws[e.casadi.name()]
+    if e.kind == "control_step":
+        # the controller's body and the stage body run one after the other in the same w
+        return max(ws[e.casadi.name()], ws[e.stages.name]) + sum(n for _, n in e.stages.step_scratch())
     return ws[e.stages.name] + e.stages.scratch_length()
 
 
@@ -120,8 +123,9 @@ def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = Fals
     work = {e.name: {**casadi_emit.work_sizes(e.casadi), "ws": _workspace_length(e, ws)} for e in exported}
     casadi_dir = out_dir / render.CASADI_DIR  # casadi.external's TU and the .casadi Functions
     casadi_dir.mkdir(exist_ok=True)
-    casadi_emit.emit_external(exported, mechanism.name + "_casadi", c_banner, casadi_dir)
-    casadi_emit.save_functions(casadi_model.functions_of(exported, mechanism.name), mechanism.name, casadi_dir)
+    interop = declarations.casadi_interop(exported)
+    casadi_emit.emit_external(interop, mechanism.name + "_casadi", c_banner, casadi_dir)
+    casadi_emit.save_functions(casadi_model.functions_of(interop, mechanism.name), mechanism.name, casadi_dir)
     ops = declarations.operation_counts(exported)
     ctx = render.context(model, exported, mechanism.name, bodies, lines, ops, work,
                          version, inputs)

@@ -21,7 +21,7 @@ from .cbuild import WORKSPACE_FORM_OPT_OUT
 # Defined by <p>_ws.c before it includes <p>.c: that unit compiles the
 # bounded-stack forms and nothing else.
 WS_UNIT_MACRO = "HMGEN_WS_UNIT"
-from .declarations import ik_record
+from .declarations import casadi_interop, ik_record
 from .rk4_stages import OFFSETS, WEIGHTS
 from .dimensions import dimensions
 from .geometry import geometry
@@ -119,7 +119,7 @@ def _statuses(e, model_form: bool) -> list[str]:
         out += ["ERR_UNREACHABLE", "ERR_SINGULAR"]
     elif e.needs_configuration:
         out += ["ERR_NOT_ASSEMBLED", "ERR_SINGULAR"]
-    if e.kind == "forward_dynamics":
+    if e.kind in ("forward_dynamics", "control_step"):
         out.append("ERR_SINGULAR_INERTIA")
     out.append("ERR_NONFINITE_OUTPUT")
     return out
@@ -148,16 +148,37 @@ def _staging(e, nq: int, real: str, ws_at: int) -> tuple[list[str], list[str], i
     buffers = [(f"out_{a.name}", a.length) for a in e.outputs]
     if e.needs_configuration:
         buffers.append(("guard", int(e.casadi.numel_out(outs.index("guard")))))
-    if e.kind == "forward_dynamics":
+    if e.kind in ("forward_dynamics", "control_step"):
         buffers.append(("inertia_guard", nq + 1))
-    if e.kind == "sliding_mode":
+    if e.kind == "sliding_mode" or e.law == "sliding_mode":
         buffers.append(("s", nq))
+    if e.kind == "control_step":
+        buffers += [("dinv", nq * nq), ("drift", nq)]
     flat, ws, at = [], [], ws_at
     for name, n in buffers:
         flat.append(f"{real} {name}[{n}];")
         ws.append(f"{real} *const {name} = w + {at};")
         at += n
     return flat, ws, at
+
+
+def _results(e) -> list[str]:
+    """The staging buffer of each of the body's outputs, in its order
+    (a control step's state after the step is not the body's: its RK4 tail
+    writes it)."""
+    names = {"guard": "guard", "inertia_guard": "inertia_guard", "s": "s", "dinv": "dinv", "drift": "drift"}
+    written = [a for a in e.outputs if not (e.kind == "control_step" and a.name == "x_next")]
+    out, k = [], 0
+    for i in range(e.casadi.n_out()):
+        name = e.casadi.name_out(i)
+        if name in names:
+            out.append(names[name])
+        else:
+            out.append(f"out_{written[k].name}")
+            k += 1
+    if k != len(written):
+        raise ValueError(f"{e.name}: the body has {k} of its {len(written)} outputs")
+    return out
 
 
 def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict, nq: int) -> dict:
@@ -192,7 +213,12 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "mode_arg": "mode" if any(a.role == "mode" for a in e.args) else None,
         "state_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "state"],
         "gain_args": [{"name": a.name, "length": a.length} for a in e.args if a.role == "gain"],
-        "phi_arg": next((a.name for a in e.args if a.role == "phi"), None),
+        "phi_args": [a.name for a in e.args if a.role == "phi"],
+        "results": _results(e),
+        "switching": e.kind == "sliding_mode" or e.law == "sliding_mode",
+        "inertia": e.kind == "forward_dynamics",
+        "step": _control_step(e, nq, work[e.name]["ws"]) if e.kind == "control_step" else None,
+        "law_name": f"{prefix}_{e.law}{pr.suffix}" if e.law else None,
         "outputs": [{"name": a.name, "length": a.length} for a in e.outputs],
         # a scalar (phi, the step h) is passed to CasADi by address
         "cg_args": [f"&{a}" if a in scalars else a for a in e.casadi_inputs],
@@ -205,8 +231,24 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "statuses": [f"{P}_{s}" for s in _statuses(e, model_form=False)],
         "model_statuses": [f"{P}_{s}" for s in _statuses(e, model_form=True)],
         "plant_macro": f"HMPLANT_{base.upper()}",
-        "stages": _stage_loop(e.stages, work[e.name]["ws"]) if e.stages is not None else None,
+        "stages": _stage_loop(e.stages, work[e.name]["ws"]) if e.kind != "control_step" and e.stages else None,
     }
+
+
+def _control_step(e, nq: int, ws_length: int) -> dict:
+    """What the template prints for a control step's RK4 tail: the stage
+    body it calls for stages 2-4 and where its arrays sit."""
+    st = e.stages
+    parts = st.step_scratch()
+    own = sum(n for _, n in parts)
+    at, arrays = ws_length - own, []
+    for name, n in parts:
+        arrays.append({"name": name, "length": n, "offset": at, "local": at - (ws_length - own)})
+        at += n
+    sizes = dict(parts)
+    return {"body": st.name, "ws_body": f"{st.name}_ws", "nx": st.nx, "nq": nq, "ng": sizes["g"],
+            "ni": sizes["ig"], "n_arg": int(st.body.sz_arg()), "n_res": int(st.body.sz_res()),
+            "arrays": arrays, "scratch": own, "offsets": OFFSETS, "weights": WEIGHTS}
 
 
 def _stage_loop(st, ws_length: int) -> dict:
@@ -338,7 +380,7 @@ def context(model: DerivedModel, exported, prefix: str, bodies: dict, banner_lin
         "q_ind": list(dims.q_names),
         "q_dep": list(dims.qdep_names),
         "common_header": f"{prefix}_common.h",
-        "externals": _externals(exported),
+        "externals": _externals(casadi_interop(exported)),
         "ik": ik_record(mech),
         "external_bodies": f"{prefix}_casadi_bodies.inc",
         "casadi_dir": CASADI_DIR,
@@ -387,7 +429,7 @@ def _meta(ctx, exported) -> dict:
         "casadi": {"external_source": f"{ctx['casadi_dir']}/{ctx['prefix']}_casadi.c",
                    "external_functions": [{"name": f["name"], "function": e.name, "inputs": f["inputs"],
                                            "outputs": [o.split(" = ")[0] for o in f["outputs"]]}
-                                          for f, e in zip(ctx["externals"], exported)],
+                                          for f, e in zip(ctx["externals"], casadi_interop(exported))],
                    "casadi_int": "long long",
                    "function_files": f"{ctx['casadi_dir']}/{ctx['prefix']}_<name>.casadi (casadi.Function.load)"},
     }

@@ -66,6 +66,12 @@ class Stages:
     def scratch_length(self) -> int:
         return sum(n for _, n in self.scratch())
 
+    def step_scratch(self) -> list[tuple[str, int]]:
+        """The arrays of a control step's RK4 tail (its first stage comes
+        from the controller's body): the start state x0 = [q, dq], then the
+        loop's own."""
+        return [("x0", self.nx), *self.scratch()]
+
 
 def stage_bodies(name: str, p, sigma, tau, n: int, fd, bound: float, n_margins: int) -> tuple[Stages, Stages]:
     """The stage body of the RK4 step and of its Jacobian.  ``fd`` is the

@@ -260,6 +260,75 @@ def check_rk4(lib, ref, s, S, kw, tally, rng, w, have, checked):
         jscale = float(np.max(np.abs(Jn))) or 1.0
         tally.add("rk4_step_jacobian vs central differences", J, Jn, jscale, w, rtol=1e-8 + 10 * est / jscale)
         checked.add("rk4_step_jacobian")
+    check_control_steps(lib, ref, s, S, kw, tally, rng, w, have, checked, h)
+
+
+# A control step is its law and the RK4 step in one call, with the law and the
+# first stage in one body: the same numbers as the two calls up to round-off.
+CONTROL_STEP_RTOL = 1e-14
+
+
+def _law_gains(law, rng, nq, ntheta):
+    if law == "computed_torque":
+        return {"Kp": rng.uniform(10, 400, nq), "Kv": rng.uniform(2, 40, nq)}
+    if law == "sliding_mode":
+        return {"P": rng.uniform(1, 30, nq), "Ks": rng.uniform(0.01, 1.0, nq), "phi": float(rng.choice([0.0, 0.05]))}
+    return {"P": rng.uniform(1, 30, nq), "KD": rng.uniform(0.1, 5.0, nq), "Gamma": rng.uniform(0.1, 2.0, ntheta)}
+
+
+def check_control_steps(lib, ref, s, S, kw, tally, rng, w, have, checked, h):
+    """Each <p>_control_step_<law> against <p>_<law> followed by
+    <p>_rk4_step with that torque (statuses too), and its state against the
+    reference's RK4 with the same torque."""
+    nq = ref.nq
+    x0 = np.concatenate([s.q, s.dq])
+    for law in ("computed_torque", "sliding_mode", "adaptive"):
+        name = f"control_step_{law}"
+        if not have(name, law, "rk4_step"):
+            continue
+        theta = lib.call("base_parameters", **kw) if law == "adaptive" else None
+        gains = _law_gains(law, rng, nq, 0 if theta is None else theta.size)
+        des = {"q_des": s.q + rng.normal(0, 0.05, nq), "dq_des": s.dq + rng.normal(0, 0.5, nq),
+               "ddq_des": rng.uniform(-40, 40, nq)}
+        if law == "adaptive":
+            des["theta_hat"] = theta * rng.uniform(0.5, 1.5, theta.size)
+        if law == "sliding_mode" and gains["phi"] == 0.0:
+            sv = s.dq - des["dq_des"] + gains["P"] * (s.q - des["q_des"])
+            if np.min(np.abs(sv)) <= 1e-6:
+                gains["phi"] = 0.05  # sgn(s) is discontinuous at s = 0
+        args = {**kw, **gains, **des}
+        got = _outcome(lambda: lib.call(name, **args, h=h))
+        sep = _outcome(lambda: lib.call(law, **args))
+        if not isinstance(sep, Exception):
+            tau_sep = sep[0] if law == "adaptive" else sep
+            step = _outcome(lambda: lib.call("rk4_step", **{**kw, "tau": tau_sep}, x=x0, h=h))
+            sep = step if isinstance(step, Exception) else (sep, step)
+        tally.ok(f"prop: {name} status = {law} then rk4_step", type(got) is type(sep), w,
+                 f"{type(got).__name__} vs {type(sep).__name__}")
+        checked.add(name)
+        if isinstance(got, Exception) or isinstance(sep, Exception):
+            continue
+        (law_out, xn_sep), outs = sep, list(got)
+        law_out = list(law_out) if law == "adaptive" else [law_out]
+        for k, (a, b) in enumerate(zip(outs[:-1], law_out)):
+            tally.add(f"prop: {name} output {k} = {law}", a, b, float(np.max(np.abs(b))) or 1.0, w,
+                      rtol=CONTROL_STEP_RTOL)
+        tau_sep = law_out[0]
+        try:
+            x_ref, ksum = rk4_reference(lambda q, dq: ref.state(s.p, s.mode, q, dq), x0, tau_sep, h, nq)
+        except (NotAssembled, Singular):
+            continue
+        scale = _l1(x0) + h * (ksum + float(np.max(np.sum(np.abs(np.linalg.inv(S.D)), axis=1))) * _l1(tau_sep))
+        tally.add(f"prop: {name} x_next = rk4_step", outs[-1], xn_sep, scale, w, rtol=CONTROL_STEP_RTOL)
+        tally.add(f"{name} x_next vs reference RK4", outs[-1], x_ref, scale, w)
+
+
+def _outcome(call):
+    """The call's result, or the StatusError it raised."""
+    try:
+        return call()
+    except StatusError as e:
+        return e
 
 
 def compare_functions(lib, ref: Reference, samples, tally: Tally, rng):
