@@ -47,8 +47,11 @@ COMPUTED_TORQUE, SLIDING_MODE, ADAPTIVE = 0, 1, 2
 HMSIM_ERR_CONFIG, HMSIM_ERR_NONFINITE_STATE = -100, -101
 #: hmsim_timing.integrator codes; "rk4" is the default, "rk2" (explicit
 #: midpoint, half the plant calls) an option whose error
-#: bench/closedloop.py measures against RK4.
-INTEGRATORS = {"rk4": 0, "rk2": 1}
+#: bench/closedloop.py measures against RK4.  "rk4" runs a period as one
+#: fused library call (<p>_control_step_<law>) where the plant is exactly the
+#: controller's model; "rk4-separate" is the same RK4 through the separate
+#: law and plant calls, for comparing the two (hmsim.h, HMSIM_RK4_SEPARATE).
+INTEGRATORS = {"rk4": 0, "rk2": 1, "rk4-separate": 2}
 SOURCES = {0: "none", 1: "controller", 2: "plant (forward dynamics)", 3: "kinematics (dependent coordinates)",
            4: "integrator (non-finite state)", 5: "configuration"}
 
@@ -463,8 +466,9 @@ class Loop:
         feed nothing else, so states, torques and metrics do not change; 1
         records every sample.
 
-        ``integrator``: "rk4" (default) or "rk2" (explicit midpoint, an
-        option: two plant calls per step instead of four, at O(h^2) error).
+        ``integrator``: "rk4" (default), "rk2" (explicit midpoint, an
+        option: two plant calls per step instead of four, at O(h^2) error)
+        or "rk4-separate" (RK4 never through the fused control step).
 
         Raises
         ------

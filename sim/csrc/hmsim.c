@@ -4,6 +4,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 #define NQ HMSIM_NQ
 #define NX HMSIM_NX
@@ -138,6 +139,49 @@ static int control(const loop_ctx *c, const hmsim_trajectory *traj, double time,
 #endif
     return HMPLANT_MODEL_SLIDING_MODE(model, ctrl->P, ctrl->Ks, ctrl->phi, x, x + NQ, qd, dqd, ddqd, tau);
 }
+
+#ifdef HMPLANT_MODEL_CONTROL_STEP_COMPUTED_TORQUE
+#define HAS_CONTROL_STEP 1
+/* One control period in one library call, for a plant that is exactly the
+ * controller's model (see HMSIM_RK4_SEPARATE): the law at the sample and one
+ * RK4 step with its torque held.  A status other than OK sends the period
+ * down the general path, which then reports the failing call itself. */
+static int control_step(const loop_ctx *c, const hmsim_trajectory *traj, double time, const double x[NX],
+                        const double theta[NTH], double h, double tau[NQ], double theta_dot[NTH],
+                        double des[3 * NQ], double xn[NX])
+{
+    const hmsim_controller *ctrl = c->ctrl;
+    const HMPLANT_MODEL *model = &c->m->model;
+    double qd[NQ], dqd[NQ], ddqd[NQ];
+    int i;
+    int st = hmsim_desired(traj, time, qd, dqd, ddqd);
+    if (st != HMSIM_OK) {
+        return st;
+    }
+    for (i = 0; i < NQ; ++i) {
+        des[i] = qd[i];
+        des[NQ + i] = dqd[i];
+        des[2 * NQ + i] = ddqd[i];
+    }
+    if (ctrl->law == HMSIM_COMPUTED_TORQUE) {
+        return HMPLANT_MODEL_CONTROL_STEP_COMPUTED_TORQUE(model, ctrl->Kp, ctrl->Kv, x, x + NQ, qd, dqd, ddqd, h, tau,
+                                                          xn);
+    }
+#ifdef HMPLANT_MODEL_CONTROL_STEP_ADAPTIVE
+    if (ctrl->law == HMSIM_ADAPTIVE) {
+        return HMPLANT_MODEL_CONTROL_STEP_ADAPTIVE(model, ctrl->P, ctrl->KD, ctrl->Gamma, theta, x, x + NQ, qd, dqd,
+                                                   ddqd, h, tau, theta_dot, xn);
+    }
+#else
+    (void)theta;
+    (void)theta_dot;
+#endif
+    return HMPLANT_MODEL_CONTROL_STEP_SLIDING_MODE(model, ctrl->P, ctrl->Ks, ctrl->phi, x, x + NQ, qd, dqd, ddqd, h,
+                                                   tau, xn);
+}
+#else
+#define HAS_CONTROL_STEP 0
+#endif
 
 static double smoothstep(double u)
 {
@@ -438,7 +482,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
     long qdep_due = 0; /* samples until the next recorded q_dep (a counter, not k % qdep_every) */
     double p_fly[HMPLANT_NP]; /* the plant with the flywheel */
     long k;
-    int i, j, st, adaptive;
+    int i, j, st, adaptive, fused;
 
     if (result == NULL) {
         return HMSIM_ERR_CONFIG;
@@ -446,7 +490,8 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
     if (p_plant == NULL || p_model == NULL || traj == NULL || ctrl == NULL || timing == NULL || x0 == NULL ||
         t == NULL || x == NULL || xdes == NULL || tau == NULL || qdep == NULL || !(timing->dt > 0.0) ||
         !isfinite(timing->dt) || timing->substeps < 1 || timing->nsteps < 1 || timing->qdep_every < 1 ||
-        (timing->integrator != HMSIM_RK4 && timing->integrator != HMSIM_RK2) ||
+        (timing->integrator != HMSIM_RK4 && timing->integrator != HMSIM_RK2 &&
+         timing->integrator != HMSIM_RK4_SEPARATE) ||
         (ctrl->law != HMSIM_COMPUTED_TORQUE && ctrl->law != HMSIM_SLIDING_MODE && ctrl->law != HMSIM_ADAPTIVE) ||
         (ctrl->law == HMSIM_ADAPTIVE && !adaptive_ok(ctrl))
 #ifndef HMPLANT_OUTPUT_FORCE
@@ -472,6 +517,11 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
     adaptive = ctrl->law == HMSIM_ADAPTIVE;
     c.nz = adaptive && ctrl->continuous ? NZ : NX;
     h = timing->dt / (double)timing->substeps;
+    /* the fused period: bitwise the same parameters, nothing added to the plant */
+    fused = HAS_CONTROL_STEP && timing->integrator == HMSIM_RK4 && timing->substeps == 1 && !ctrl->continuous &&
+            load == NULL && act == NULL && cv == NULL && models.plant_st == HMPLANT_OK &&
+            models.model_st == HMPLANT_OK && memcmp(p_fly, p_model, sizeof p_fly) == 0;
+    (void)fused; /* without the control steps in the plant header, read nowhere */
     for (i = 0; i < NX; ++i) xk[i] = x0[i];
     for (i = 0; i < NTH; ++i) xk[NX + i] = adaptive ? ctrl->theta_hat0[i] : 0.0;
 
@@ -481,9 +531,16 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
         double uk[NQ], dk[3 * NQ], rk[NTH], tr;
         hmsim_trajectory scaled;
         const hmsim_trajectory *ref = reference(&c, tk, xk, &scaled, &tr);
-        st = control(&c, ref, tr, xk, xk + NX, uk, rk, dk);
-        if (st != HMSIM_OK) {
-            return fail(result, st, HMSIM_SOURCE_CONTROLLER, k, k, tk, xk);
+        int stepped = 0;
+#if HAS_CONTROL_STEP
+        stepped = fused && k < timing->nsteps &&
+                  control_step(&c, ref, tr, xk, xk + NX, h, uk, rk, dk, xn) == HMSIM_OK;
+#endif
+        if (!stepped) {
+            st = control(&c, ref, tr, xk, xk + NX, uk, rk, dk);
+            if (st != HMSIM_OK) {
+                return fail(result, st, HMSIM_SOURCE_CONTROLLER, k, k, tk, xk);
+            }
         }
         saturate(act, uk);
         if (cv != NULL) uk[cv->joint] = hmsim_cv_torque(cv, xk[NQ + cv->joint]);
@@ -510,7 +567,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
         if (k == timing->nsteps) {
             break;
         }
-        for (j = 0; j < timing->substeps; ++j) {
+        for (j = 0; j < (stepped ? 0 : timing->substeps); ++j) {
             const double ts = tk + (double)j * h;
             st = timing->integrator == HMSIM_RK2 ? midpoint(&c, ts, h, xk, uk, xn) : rk4(&c, ts, h, xk, uk, xn);
             if (st != HMSIM_OK) {
@@ -519,6 +576,9 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
             }
             for (i = 0; i < c.nz; ++i) xk[i] = xn[i];
             if (c.nz == NZ) clip_estimate(ctrl, xk + NX);
+        }
+        if (stepped) {
+            for (i = 0; i < NX; ++i) xk[i] = xn[i];
         }
         if (adaptive && !ctrl->continuous) {
             /* The digital controller's own update, from the sample at t_k alone. */

@@ -75,6 +75,14 @@
  * error against RK4), never the default. */
 #define HMSIM_RK4 0
 #define HMSIM_RK2 1
+/* RK4 as HMSIM_RK4, but never through the library's fused control step.
+ * HMSIM_RK4 takes one call per control period (<p>_control_step_<law>: the
+ * law and the step's first stage share D, C and G) wherever the plant is
+ * exactly the controller's model: the same parameters (no flywheel added),
+ * one substep, a sampled law, and no load, CV motor, friction or torque
+ * limit.  The two agree to round-off (tests/sim/test_fused_control_step.py);
+ * this one is the separate calls, for comparing them. */
+#define HMSIM_RK4_SEPARATE 2
 
 /* Statuses of hmsim itself; library statuses are passed through unchanged. */
 #define HMSIM_OK 0
@@ -124,7 +132,7 @@ typedef struct {
     long nsteps;       /* control periods; outputs hold nsteps + 1 rows */
     int mode;          /* assembly mode of the plant and the model (+1 / -1) */
     long qdep_every;   /* q_dep is recorded at samples k = 0, e, 2e, ... and k = nsteps; >= 1 */
-    int integrator;    /* HMSIM_RK4 (0, the default of a zeroed struct) or HMSIM_RK2 */
+    int integrator;    /* HMSIM_RK4 (0, the default of a zeroed struct), HMSIM_RK2 or HMSIM_RK4_SEPARATE */
 } hmsim_timing;
 
 /* A process load on the output point (a stamping or cutting force): the
