@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import baselines, closedloop, harness, report
+from . import baselines, closedloop, harness, mujoco_continuity, report
 
 FULL = dict(n_states=1024, c_repeats=11, c_calls=200_000, py_repeats=7, py_calls=3000, slow_repeats=5,
             slow_calls=20, mj_repeats=21, mj_calls=20_000, pin_repeats=21, pin_calls=20_000, horizon=None,
@@ -97,6 +97,11 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinoc
                                                                     settings, mode)
         mjp["instructions"] = None if quick else baselines.mujoco_instructions(st)
         peers["mujoco"] = mjp
+        cont = {}
+        for pin in mujoco_continuity.pins():
+            log(f"  MuJoCo {pin} for continuity (its own wheel, a child process) ...")
+            cont[pin] = mujoco_continuity.measure(pin, st.n, cfg["mj_repeats"], cfg["mj_calls"])
+        res["mujoco_continuity"] = cont
     res["baselines"] = b
     from . import pinocchio_fivebar
 
@@ -250,13 +255,17 @@ def targets(res) -> list[dict]:
          "x", "<="),
         ("make derive <= 10 s", res["derivation"]["total"], 10.0, "s", "<="),
     ]
+    matched = cl["ours"].get("matched_model")
+    if matched:
+        rows.append(("10 s closed loop, exact model (fused control step) <= 50 ms (CPU time)",
+                     matched["fused"]["median"] * (10.0 / cl["horizon"]) * 1e3, 50.0, "ms", "<="))
     bs = (res.get("batch_scaling") or {}).get("raw")
     if bs and 10_000 in bs["ns"]:
-        rows.append(("batch inverse dynamics <= 25 ns/state at n = 1e4",
-                     bs["median_ns_per_state"]["inverse_dynamics"][bs["ns"].index(10_000)], 25.0, "ns", "<="))
+        rows.append(("batch inverse dynamics <= 15 ns/state at n = 1e4",
+                     bs["median_ns_per_state"]["inverse_dynamics"][bs["ns"].index(10_000)], 15.0, "ns", "<="))
     for label, peer, key, fn, lim in (
-            (">= 20x mj_inverse (MuJoCo defaults)", "mujoco", "defaults/cycle", "inverse", 20.0),
-            (">= 25x mj_forward (MuJoCo defaults)", "mujoco", "defaults/cycle", "forward", 25.0),
+            (">= 25x mj_inverse (MuJoCo defaults, latest)", "mujoco", "defaults/cycle", "inverse", 25.0),
+            (">= 30x mj_forward (MuJoCo defaults, latest)", "mujoco", "defaults/cycle", "forward", 30.0),
             (">= 25x Pinocchio constraintDynamics", "pinocchio", None, "forward", 25.0)):
         r = peer_ratio(res, peer, key, fn)
         if r is not None:

@@ -153,9 +153,28 @@ def run_ours(sc, repeats: int, qdep_every: int | None = None) -> dict:
     s = stats(np.array(walls))
     every = int(qdep_every) if qdep_every is not None else max(int(sc.output_every), 1)
     return {"seconds": s, "cpu_seconds": stats(np.array(cpus)), "steps": sc.nsteps,
+            "matched_model": matched_model(loop, sc, case, repeats, qdep_every),
             "ns_per_step": s["median"] / sc.nsteps * 1e9, "real_time_factor": sc.horizon / s["median"], "run": run,
             "max_abs_error": float(np.max(np.abs(run.error))), "qdep_every": every,
             "rk2_option": integrator_option(sc, max(3, repeats // 2), reference=run)}
+
+
+def matched_model(loop, sc, case, repeats: int, qdep_every: int | None = None) -> dict:
+    """The case with the plant's own parameters as the controller's model,
+    where the loop runs a period as one fused call (<p>_control_step_<law>),
+    timed against the same RK4 through the separate calls (CPU seconds per
+    run, interleaved), and their largest state difference."""
+    exact = dataclasses.replace(case, name=case.name + "_exact_model", p_model=np.array(sc.p_plant))
+    cpus: dict = {"rk4": [], "rk4-separate": []}
+    runs = {}
+    for _ in range(repeats):
+        for integ in cpus:
+            c0 = time.thread_time()
+            runs[integ] = loop.run_case(sc, exact, qdep_every=qdep_every, integrator=integ)
+            cpus[integ].append(time.thread_time() - c0)
+    diff = float(np.max(np.abs(runs["rk4"].x - runs["rk4-separate"].x)))
+    return {"fused": stats(np.array(cpus["rk4"])), "separate": stats(np.array(cpus["rk4-separate"])),
+            "max_abs_state_difference": diff}
 
 
 def integrator_option(sc, repeats: int, reference=None) -> dict:

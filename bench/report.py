@@ -365,6 +365,11 @@ def peers_section(res) -> list[str]:
             for key, what in (("defaults/cycle", "MuJoCo defaults"), ("stiff/cycle", "benchmark settings")):
                 _peer_rows(L, {"inverse": f"MuJoCo {v} `mj_inverse`, {what}",
                                "forward": f"MuJoCo {v} `mj_forward`, {what}"}, mj[key])
+        for pin, cont in (res.get("mujoco_continuity") or {}).items():
+            if "rows" in cont:
+                _peer_rows(L, {"inverse": f"MuJoCo {cont['version']} `mj_inverse`, defaults (continuity)",
+                               "forward": f"MuJoCo {cont['version']} `mj_forward`, defaults (continuity)"},
+                           cont["rows"]["defaults/cycle"])
         pn = peers.get("pinocchio")
         if pn:
             _peer_rows(L, {"inverse": f"Pinocchio {pn['version']} kinematics + RNEA + null space (C++)",
@@ -372,6 +377,9 @@ def peers_section(res) -> list[str]:
         L.append("")
         if res["mujoco_skipped"]:
             L.append(f"MuJoCo skipped: {res['mujoco_skipped']}.")
+        for pin, cont in (res.get("mujoco_continuity") or {}).items():
+            if "skipped" in cont:
+                L.append(f"MuJoCo {pin} (continuity) skipped: {cont['skipped']}.")
         if res.get("pinocchio_skipped"):
             L.append(f"Pinocchio skipped: {res['pinocchio_skipped']}.")
         L.append("")
@@ -516,8 +524,9 @@ def mujoco_explanation(res) -> list[str]:
                "2026-12-16): MuJoCo 4.1.0 executes 3-6 % fewer instructions per `mj_inverse` "
                "(16,726 vs 17,778 with the defaults, 15,803 vs 16,294 with the benchmark settings) and 13-15 % fewer "
                "per `mj_forward` (23,079 vs 26,983; 22,176 vs 25,556) than 4.0.0, so with 4.1 our ratios drop by "
-               "about that much.  The "
-               "benchmark pins 4.0.0 (`[bench]` extra).")
+               "about that much.  The benchmark now pins the latest MuJoCo the registry serves (`[bench]` extra) "
+               "and times 4.0.0 beside it for continuity (`[tool.hmgen] bench-continuity`, "
+               "`bench/mujoco_continuity.py`).")
     out.append("- **Measurement**: the earlier BENCHMARKS.md (16x / 32x, 2.08 us per `mj_inverse`) divided MuJoCo's "
                "time from one process by ours from another, measured minutes apart on this shared machine with "
                "wall-clock time, all `mj_inverse` repeats before all `mj_forward` repeats.  Neither the model nor "
@@ -565,6 +574,17 @@ def closed_loop_section(res) -> list[str]:
              "says.  The loop builds the validated model (`*_model_init`) once for the plant's and once for the "
              "controller's parameters, so no model call in the loop re-checks the parameters.")
     L.append("")
+    mm = o.get("matched_model")
+    if mm:
+        L.append(f"The same case with the plant's own parameters as the controller's model runs each control period "
+                 f"as one fused call (`fivebar_control_step_sliding_mode`: the law and the RK4 step's first stage "
+                 f"share D, C and G): {mm['fused']['median'] * scale * 1e3:.1f} ms for 10 s against "
+                 f"{mm['separate']['median'] * scale * 1e3:.1f} ms through the separate calls "
+                 f"(`integrator = \"rk4-separate\"`), {mm['fused']['median'] / mm['separate']['median']:.2f}x; "
+                 f"largest state difference {mm['max_abs_state_difference']:.1e}.  With the estimated model the "
+                 f"law's D, C and G are not the plant's, so there is nothing to share and the loop makes the "
+                 f"separate calls (the first row).")
+        L.append("")
     r2 = o.get("rk2_option")
     if r2:
         L.append(f"The cheaper integrator is an option only (`integrator = \"rk2\"`, explicit midpoint, 2 forward "
@@ -649,10 +669,16 @@ def peer_findings(res) -> list[str]:
     if mj:
         d = mj["defaults/cycle"]["same_process_ratios"]
         out.append(f"- MuJoCo {mj['defaults/cycle']['version']} with its defaults: our validated-model calls are "
-                   f"{d['model_inverse']:.1f}x faster than `mj_inverse` (target 20x) and {d['model_forward']:.1f}x "
-                   f"than `mj_forward` (target 25x); flat calls {d['inverse']:.1f}x and {d['forward']:.1f}x.  The "
+                   f"{d['model_inverse']:.1f}x faster than `mj_inverse` (target 25x) and {d['model_forward']:.1f}x "
+                   f"than `mj_forward` (target 30x); flat calls {d['inverse']:.1f}x and {d['forward']:.1f}x.  The "
                    "benchmark's stiff settings cost MuJoCo no more per call, so the choice between them is about "
                    "accuracy (see the agreement table), not speed.")
+    for pin, cont in (res.get("mujoco_continuity") or {}).items():
+        if "rows" in cont:
+            d = cont["rows"]["defaults/cycle"]["same_process_ratios"]
+            out.append(f"- MuJoCo {cont['version']} (the version of earlier reports, for continuity), defaults: "
+                       f"{d['model_inverse']:.1f}x `mj_inverse` and {d['model_forward']:.1f}x `mj_forward`.  "
+                       "The targets are set against the latest version, which is faster.")
     if pn:
         r = pn["same_process_ratios"]
         out.append(f"- Pinocchio {pn['version']}: `constraintDynamics` takes {r['model_forward']:.1f}x our "

@@ -40,6 +40,10 @@ STATE = {"q": (0.39269908169872414, 0.2), "q_des": (0.40, 0.19)}
 OTHER_STATE = (1.5, -0.7)  # any other state argument (velocities, accelerations, torques)
 GAIN = (100.0, 200.0)
 PHI = 0.2
+# The step length of a step function (its other phi-role argument): one 1 kHz
+# control period; phi's 0.2 s would be a step no controller takes, whose
+# stages wander far enough for sinf's large-argument reduction to dominate.
+STEP_H = 1e-3
 MODE = 1
 
 # Couplers shortened to 0.15 m: at q = (pi, 0) the crank tips are
@@ -229,7 +233,7 @@ def render(metas: list[tuple[Path, dict]], wanted: tuple[str, ...] = ("double", 
                         gains = tuple(GAIN[i % len(GAIN)] for i in range(a["length"]))
                         args.append(const(real, f"GAIN{a['length']}", gains))
                     elif role == "phi":
-                        args.append(_literal(PHI, real))
+                        args.append(_literal(STEP_H if aname == "h" else PHI, real))
                     elif role == "out":
                         buf = f"out_{name}_{aname}"
                         wrappers.append(f"static {real} {buf}[{a['length']}];")

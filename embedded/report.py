@@ -295,7 +295,7 @@ def render(args) -> tuple[str, str]:
              "minus an empty call; includes loading the wrapper's arguments (a few instructions).")
     L.append(f"- **cycles, us**: estimates, not measurements.  {CYCLE_NOTE}")
     L.append("- state: Table 1 parameters, mode +1, q = (pi/8, 0.2) rad, other state vectors (1.5, -0.7), "
-             "gains (100, 200), phi = 0.2 (`embedded/gen_calls.py`).")
+             "gains (100, 200), phi = 0.2, step h = 1e-3 s (`embedded/gen_calls.py`).")
     L.append("")
     L.append("- **forms**: each function's flat form (`<p>_<name>`; the validated-model form has the same "
              "body) and its bounded-stack form (`<p>_ws_<name>`), which keeps every intermediate value in a "

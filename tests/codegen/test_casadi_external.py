@@ -107,6 +107,10 @@ def test_casadi_external_matches_the_c_api_and_the_casadi_functions(built):
     fns = {e["function"]: e for e in meta["casadi"]["external_functions"]}
     worst = {}
     for suffix, fn in lib.functions.items():
+        if fn["name"] not in fns:
+            # a control step's RK4 tail is C: CasADi gets the law and rk4_step instead
+            assert suffix.startswith("control_step_"), f"{fn['name']} has no casadi.external twin"
+            continue
         e = fns[fn["name"]]
         f = ca.external(e["name"], ext)
         assert f.n_out() == len(e["outputs"]), e

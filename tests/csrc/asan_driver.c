@@ -186,6 +186,14 @@ static Result call_with(int f, double bufs[DRV_N_BUF][DRV_MAX_BUF], int mode, do
     return run(f, v, mode, phi, null_arg);
 }
 
+/* A step judges the configurations of its RK4 stages, not q's alone. */
+static int takes_step(int f) {
+    int o;
+    for (o = 0; o < DRV_FUNCS[f].n_outs; ++o)
+        if (strcmp(DRV_FUNCS[f].out_name[o], "x_next") == 0) return 1;
+    return 0;
+}
+
 /* Every function at one state; returns 1 if the state assembles. */
 static int at_state(double bufs[DRV_N_BUF][DRV_MAX_BUF], int mode) {
     const int fdep = drv_find("dependent_angles"), fid = drv_find("inverse_dynamics"),
@@ -200,7 +208,11 @@ static int at_state(double bufs[DRV_N_BUF][DRV_MAX_BUF], int mode) {
         r = call_with(f, bufs, mode, phi, -1);
         expect(r.guards_intact, DRV_FUNCS[f].name, "a guard canary around the output was overwritten", r.status);
         expect(r.inputs_unchanged, DRV_FUNCS[f].name, "an input buffer was modified", r.status);
-        if (dep.status == DRV_OK) {
+        if (dep.status == DRV_OK && takes_step(f) &&
+            (r.status == DRV_ERR_NOT_ASSEMBLED || r.status == DRV_ERR_SINGULAR || r.status == DRV_ERR_SINGULAR_INERTIA)) {
+            /* a later stage left the workspace (a large torque over h = phi) */
+            expect(r.out_is_sentinel, DRV_FUNCS[f].name, "output untouched on failure", r.status);
+        } else if (dep.status == DRV_OK) {
             expect(r.status == DRV_OK, DRV_FUNCS[f].name, "status OK where the loop closes", r.status);
             expect(r.status != DRV_OK || r.out_finite, DRV_FUNCS[f].name, "finite output, every value written",
                    r.status);

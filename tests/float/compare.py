@@ -228,6 +228,11 @@ def status_disagreements(h, points):
         m_ik = ik_chain_measure(ref, pt.function, s)
         if m_ik is not None and (m_ik < 2 * tol32 if pt.st64 == 0 else m_ik < 100 * tol64):
             continue  # near the solved chains' own singularity or reach limit: a refusal is right
+        short = pt.function.split(" (")[0]  # without the sliding-mode variant tag
+        steps = any(a.name == "x_next" for a in h.entries[(short, "double", "flat")].outputs)
+        if pt.st64 != 0 and steps and pt.st64 in (h.status["ERR_NOT_ASSEMBLED"], h.status["ERR_SINGULAR"],
+                                                  h.status["ERR_SINGULAR_INERTIA"]):
+            continue  # a step judges its RK4 stages, which a large torque takes elsewhere, not q alone
         if pt.st64 != 0:
             out.append(f"{pt.function} at {s.label} mode {s.mode:+d} q={s.q}: double returned "
                        f"{h.status_name.get(pt.st64, pt.st64)} at a consistent state (measure {s.measure:.3g})")

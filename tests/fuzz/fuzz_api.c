@@ -444,9 +444,11 @@ static void check_geometry_agrees(const Inputs *in, int f, int cls, int st) {
     Inputs d;
     int sd;
     if (F_DEP < 0 || f == F_DEP || !DRV_FUNCS[f].has_mode || in->null_arg >= 0) return;
-    /* The RK4 step judges the configurations of its stages, and inverse
-     * kinematics a target point: neither verdict is about q alone. */
-    if (strstr(DRV_FUNCS[f].name, "rk4_step") || strstr(DRV_FUNCS[f].name, "inverse_kinematics") ||
+    /* The RK4 step and a control step judge the configurations of their
+     * stages, and inverse kinematics a target point: no verdict is about q
+     * alone. */
+    if (strstr(DRV_FUNCS[f].name, "rk4_step") || strstr(DRV_FUNCS[f].name, "control_step") ||
+        strstr(DRV_FUNCS[f].name, "inverse_kinematics") ||
         strstr(DRV_FUNCS[f].name, "servo_angle")) return;
     if (!(allowed_statuses(in, f) & BIT(DRV_OK))) return;
     d = *in;
