@@ -235,6 +235,17 @@ static void saturate(const hmsim_actuation *a, double tau[NQ])
     }
 }
 
+/* No friction and no torque limit: the plant gets the controller's torque. */
+static int actuation_inert(const hmsim_actuation *a)
+{
+    int i;
+    if (a == NULL) return 1;
+    for (i = 0; i < NQ; ++i) {
+        if (a->viscous[i] != 0.0 || a->coulomb[i] != 0.0 || a->tau_max[i] > 0.0) return 0;
+    }
+    return 1;
+}
+
 double hmsim_cv_torque(const hmsim_cv_motor *cv, double dq_cv)
 {
     double tq;
@@ -519,7 +530,7 @@ int hmsim_run_cv(const double p_plant[HMPLANT_NP], const double p_model[HMPLANT_
     h = timing->dt / (double)timing->substeps;
     /* the fused period: bitwise the same parameters, nothing added to the plant */
     fused = HAS_CONTROL_STEP && timing->integrator == HMSIM_RK4 && timing->substeps == 1 && !ctrl->continuous &&
-            load == NULL && act == NULL && cv == NULL && models.plant_st == HMPLANT_OK &&
+            load == NULL && actuation_inert(act) && cv == NULL && models.plant_st == HMPLANT_OK &&
             models.model_st == HMPLANT_OK && memcmp(p_fly, p_model, sizeof p_fly) == 0;
     (void)fused; /* without the control steps in the plant header, read nowhere */
     for (i = 0; i < NX; ++i) xk[i] = x0[i];

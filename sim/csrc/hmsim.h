@@ -80,7 +80,7 @@
  * law and the step's first stage share D, C and G) wherever the plant is
  * exactly the controller's model: the same parameters (no flywheel added),
  * one substep, a sampled law, and no load, CV motor, friction or torque
- * limit.  The two agree to round-off (tests/sim/test_fused_control_step.py);
+ * limit (an actuation struct of zeros counts as none).  The two agree to round-off (tests/sim/test_fused_control_step.py);
  * this one is the separate calls, for comparing them. */
 #define HMSIM_RK4_SEPARATE 2
 
