@@ -97,11 +97,11 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinoc
                                                                     settings, mode)
         mjp["instructions"] = None if quick else baselines.mujoco_instructions(st)
         peers["mujoco"] = mjp
-        cont = {}
-        for pin in mujoco_continuity.pins():
-            log(f"  MuJoCo {pin} for continuity (its own wheel, a child process) ...")
-            cont[pin] = mujoco_continuity.measure(pin, st.n, cfg["mj_repeats"], cfg["mj_calls"])
-        res["mujoco_continuity"] = cont
+        pins = mujoco_continuity.pins()
+        if pins:
+            log(f"  MuJoCo {pins[0]} for continuity (its own wheels, a child process) ...")
+            res["mujoco_continuity"] = {pins[0]: mujoco_continuity.measure(pins, st.n, cfg["mj_repeats"],
+                                                                           cfg["mj_calls"])}
     res["baselines"] = b
     from . import pinocchio_fivebar
 

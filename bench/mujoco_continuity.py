@@ -29,41 +29,44 @@ PYPROJECT = REPO / "pyproject.toml"
 
 
 def pins() -> list[str]:
-    """The continuity pins (``name==version``), declared once in pyproject.toml."""
+    """The continuity pins (``name==version``: mujoco and the companion
+    packages of the same version it imports), declared once in
+    pyproject.toml; [] for none."""
     doc = tomllib.loads(PYPROJECT.read_text(encoding="utf-8"))
     return list(doc.get("tool", {}).get("hmgen", {}).get("bench-continuity", []))
 
 
-def folder(pin: str) -> Path:
-    name, _, version = pin.partition("==")
+def folder(pins: list[str]) -> Path:
+    name, _, version = pins[0].partition("==")
     return BUILD / "peers" / f"{name}-{version}"
 
 
-def install(pin: str) -> str | None:
-    """Install ``pin`` into its folder unless there; None, or why not."""
-    target = folder(pin)
-    if (target / ".complete").exists():
+def install(pins: list[str]) -> str | None:
+    """Install ``pins`` into their folder unless there; None, or why not."""
+    target = folder(pins)
+    stamp = target / ".complete"
+    if stamp.exists() and stamp.read_text().split() == pins:
         return None
-    # its dependencies are the venv's (the latest mujoco's), hence --no-deps
+    # the rest of their dependencies are the venv's (the latest mujoco's), hence --no-deps
     r = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-                        "--no-deps", "--target", str(target), pin], capture_output=True, text=True)
+                        "--no-deps", "--upgrade", "--target", str(target), *pins], capture_output=True, text=True)
     if r.returncode != 0:
-        return f"pip install {pin} failed: {(r.stderr or r.stdout).strip().splitlines()[-1:]}"
-    (target / ".complete").write_text(pin + "\n")
+        return f"pip install {' '.join(pins)} failed: {(r.stderr or r.stdout).strip().splitlines()[-1:]}"
+    stamp.write_text("\n".join(pins) + "\n")
     return None
 
 
-def measure(pin: str, n_states: int, repeats: int, calls: int) -> dict:
+def measure(pins: list[str], n_states: int, repeats: int, calls: int) -> dict:
     """The MuJoCo C-harness rows (defaults model, cycled and fixed state)
-    at ``pin``, or {"skipped": why}."""
-    why = install(pin)
+    with ``pins`` installed, or {"skipped": why}."""
+    why = install(pins)
     if why:
         return {"skipped": why}
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder(pin)), os.environ.get("PYTHONPATH", "")])}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder(pins)), os.environ.get("PYTHONPATH", "")])}
     r = subprocess.run([sys.executable, "-m", "hmgen.bench.mujoco_continuity", str(n_states), str(repeats),
                         str(calls)], capture_output=True, text=True, env=env, cwd=REPO)
     if r.returncode != 0:
-        return {"skipped": f"the {pin} run failed: {r.stderr.strip().splitlines()[-1:]}"}
+        return {"skipped": f"the {pins[0]} run failed: {r.stderr.strip().splitlines()[-3:]}"}
     return json.loads(r.stdout)
 
 
