@@ -27,7 +27,7 @@ import numpy as np
 import sympy
 from scipy import optimize
 
-from hmgen.runtime.errors import HmgenError
+from hmgen.runtime.errors import HmgenError, LibraryStatusError
 
 #: Largest relative mismatch of base_parameters(realisation) vs theta_hat.
 EXACT_TOL = 1e-12
@@ -222,13 +222,21 @@ class Realiser:
         z[free] = self.z_prior[free]
         # Newton steps on the equality in full precision, then the check.
         p = self.to_p(z)
-        for _ in range(3):
-            err = self.lib.base_parameters(p) - theta_hat
-            if np.max(np.abs(err)) <= EXACT_TOL * np.max(np.abs(theta_hat)) * 0.1:
-                break
-            z = z - np.linalg.pinv(self.A) @ err
-            p = self.to_p(z)
-        rel = np.abs(self.lib.base_parameters(p) - theta_hat) / np.maximum(np.abs(theta_hat), 1e-300)
+        try:
+            for _ in range(3):
+                err = self.lib.base_parameters(p) - theta_hat
+                if np.max(np.abs(err)) <= EXACT_TOL * np.max(np.abs(theta_hat)) * 0.1:
+                    break
+                z = z - np.linalg.pinv(self.A) @ err
+                p = self.to_p(z)
+            rel = np.abs(self.lib.base_parameters(p) - theta_hat) / np.maximum(np.abs(theta_hat), 1e-300)
+        except LibraryStatusError as exc:
+            # theta-hat sits at the edge of the physical set (a biased
+            # estimate can): the polishing step crossed it
+            bad = [v for v in self.violations(z)] or [str(exc)]
+            raise RealisationError(f"no physically consistent parameter set reproduces theta-hat to full "
+                                   f"precision: the closest one polished leaves the physical set "
+                                   f"({'; '.join(bad)})", None) from None
         if np.max(rel) > EXACT_TOL:
             raise RealisationError(f"realisation reproduces theta-hat only to {np.max(rel):.2g} relative", None)
         return p

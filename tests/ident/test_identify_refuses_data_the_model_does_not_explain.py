@@ -113,3 +113,16 @@ def test_noise_estimate_recovers_white_noise_under_a_smooth_signal():
     t = np.arange(20000) * 1e-3
     tau = np.column_stack([np.sin(2 * np.pi * t), 3 * np.cos(5 * t)]) + rng.standard_normal((t.size, 2)) * [0.01, 0.1]
     assert np.allclose(consistency.torque_noise(tau), [0.01, 0.1], rtol=0.05)
+
+
+def test_accept_misfit_on_a_badly_delayed_record_reports_no_realisation_instead_of_crashing(lib, batch, tmp_path,
+                                                                                             capsys):
+    # 10 samples late, the estimate sits where the realiser's polishing step
+    # left the physical set; the library's refusal surfaced as a traceback
+    late = lambda t, q, tau: (t, q, np.vstack([np.repeat(tau[:1], 10, axis=0), tau[:-10]]))  # noqa: E731
+    csv = _record(lib, batch, tmp_path / "m.csv", spoil=late)
+    rc, err = _identify(capsys, csv, tmp_path / "out", "--accept-misfit")
+    # before: exit 2, "fivebar_base_parameters returned -3 (... I2 = -0.00023 kg m^2 ...)"
+    assert rc == 0 and "returned -3" not in err, err
+    doc = json.loads((tmp_path / "out" / "identified.json").read_text())
+    assert doc["measurement_noise"]["consistent"] is False
