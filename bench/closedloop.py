@@ -131,6 +131,14 @@ def scenario(horizon: float | None = None) -> Workload:
     return sc
 
 
+def _cpu() -> float:
+    """CPU seconds of the whole process.  Loop.run_case runs the C call in a
+    worker thread when called from the main thread (so that Ctrl-C stops
+    it), so this thread's clock would miss the work; the main thread only
+    waits in short joins meanwhile."""
+    return time.process_time()
+
+
 def _loop() -> Loop:
     """The mechanism's libhmsim_<p>.so, compiled first if missing or older
     than its sources (runtime.cloop.Loop's own check)."""
@@ -139,16 +147,16 @@ def _loop() -> Loop:
 
 def run_ours(sc, repeats: int, qdep_every: int | None = None) -> dict:
     """Seconds per run of the case: the C call's wall time (``Run.wall_time``)
-    and this thread's CPU time around ``run_case`` (the time it ran, not the
+    and the process's CPU time around ``run_case`` (the time it ran, not the
     time other jobs held the core).  ``qdep_every`` None: the loop's default
     (``output_every``).  Also ``rk2_option``: see :func:`integrator_option`."""
     loop = _loop()
     case = sc.case(CASE)
     walls, cpus, run = [], [], None
     for _ in range(repeats):
-        c0 = time.thread_time()
+        c0 = _cpu()
         run = loop.run_case(sc, case, qdep_every=qdep_every)
-        cpus.append(time.thread_time() - c0)
+        cpus.append(_cpu() - c0)
         walls.append(run.wall_time)
     s = stats(np.array(walls))
     every = int(qdep_every) if qdep_every is not None else max(int(sc.output_every), 1)
@@ -169,9 +177,9 @@ def matched_model(loop, sc, case, repeats: int, qdep_every: int | None = None) -
     runs = {}
     for _ in range(repeats):
         for integ in cpus:
-            c0 = time.thread_time()
+            c0 = _cpu()
             runs[integ] = loop.run_case(sc, exact, qdep_every=qdep_every, integrator=integ)
-            cpus[integ].append(time.thread_time() - c0)
+            cpus[integ].append(_cpu() - c0)
     diff = float(np.max(np.abs(runs["rk4"].x - runs["rk4-separate"].x)))
     return {"fused": stats(np.array(cpus["rk4"])), "separate": stats(np.array(cpus["rk4-separate"])),
             "max_abs_state_difference": diff}
@@ -189,9 +197,9 @@ def integrator_option(sc, repeats: int, reference=None) -> dict:
     runs = {}
     for _ in range(repeats):
         for name in cpu:
-            c0 = time.thread_time()
+            c0 = _cpu()
             runs[name] = loop.run_case(sc, case, integrator=name)
-            cpu[name].append(time.thread_time() - c0)
+            cpu[name].append(_cpu() - c0)
     rk4 = reference if reference is not None else runs["rk4"]
     rk2 = runs["rk2"]
     nq = rk4.nq
@@ -224,9 +232,9 @@ def qdep_variants(sc, repeats: int) -> dict:
     ref = None
     for _ in range(repeats):
         for name, every in everies.items():
-            c0 = time.thread_time()
+            c0 = _cpu()
             run = loop.run_case(sc, case, qdep_every=every)
-            cpu[name].append(time.thread_time() - c0)
+            cpu[name].append(_cpu() - c0)
             if ref is None:
                 ref = run
             elif not (np.array_equal(run.x, ref.x) and np.array_equal(run.tau, ref.tau)):
