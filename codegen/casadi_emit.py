@@ -194,12 +194,12 @@ def _first_body(text: str) -> int:
     return m.start() if m else 0
 
 
-def body_of(e) -> ca.Function:
-    """The CasADi body the library compiles for ``e``: an RK4 step's stage
-    body, where the C loops over stages (codegen/rk4_stages.py), else its
-    function (a control step's is the controller with the first stage; its
-    other stages call the RK4 step's stage body).""" 
-    return e.stages.body if e.stages is not None and e.kind != "control_step" else e.casadi
+def body_of(e) -> ca.Function | None:
+    """The CasADi body the library compiles for ``e``: its function, or None
+    for an RK4 step, whose C loops over the forward-dynamics bodies
+    (codegen/rk4_stages.py).  A control step's body is the controller with
+    the first stage; its other stages call the forward dynamics too."""
+    return None if e.stages is not None and e.kind != "control_step" else e.casadi
 
 
 def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
@@ -209,7 +209,7 @@ def emit(exported, stem: str, banner: str, out_dir: Path, real: str = "double",
     :func:`body_of` -> values)."""
     name = f"{stem}_bodies"
     cg = ca.CodeGenerator(f"{name}.c", {**CASADI_OPTIONS, "casadi_real": real})
-    bodies = [body_of(e) for e in exported]
+    bodies = [b for b in map(body_of, exported) if b is not None]
     for b in bodies:
         cg.add(b)
     with tempfile.TemporaryDirectory() as tmp:

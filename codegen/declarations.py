@@ -19,7 +19,7 @@ from hmgen.derive.inverse_kinematics import inverse_kinematics
 from hmgen.derive.model import DerivedModel
 
 from .dimensions import dimensions
-from .rk4_stages import Stages, stage_bodies
+from .rk4_stages import Stages
 from .sympy_to_casadi import Converter
 
 
@@ -304,7 +304,7 @@ def build(model: DerivedModel, prefix: str) -> tuple[Exported, ...]:
     ]
     ex += _derivative_functions(U, prefix, P_, MODE, Q, DQ, DDQ, arg, out, p, sigma, X, guard, tau_id, ddq,
                                 inertia_guard)
-    ex += _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard)
+    ex += _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard, ex)
     ex += _adaptive_functions(U, model, prefix, cv, fn, arg, out, P_, MODE, Q, DQ, X, guard)
     ex += _control_step_functions(ex, prefix, P, n, P_, p, sigma, X, ddq, guard, inertia_guard)
     if mech.output is not None:
@@ -433,7 +433,7 @@ def _stage_min(vectors):
 STAGE_BOUND = 1e6
 
 
-def _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard):
+def _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_guard, ex):
     """One classical RK4 step of x = [q, dq] with the torque held over the
     step (zero-order hold), and its Jacobian, as direct multiple shooting
     in an MPC solver uses them.  The forward dynamics body is evaluated at
@@ -477,7 +477,11 @@ def _rk4_functions(U, prefix, P, n, P_, MODE, p, sigma, X, ddq, guard, inertia_g
              "are d/dx (q then dq), the last NQ d/dtau", f"2 * {P}_NQ * 3 * {P}_NQ", (2 * n, 3 * n))
     ins = [p, sigma, x, X["tau"], h]
     names = ["p", "sigma", "x", "tau", "h"]
-    stage, stage_jacobian = stage_bodies(f"{prefix}_cg_rk4", p, sigma, X["tau"], n, fd, STAGE_BOUND, nm)
+    # the C loops over the exported forward dynamics (and its Jacobian) instead
+    by = {e.name: e.casadi for e in ex}
+    fd_body, fdj_body = by[f"{prefix}_forward_dynamics"], by.get(f"{prefix}_forward_dynamics_jacobian")
+    stage = Stages(fd_body, None, n, STAGE_BOUND)
+    stage_jacobian = Stages(fd_body, fdj_body, n, STAGE_BOUND) if fdj_body is not None else None
     return [
         Exported(f"{prefix}_rk4_step",
                  "one RK4 step of x = [q, dq] over h with tau held (zero-order hold); "

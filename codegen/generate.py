@@ -92,10 +92,11 @@ def _workspace_length(e, ws: dict) -> int:
     keeps its own arrays after its stage body's."""
     if e.stages is None:
         return ws[e.casadi.name()]
+    # the bodies run one after the other in the same w, the loop's arrays after them
+    own = [ws[b.name()] for b in e.stages.bodies()]
     if e.kind == "control_step":
-        # the controller's body and the stage body run one after the other in the same w
-        return max(ws[e.casadi.name()], ws[e.stages.name]) + sum(n for _, n in e.stages.step_scratch())
-    return ws[e.stages.name] + e.stages.scratch_length()
+        return max(ws[e.casadi.name()], *own) + sum(n for _, n in e.stages.step_scratch())
+    return max(own) + e.stages.scratch_length()
 
 
 def generate(mechanism, mechanism_module: str, out_dir: Path, quiet: bool = False) -> dict:

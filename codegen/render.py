@@ -219,6 +219,7 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "inertia": e.kind == "forward_dynamics",
         "step": _control_step(e, nq, work[e.name]["ws"]) if e.kind == "control_step" else None,
         "law_name": f"{prefix}_{e.law}{pr.suffix}" if e.law else None,
+        "rk4_name": f"{prefix}_rk4_step{pr.suffix}",
         "outputs": [{"name": a.name, "length": a.length} for a in e.outputs],
         # a scalar (phi, the step h) is passed to CasADi by address
         "cg_args": [f"&{a}" if a in scalars else a for a in e.casadi_inputs],
@@ -235,41 +236,41 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
     }
 
 
-def _control_step(e, nq: int, ws_length: int) -> dict:
-    """What the template prints for a control step's RK4 tail: the stage
-    body it calls for stages 2-4 and where its arrays sit."""
-    st = e.stages
-    parts = st.step_scratch()
+def _arrays(parts, ws_length: int) -> tuple[list[dict], int]:
+    """Where each of a loop's arrays sits: ``offset`` in the workspace form
+    (after the bodies' own values), ``local`` in the flat form's array."""
     own = sum(n for _, n in parts)
     at, arrays = ws_length - own, []
     for name, n in parts:
         arrays.append({"name": name, "length": n, "offset": at, "local": at - (ws_length - own)})
         at += n
-    sizes = dict(parts)
-    return {"body": st.name, "ws_body": f"{st.name}_ws", "nx": st.nx, "nq": nq, "ng": sizes["g"],
-            "ni": sizes["ig"], "n_arg": int(st.body.sz_arg()), "n_res": int(st.body.sz_res()),
-            "arrays": arrays, "scratch": own, "offsets": OFFSETS, "weights": WEIGHTS}
+    return arrays, own
+
+
+def _loop_common(st) -> dict:
+    """The names and sizes every RK4 loop prints (codegen/rk4_stages.py)."""
+    fd = st.fd.name()
+    out = {"fd": fd, "fd_ws": f"{fd}_ws", "nq": st.nq, "nx": st.nx, "nz": 3 * st.nq, "nm": st.n_margins,
+           "ng": st.n_margins + 2, "ni": st.nq + 1, "n_arg": int(st.fd.sz_arg()), "n_res": int(st.fd.sz_res()),
+           "bound": repr(float(st.bound)), "jacobian": st.jacobian, "offsets": OFFSETS, "weights": WEIGHTS}
+    if st.jacobian:
+        fdj = st.fd_jacobian.name()
+        out.update(fdj=fdj, fdj_ws=f"{fdj}_ws", nj_res=int(st.fd_jacobian.sz_res()))
+    return out
+
+
+def _control_step(e, nq: int, ws_length: int) -> dict:
+    """What the template prints for a control step's RK4 tail: the forward
+    dynamics it calls for stages 2-4 and where its arrays sit."""
+    arrays, own = _arrays(e.stages.step_scratch(), ws_length)
+    return {**_loop_common(e.stages), "arrays": arrays, "scratch": own}
 
 
 def _stage_loop(st, ws_length: int) -> dict:
-    """What the template prints for an RK4 step emitted as a loop over its
-    stage body (codegen/rk4_stages.py): the body's names, sizes, and where
-    each of the loop's arrays sits (the workspace form puts them after the
-    stage body's own values)."""
-    own = st.scratch_length()
-    at, arrays = ws_length - own, []
-    for name, n in st.scratch():
-        arrays.append({"name": name, "length": n, "offset": at, "local": at - (ws_length - own)})
-        at += n
-    # the loop's arrays the stage body writes, in the body's output order
-    results = ["k", "jk", "g", "ig"] if st.jacobian else ["k", "g", "ig"]
-    return {
-        "body": st.name, "ws_body": f"{st.name}_ws", "jacobian": st.jacobian,
-        "nx": st.nx, "nz": st.nx + st.nu, "ng": dict(st.scratch())["g"], "ni": dict(st.scratch())["ig"],
-        "n_arg": int(st.body.sz_arg()), "n_res": int(st.body.sz_res()),
-        "arrays": arrays, "scratch": own, "stage_results": results,
-        "offsets": OFFSETS, "weights": WEIGHTS,
-    }
+    """What the template prints for an RK4 step emitted as a loop over the
+    forward-dynamics bodies (codegen/rk4_stages.py)."""
+    arrays, own = _arrays(st.scratch(), ws_length)
+    return {**_loop_common(st), "arrays": arrays, "scratch": own}
 
 
 def _mode_fill(nmodes: int, real: str, target: str) -> list[str]:

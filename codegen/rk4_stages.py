@@ -1,27 +1,27 @@
-"""An RK4 step emitted as a loop over one stage body, not as one unrolled body.
+"""An RK4 step emitted as a loop over the library's own bodies, not unrolled.
 
 Unrolled, the four stages of a step are four copies of the forward
 dynamics, and CasADi's algorithmic differentiation through them is the
 largest body of every library: the five-bar's RK4-step Jacobian was 131 KB
 of x86-64 text in the flat form and 465 KB in the bounded-stack form, more
-than half of the library and of its compile time, and more flash than many
-Cortex-M parts have.  Emitted as a loop, the C calls one *stage body* four
-times - the state derivative k = [dq, ddq] at a stage state (and, for the
-Jacobian, dk/d[x, tau]) - and applies the RK4 weights and the chain rule
-itself:
+than half of the library and of its compile time, and 194 KB of flash on a
+Cortex-M4.  Emitted as a loop, the C calls the forward-dynamics body at
+each stage (and, for the Jacobian, the forward-dynamics Jacobian body) -
+the same bodies the library exports - and applies the RK4 weights and the
+chain rule itself:
 
     x_s   = x + c_s h k_{s-1},                   c = (0, 1/2, 1/2, 1)
-    S_s   = dk_s/d[x_s, tau] . (E + c_s h S_{s-1}) + [0 | dk_s/dtau]
+    k_s   = [dq_s, ddq(q_s, dq_s, tau)]
+    S_s   = dk_s/dx_s (E + c_s h S_{s-1}) + [0 | dk_s/dtau]
     x_next = x + h/6 (k_1 + 2 k_2 + 2 k_3 + k_4),  J = E + h/6 (S_1 + 2 S_2 + 2 S_3 + S_4)
 
-with E = [I 0] (d x / d[x, tau]).  The stage body carries what the
-unrolled step did per stage: the coordinates beyond ``STAGE_BOUND`` are
-replaced by 0 before any sine sees them, and its guard is the forward
-dynamics' guard with the stage's bound margin inserted before the
-singularity measure, so the loop's elementwise minimum over the stages is
-the step's guard.  The full SX step (``Exported.casadi``) stays the
-definition: it is what CasADi users get (``casadi/``) and what the gate's
-reference is compared with through the C.
+with E = [I 0] (d x / d[x, tau]) and dk_s/dx_s = [[0 I], [ddq_q ddq_dq]].
+The loop does what the unrolled step did per stage: a coordinate beyond
+``STAGE_BOUND`` is replaced by 0 before any sine sees it, and the stage's
+guard is the forward dynamics' guard with the bound margin (bound -
+max |q_s|) inserted before the singularity measure, so the elementwise
+minimum over the stages is the step's guard.  The full SX step
+(``Exported.casadi``) stays the definition CasADi users get (``casadi/``).
 
 Python decides the layout here; the template (``library.c.jinja``) only
 prints the loop.
@@ -40,27 +40,42 @@ WEIGHTS = ("1.0", "2.0", "2.0", "1.0")
 
 @dataclass(frozen=True)
 class Stages:
-    """How to emit an exported RK4 step as a loop over ``body``."""
+    """How to emit an exported RK4 step as a loop over the library's own
+    forward-dynamics body (and, for the Jacobian, its Jacobian body)."""
 
-    body: ca.Function   # (p, sigma, x_s, tau) -> k, [dk/d[x_s, tau]], guard, inertia_guard
-    jacobian: bool
-    nx: int             # state length 2 NQ
-    nu: int             # torque length NQ
+    fd: ca.Function          # (p, sigma, q, dq, tau) -> ddq, guard, inertia_guard
+    fd_jacobian: ca.Function | None  # (p, sigma, q, dq, tau) -> d ddq/d[q, dq, tau], guard, inertia_guard
+    nq: int
+    bound: float             # |q| beyond which a stage is refused
 
     @property
-    def name(self) -> str:
-        return self.body.name()
+    def jacobian(self) -> bool:
+        return self.fd_jacobian is not None
+
+    @property
+    def nx(self) -> int:
+        return 2 * self.nq
+
+    @property
+    def n_margins(self) -> int:
+        """Closure margins in the forward dynamics' guard (its last entry is
+        the singularity measure)."""
+        return int(self.fd.numel_out(1)) - 1
+
+    def bodies(self) -> list[ca.Function]:
+        return [self.fd] + ([self.fd_jacobian] if self.jacobian else [])
 
     def scratch(self) -> list[tuple[str, int]]:
         """The loop's own arrays, in order: (name, length).  The flat form
         keeps them on its stack; the bounded-stack form in the caller's
-        work vector after the stage body's own values."""
-        ng = int(self.body.numel_out(self.body.n_out() - 2))
-        ni = int(self.body.numel_out(self.body.n_out() - 1))
-        nx, nz = self.nx, self.nx + self.nu
-        parts = [("xs", nx), ("k", nx), ("acc", nx), ("g", ng), ("gmin", ng), ("ig", ni), ("igmin", ni)]
+        work vector after the bodies' own values.  ``g`` is the forward
+        dynamics' guard, ``gs`` the stage's (the bound margin inserted)."""
+        n, nx, nz = self.nq, self.nx, 3 * self.nq
+        ng = self.n_margins + 2
+        parts = [("xs", nx), ("qs", n), ("k", nx), ("acc", nx), ("g", ng - 1), ("gs", ng), ("gmin", ng),
+                 ("ig", n + 1), ("igmin", n + 1)]
         if self.jacobian:
-            parts += [("jk", nx * nz), ("sp", nx * nz), ("sn", nx * nz), ("jacc", nx * nz)]
+            parts += [("jf", n * nz), ("dxc", nx), ("sp", nx * nz), ("sn", nx * nz), ("jacc", nx * nz)]
         return parts
 
     def scratch_length(self) -> int:
@@ -71,23 +86,3 @@ class Stages:
         from the controller's body): the start state x0 = [q, dq], then the
         loop's own."""
         return [("x0", self.nx), *self.scratch()]
-
-
-def stage_bodies(name: str, p, sigma, tau, n: int, fd, bound: float, n_margins: int) -> tuple[Stages, Stages]:
-    """The stage body of the RK4 step and of its Jacobian.  ``fd`` is the
-    forward dynamics (p, sigma, q, dq, tau) -> ddq, guard, inertia_guard
-    whose guard is [``n_margins`` closure margins, the singularity
-    measure]."""
-    xs = ca.SX.sym("xs", 2 * n)
-    # libm would set errno on an infinite argument, and a NaN is as absurd
-    q = ca.if_else(ca.fabs(xs[:n]) <= bound, xs[:n], 0)
-    ddq, g, ig = fd(p, sigma, q, xs[n:], tau)
-    k = ca.vertcat(xs[n:], ddq)
-    guard = ca.vertcat(g[:n_margins], bound - ca.mmax(ca.fabs(xs[:n])), ca.fabs(g[n_margins]))
-    ins, in_names = [p, sigma, xs, tau], ["p", "sigma", "xs", "tau"]
-    plain = ca.Function(f"{name}_stage", ins, ca.cse([k, guard, ig]), in_names, ["k", "guard", "inertia_guard"])
-    # dense: the loop indexes it as a full column-major matrix
-    jk = ca.densify(ca.jacobian(k, ca.vertcat(xs, tau)))
-    with_jacobian = ca.Function(f"{name}_stage_jacobian", ins, ca.cse([k, jk, guard, ig]), in_names,
-                                ["k", "jk", "guard", "inertia_guard"])
-    return Stages(plain, False, 2 * n, n), Stages(with_jacobian, True, 2 * n, n)
