@@ -58,7 +58,7 @@ class Exported:
     casadi_inputs: tuple
     kind: str = "model"  # model | forward_dynamics | sliding_mode | base_parameters | inverse_kinematics | control_step
     needs_configuration: bool = True
-    # emitted as a loop over a stage body instead of ``casadi`` unrolled (codegen/rk4_stages.py)
+    # emitted as a loop over the forward-dynamics bodies instead of ``casadi`` unrolled (codegen/rk4_stages.py)
     stages: Stages | None = None
     # control_step: the law whose sampled torque the step holds
     law: str | None = None
@@ -514,13 +514,14 @@ def _control_step_functions(ex, prefix, P, n, P_, p, sigma, X, ddq, guard, inert
     CasADi's common-subexpression elimination computes D, C and G at (q, dq)
     once; that body returns D^-1 and the drift D^-1 (-C dq - G) (ddq is
     affine in tau), because the sliding-mode switching term is added to tau
-    in C.  The other three stages are the RK4 step's stage body
+    in C.  The other three stages call the forward-dynamics body, as the
+    RK4 step does
     (codegen/rk4_stages.py)."""
     by = {e.name[len(prefix) + 1:]: e for e in ex}
     stage = by["rk4_step"].stages
     nm = guard.numel() - 1
     q = X["q"]
-    # the guard of the first stage, in the stage body's layout
+    # the guard of the first stage, in the RK4 loop's stage layout
     g1 = ca.vertcat(guard[:nm], STAGE_BOUND - ca.mmax(ca.fabs(q)), ca.fabs(guard[nm]))
     dinv = ca.jacobian(ddq, X["tau"])
     drift = ca.substitute(ddq, X["tau"], ca.DM.zeros(n))

@@ -89,7 +89,7 @@ def banner_lines(mechanism_module: str) -> list[str]:
 
 def _workspace_length(e, ws: dict) -> int:
     """Values of work vector a body's workspace form needs; a stage loop
-    keeps its own arrays after its stage body's."""
+    keeps its own arrays after the bodies' it calls."""
     if e.stages is None:
         return ws[e.casadi.name()]
     # the bodies run one after the other in the same w, the loop's arrays after them
