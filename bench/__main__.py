@@ -38,7 +38,6 @@ def _mujoco_available() -> str | None:
 def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinocchio: bool = False) -> dict:
     from hmgen.runtime import binding
     from hmgen.runtime.batch import Batch
-    from hmgen.verify import parameters as vparams
 
     cfg = QUICK if quick else FULL
     t_start = time.perf_counter()
@@ -51,8 +50,7 @@ def run(out: Path, quick: bool, skip_mujoco: bool = False, log=print, skip_pinoc
     lib = binding.library()
     bt = Batch()
     lib_hash = harness.file_hash(lib.lib_path)
-    meta = json.loads(harness.cbuild.paths().meta.read_text(encoding="utf-8"))
-    st = harness.make_states(lib, vparams.load(harness.REPO / "params" / "table1.toml", meta), cfg["n_states"])
+    st = harness.table1_states(lib, cfg["n_states"])
     res["states"] = {"n": st.n, "parameters": "params/table1.toml (Table 1)", "mode": 1}
 
     log("derivation cost ...")

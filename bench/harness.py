@@ -89,6 +89,15 @@ class States:
         return path
 
 
+def table1_states(lib, n: int) -> States:
+    """The benchmark's states: :func:`make_states` at Table 1's parameters
+    (every run of the benchmark, and its continuity child, times these)."""
+    from hmgen.verify import parameters as vparams
+
+    meta = json.loads(cbuild.paths().meta.read_text(encoding="utf-8"))
+    return make_states(lib, vparams.load(REPO / "params" / "table1.toml", meta), n)
+
+
 def make_states(lib, p, n: int = 1024, seed: int = 20060101, min_measure: float = 0.2,
                 mechanism: str | None = None) -> States:
     """Draw n states of ``mechanism`` (default: the registry's first): each

@@ -74,13 +74,11 @@ def _child(n_states: int, repeats: int, calls: int) -> dict:
     import mujoco
 
     from hmgen.runtime import binding
-    from hmgen.verify import parameters as vparams
 
     from . import baselines, harness
 
     lib = binding.library()
-    meta = json.loads(harness.cbuild.paths().meta.read_text(encoding="utf-8"))
-    st = harness.make_states(lib, vparams.load(REPO / "params" / "table1.toml", meta), n_states)
+    st = harness.table1_states(lib, n_states)
     rows = {f"defaults/{mode}": baselines.time_mujoco_c(lib, st, repeats, calls, "defaults", mode)
             for mode in ("cycle", "fixed")}
     return {"version": mujoco.__version__, "rows": rows}

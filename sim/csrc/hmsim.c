@@ -152,16 +152,11 @@ static int control_step(const loop_ctx *c, const hmsim_trajectory *traj, double 
 {
     const hmsim_controller *ctrl = c->ctrl;
     const HMPLANT_MODEL *model = &c->m->model;
-    double qd[NQ], dqd[NQ], ddqd[NQ];
-    int i;
-    int st = hmsim_desired(traj, time, qd, dqd, ddqd);
+    /* the desired motion goes straight into the recorded row */
+    const double *qd = des, *dqd = des + NQ, *ddqd = des + 2 * NQ;
+    int st = hmsim_desired(traj, time, des, des + NQ, des + 2 * NQ);
     if (st != HMSIM_OK) {
         return st;
-    }
-    for (i = 0; i < NQ; ++i) {
-        des[i] = qd[i];
-        des[NQ + i] = dqd[i];
-        des[2 * NQ + i] = ddqd[i];
     }
     if (ctrl->law == HMSIM_COMPUTED_TORQUE) {
         return HMPLANT_MODEL_CONTROL_STEP_COMPUTED_TORQUE(model, ctrl->Kp, ctrl->Kv, x, x + NQ, qd, dqd, ddqd, h, tau,
