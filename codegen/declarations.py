@@ -67,6 +67,12 @@ class Exported:
     def outputs(self) -> tuple:
         return tuple(a for a in self.args if a.role == "out")
 
+    @property
+    def has_inertia_guard(self) -> bool:
+        """Whether the body returns the inertia guard (a forward-dynamics
+        evaluation, which the C refuses at a singular D)."""
+        return self.kind in ("forward_dynamics", "control_step")
+
 
 def _function(name, inputs, outputs, in_names, out_names) -> ca.Function:
     # SX graphs built from SymPy trees repeat subexpressions that SymPy did

@@ -119,7 +119,7 @@ def _statuses(e, model_form: bool) -> list[str]:
         out += ["ERR_UNREACHABLE", "ERR_SINGULAR"]
     elif e.needs_configuration:
         out += ["ERR_NOT_ASSEMBLED", "ERR_SINGULAR"]
-    if e.kind in ("forward_dynamics", "control_step"):
+    if e.has_inertia_guard:
         out.append("ERR_SINGULAR_INERTIA")
     out.append("ERR_NONFINITE_OUTPUT")
     return out
@@ -148,7 +148,7 @@ def _staging(e, nq: int, real: str, ws_at: int) -> tuple[list[str], list[str], i
     buffers = [(f"out_{a.name}", a.length) for a in e.outputs]
     if e.needs_configuration:
         buffers.append(("guard", int(e.casadi.numel_out(outs.index("guard")))))
-    if e.kind in ("forward_dynamics", "control_step"):
+    if e.has_inertia_guard:
         buffers.append(("inertia_guard", nq + 1))
     if e.kind == "sliding_mode" or e.law == "sliding_mode":
         buffers.append(("s", nq))
@@ -216,7 +216,8 @@ def _function(e, prefix: str, P: str, pr: Precision, op_counts: dict, work: dict
         "phi_args": [a.name for a in e.args if a.role == "phi"],
         "results": _results(e),
         "switching": e.kind == "sliding_mode" or e.law == "sliding_mode",
-        "inertia": e.kind == "forward_dynamics",
+        # checked after the body; a control step checks the stages' minimum after its RK4 tail
+        "inertia": e.has_inertia_guard and e.kind != "control_step",
         "step": _control_step(e, nq, work[e.name]["ws"]) if e.kind == "control_step" else None,
         "law_name": f"{prefix}_{e.law}{pr.suffix}" if e.law else None,
         "rk4_name": f"{prefix}_rk4_step{pr.suffix}",
